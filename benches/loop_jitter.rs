@@ -60,7 +60,11 @@ fn plain_sleep(seconds: u64, absolute: bool) -> Row {
     let mut overruns = 0;
     let mut last = start;
     for k in 1..=n {
-        let deadline = if absolute { start + Duration::from_nanos(k * PERIOD_NS) } else { last + Duration::from_nanos(PERIOD_NS) };
+        let deadline = if absolute {
+            start + Duration::from_nanos(k * PERIOD_NS)
+        } else {
+            last + Duration::from_nanos(PERIOD_NS)
+        };
         if absolute {
             let now = Instant::now();
             if deadline > now {
@@ -133,7 +137,9 @@ fn node_loop(seconds: u64, spin_us: u64, realtime: bool) -> Row {
     };
     let mut l = rt::build(cfg, io).expect("loop");
     let granted = std::thread::spawn(move || {
-        let outcome = if realtime { Some(os::make_realtime(80, None)) } else {
+        let outcome = if realtime {
+            Some(os::make_realtime(80, None))
+        } else {
             os::tight_timer_slack();
             None
         };
@@ -145,14 +151,25 @@ fn node_loop(seconds: u64, spin_us: u64, realtime: bool) -> Row {
     done.store(true, Ordering::Release);
     consumer.thread().unpark();
     let consumed = consumer.join().unwrap_or(0);
-    assert_eq!(consumed, seconds * 1000, "every sample reaches the consumer");
+    assert_eq!(
+        consumed,
+        seconds * 1000,
+        "every sample reaches the consumer"
+    );
     let mut name = "node loop (clock_nanosleep ABSTIME, slack 1 ns)".to_string();
     if spin_us > 0 {
         name = format!("node loop, --spin {spin_us}");
     }
     if let Some(o) = granted {
         if o.refused.is_empty() {
-            name = format!("node loop, --realtime (SCHED_FIFO 80, mlockall){}", if spin_us > 0 { format!(", --spin {spin_us}") } else { String::new() });
+            name = format!(
+                "node loop, --realtime (SCHED_FIFO 80, mlockall){}",
+                if spin_us > 0 {
+                    format!(", --spin {spin_us}")
+                } else {
+                    String::new()
+                }
+            );
         } else {
             name = format!("node loop, --realtime REFUSED: {}", o.refused.join("; "));
         }
@@ -168,7 +185,8 @@ fn platform_floor(seconds: u64) -> Row {
     let h = Histogram::new();
     let start = Instant::now();
     let end = start + Duration::from_secs(seconds);
-    let (mut last, mut slot_end, mut worst, mut overruns) = (start, start + Duration::from_nanos(PERIOD_NS), 0u64, 0u64);
+    let (mut last, mut slot_end, mut worst, mut overruns) =
+        (start, start + Duration::from_nanos(PERIOD_NS), 0u64, 0u64);
     while last < end {
         let now = Instant::now();
         worst = worst.max(now.duration_since(last).as_nanos() as u64);
@@ -180,12 +198,24 @@ fn platform_floor(seconds: u64) -> Row {
             slot_end += Duration::from_nanos(PERIOD_NS);
         }
     }
-    row("platform floor: a thread spinning on the clock, longest gap between reads in each 1 ms", &h, overruns)
+    row(
+        "platform floor: a thread spinning on the clock, longest gap between reads in each 1 ms",
+        &h,
+        overruns,
+    )
 }
 
 fn main() {
-    let seconds: u64 = std::env::var("QC_BENCH_SECONDS").ok().and_then(|s| s.parse().ok()).unwrap_or(5);
-    eprintln!("loop_jitter: {seconds} s per variant at 1 kHz on {} CPUs", std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let seconds: u64 = std::env::var("QC_BENCH_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
+    eprintln!(
+        "loop_jitter: {seconds} s per variant at 1 kHz on {} CPUs",
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    );
     let rows = vec![
         platform_floor(seconds),
         plain_sleep(seconds, false),
@@ -199,6 +229,9 @@ fn main() {
     println!("| loop at 1 kHz ({seconds} s each) | wakes | p50 [us] | p99 [us] | p99.9 [us] | max [us] | late >= 1 period |");
     println!("|---|---:|---:|---:|---:|---:|---:|");
     for r in rows {
-        println!("| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} |", r.name, r.wakes, r.p50, r.p99, r.p999, r.max, r.overruns);
+        println!(
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {} |",
+            r.name, r.wakes, r.p50, r.p99, r.p999, r.max, r.overruns
+        );
     }
 }

@@ -23,9 +23,18 @@ const N: u64 = 1_000_000;
 fn states() -> Vec<QuarterCarState> {
     let mut model = Model::new(Params::paper_base_case(), 1e-3, Integrator::Exact).unwrap();
     let mut out = Vec::with_capacity(N as usize);
-    run_road(&mut model, &Sine::paper_default(), N, |n, _, o: &Outputs| {
-        out.push(QuarterCarState::from_outputs(Header::new(Time::from_nanos(n as i64 * 1_000_000), "quarter_car"), n, o));
-    });
+    run_road(
+        &mut model,
+        &Sine::paper_default(),
+        N,
+        |n, _, o: &Outputs| {
+            out.push(QuarterCarState::from_outputs(
+                Header::new(Time::from_nanos(n as i64 * 1_000_000), "quarter_car"),
+                n,
+                o,
+            ));
+        },
+    );
     out
 }
 
@@ -46,28 +55,56 @@ fn bare(states: &[QuarterCarState], path: &std::path::Path) -> (f64, u64) {
         .chunk_size(Some(1024 * 1024))
         .create(BufWriter::new(file))
         .unwrap();
-    let sid = w.add_schema(schema::QUARTER_CAR_STATE.name, "ros2msg", schema::QUARTER_CAR_STATE.data().as_bytes()).unwrap();
-    let cid = w.add_channel(sid, "/quarter_car/state", "cdr", &BTreeMap::new()).unwrap();
+    let sid = w
+        .add_schema(
+            schema::QUARTER_CAR_STATE.name,
+            "ros2msg",
+            schema::QUARTER_CAR_STATE.data().as_bytes(),
+        )
+        .unwrap();
+    let cid = w
+        .add_channel(sid, "/quarter_car/state", "cdr", &BTreeMap::new())
+        .unwrap();
     for (i, data) in encoded.iter().enumerate() {
         let t = (i as u64 + 1) * 1_000_000;
-        w.write_to_known_channel(&mcap::records::MessageHeader { channel_id: cid, sequence: i as u32 + 1, log_time: t, publish_time: t }, data)
-            .unwrap();
+        w.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id: cid,
+                sequence: i as u32 + 1,
+                log_time: t,
+                publish_time: t,
+            },
+            data,
+        )
+        .unwrap();
     }
     w.finish().unwrap();
     drop(w);
-    (start.elapsed().as_secs_f64(), std::fs::metadata(path).unwrap().len())
+    (
+        start.elapsed().as_secs_f64(),
+        std::fs::metadata(path).unwrap().len(),
+    )
 }
 
 fn recorder(states: &[QuarterCarState], path: &std::path::Path) -> (f64, u64) {
     let start = Instant::now();
     let mut rec = Recorder::create(path).unwrap();
-    let ch = rec.add_channel("/quarter_car/state", &schema::QUARTER_CAR_STATE, Qos::DEFAULT).unwrap();
+    let ch = rec
+        .add_channel(
+            "/quarter_car/state",
+            &schema::QUARTER_CAR_STATE,
+            Qos::DEFAULT,
+        )
+        .unwrap();
     for s in states {
         let t = s.step * 1_000_000;
         rec.write(ch, t, t, s).unwrap();
     }
     rec.finish().unwrap();
-    (start.elapsed().as_secs_f64(), std::fs::metadata(path).unwrap().len())
+    (
+        start.elapsed().as_secs_f64(),
+        std::fs::metadata(path).unwrap().len(),
+    )
 }
 
 fn main() {
@@ -85,8 +122,19 @@ fn main() {
     }
     let simulated_s = N as f64 * 1e-3;
     println!("{N} QuarterCarState messages (1 kHz, {simulated_s} s simulated), zstd, 1 MiB chunks, best of 3");
-    println!("bare mcap crate (pre-serialised): {:>10.0} msg/s, {:>8.1} kB per simulated second", N as f64 / best_bare, bytes_bare as f64 / simulated_s / 1e3);
-    println!("Recorder (serialises, flushes 1/s): {:>8.0} msg/s, {:>8.1} kB per simulated second", N as f64 / best_rec, bytes_rec as f64 / simulated_s / 1e3);
+    println!(
+        "bare mcap crate (pre-serialised): {:>10.0} msg/s, {:>8.1} kB per simulated second",
+        N as f64 / best_bare,
+        bytes_bare as f64 / simulated_s / 1e3
+    );
+    println!(
+        "Recorder (serialises, flushes 1/s): {:>8.0} msg/s, {:>8.1} kB per simulated second",
+        N as f64 / best_rec,
+        bytes_rec as f64 / simulated_s / 1e3
+    );
     println!("recorder / bare throughput: {:.2}", best_bare / best_rec);
-    println!("recorder CPU at 1 kHz: {:.2} % of one core", 1000.0 / (N as f64 / best_rec) * 100.0);
+    println!(
+        "recorder CPU at 1 kHz: {:.2} % of one core",
+        1000.0 / (N as f64 / best_rec) * 100.0
+    );
 }

@@ -28,20 +28,45 @@ pub struct BatchWriter {
 impl BatchWriter {
     /// Opens the file with its channels, the metadata and the parameter set, all flushed before
     /// any state.
-    pub fn create(path: &Path, params: &Params, metadata: BTreeMap<String, String>) -> Result<Self> {
+    pub fn create(
+        path: &Path,
+        params: &Params,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<Self> {
         let mut recorder = Recorder::create(path)?;
-        let states = recorder.add_channel(&format!("/{NODE_NAME}/state"), &schema::QUARTER_CAR_STATE, Qos::DEFAULT)?;
-        let params_channel =
-            recorder.add_channel(&format!("/{NODE_NAME}/suspension_params"), &schema::SUSPENSION_PARAMS, Qos::DEFAULT)?;
+        let states = recorder.add_channel(
+            &format!("/{NODE_NAME}/state"),
+            &schema::QUARTER_CAR_STATE,
+            Qos::DEFAULT,
+        )?;
+        let params_channel = recorder.add_channel(
+            &format!("/{NODE_NAME}/suspension_params"),
+            &schema::SUSPENSION_PARAMS,
+            Qos::DEFAULT,
+        )?;
         let mut metadata = metadata;
         metadata.insert("version".into(), env!("CARGO_PKG_VERSION").into());
-        metadata.insert("parameters".into(), crate::cli::params_json(params).to_string());
+        metadata.insert(
+            "parameters".into(),
+            crate::cli::params_json(params).to_string(),
+        );
         recorder.write_metadata("quarter_car", metadata)?;
         let [m2, m1, ks, c, kw] = params.to_array();
-        let set = SuspensionParams { sprung_mass: m2, unsprung_mass: m1, suspension_stiffness: ks, suspension_damping: c, tire_stiffness: kw };
+        let set = SuspensionParams {
+            sprung_mass: m2,
+            unsprung_mass: m1,
+            suspension_stiffness: ks,
+            suspension_damping: c,
+            tire_stiffness: kw,
+        };
         recorder.write(params_channel, 0, 0, &set)?;
         recorder.flush()?;
-        Ok(Self { recorder, states, failed: None, written: 0 })
+        Ok(Self {
+            recorder,
+            states,
+            failed: None,
+            written: 0,
+        })
     }
 
     /// Records state `step` at `t_s`; after a failed write, later ones are skipped and the error
@@ -51,7 +76,11 @@ impl BatchWriter {
             return;
         }
         let t_ns = (t_s * 1e9).round() as u64;
-        let state = QuarterCarState::from_outputs(Header::new(Time::from_nanos(t_ns as i64), NODE_NAME), step, out);
+        let state = QuarterCarState::from_outputs(
+            Header::new(Time::from_nanos(t_ns as i64), NODE_NAME),
+            step,
+            out,
+        );
         match self.recorder.write(self.states, t_ns, t_ns, &state) {
             Ok(()) => self.written += 1,
             Err(e) => self.failed = Some(e),
@@ -70,7 +99,11 @@ impl BatchWriter {
     pub fn finish(mut self) -> Result<()> {
         self.check()?;
         let summary = self.recorder.finish()?;
-        log::info!("recorded {} states to {}", self.written, summary.path.display());
+        log::info!(
+            "recorded {} states to {}",
+            self.written,
+            summary.path.display()
+        );
         Ok(())
     }
 }
@@ -90,7 +123,10 @@ pub fn record_sweep(
     let mut segments = Vec::new();
     let mut first_step = 1u64;
     for &frequency_hz in frequencies_hz {
-        let run = SineRun { frequency_hz, ..*template };
+        let run = SineRun {
+            frequency_hz,
+            ..*template
+        };
         let plan = sim::plan_sine(params, &run)?;
         segments.push(json!({
             "frequency_hz": frequency_hz,
@@ -111,16 +147,28 @@ pub fn record_sweep(
     let metadata = BTreeMap::from([
         ("command".to_string(), "simulate".to_string()),
         ("road".to_string(), road.to_string()),
-        ("integrator".to_string(), template.integrator.name().to_string()),
+        (
+            "integrator".to_string(),
+            template.integrator.name().to_string(),
+        ),
         ("dt_s".to_string(), format!("{:e}", template.dt_s)),
-        ("segments".to_string(), serde_json::Value::Array(segments).to_string()),
-        ("suspension".to_string(), crate::cli_optimize::mode_json(mode).to_string()),
+        (
+            "segments".to_string(),
+            serde_json::Value::Array(segments).to_string(),
+        ),
+        (
+            "suspension".to_string(),
+            crate::cli_optimize::mode_json(mode).to_string(),
+        ),
     ]);
     let mut writer = BatchWriter::create(path, params, metadata)?;
     let mut results = Vec::with_capacity(frequencies_hz.len());
     let mut offset = 0u64;
     for &frequency_hz in frequencies_hz {
-        let run = SineRun { frequency_hz, ..*template };
+        let run = SineRun {
+            frequency_hz,
+            ..*template
+        };
         let result = sim::run_sine_mode(params, mode, &run, |n, _t_s, out: &Outputs| {
             let step = offset + n;
             writer.state(step, step as f64 * run.dt_s, out);

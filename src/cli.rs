@@ -83,10 +83,20 @@ pub struct ParamArgs {
     #[arg(long, value_name = "N_PER_M", default_value_t = PAPER_TIRE_STIFFNESS_N_PER_M, allow_negative_numbers = true)]
     pub tire_stiffness: f64,
     /// Suspension stiffness Ks [N/m]. Default: from the natural frequency.
-    #[arg(long, value_name = "N_PER_M", conflicts_with = "natural_frequency", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_PER_M",
+        conflicts_with = "natural_frequency",
+        allow_negative_numbers = true
+    )]
     pub suspension_stiffness: Option<f64>,
     /// Suspension damping C [N s/m]. Default: from the damping ratio.
-    #[arg(long, value_name = "N_S_PER_M", conflicts_with = "damping_ratio", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_S_PER_M",
+        conflicts_with = "damping_ratio",
+        allow_negative_numbers = true
+    )]
     pub suspension_damping: Option<f64>,
     /// Bounce natural frequency sqrt(RR / m2) / 2 pi [Hz], giving Ks by the paper's design rule
     /// [default: 1].
@@ -100,14 +110,21 @@ pub struct ParamArgs {
 impl ParamArgs {
     /// The checked parameter set. Errors name the option and the value.
     pub fn params(&self) -> Result<Params> {
-        let option = |e: quarter_car::model::ModelError| anyhow::anyhow!("{}", option_names(&e.to_string()));
+        let option =
+            |e: quarter_car::model::ModelError| anyhow::anyhow!("{}", option_names(&e.to_string()));
         let stiffness = match self.suspension_stiffness {
             Some(ks) => ks,
             None => {
                 let f = self.natural_frequency.unwrap_or(PAPER_NATURAL_FREQUENCY_HZ);
-                Params::from_design(self.sprung_mass, self.unsprung_mass, self.tire_stiffness, f, 0.0)
-                    .map_err(option)?
-                    .suspension_stiffness_n_per_m()
+                Params::from_design(
+                    self.sprung_mass,
+                    self.unsprung_mass,
+                    self.tire_stiffness,
+                    f,
+                    0.0,
+                )
+                .map_err(option)?
+                .suspension_stiffness_n_per_m()
             }
         };
         let damping = match self.suspension_damping {
@@ -120,7 +137,14 @@ impl ParamArgs {
                 zeta * (4.0 * stiffness * self.sprung_mass).sqrt()
             }
         };
-        Params::new(self.sprung_mass, self.unsprung_mass, stiffness, damping, self.tire_stiffness).map_err(option)
+        Params::new(
+            self.sprung_mass,
+            self.unsprung_mass,
+            stiffness,
+            damping,
+            self.tire_stiffness,
+        )
+        .map_err(option)
     }
 }
 
@@ -166,18 +190,38 @@ pub struct DesignArgs {
 #[derive(Debug, Clone, Args)]
 pub struct GridArgs {
     /// First frequency of the grid [Hz].
-    #[arg(long, value_name = "HZ", default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
     pub from_hz: f64,
     /// Last frequency of the grid [Hz].
-    #[arg(long, value_name = "HZ", default_value_t = 25.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 25.0,
+        allow_negative_numbers = true
+    )]
     pub to_hz: f64,
     /// Grid spacing [Hz].
-    #[arg(long, value_name = "HZ", default_value_t = 0.5, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 0.5,
+        allow_negative_numbers = true
+    )]
     pub step_hz: f64,
 }
 
 /// The frequencies of a range, endpoints included, or an error naming the options.
-pub fn frequency_grid(from_hz: f64, to_hz: f64, step_hz: f64, names: [&str; 3]) -> Result<Vec<f64>> {
+pub fn frequency_grid(
+    from_hz: f64,
+    to_hz: f64,
+    step_hz: f64,
+    names: [&str; 3],
+) -> Result<Vec<f64>> {
     let [from, to, step] = names;
     if !from_hz.is_finite() || from_hz < 0.0 {
         bail!("{from} {from_hz} is invalid: it must be finite and at least 0");
@@ -247,32 +291,69 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "A..H", default_value = "C")]
     road_class: String,
     /// Vehicle speed over the ISO 8608 road [m/s] (--road iso8608).
-    #[arg(long, value_name = "M_PER_S", default_value_t = 20.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 20.0,
+        allow_negative_numbers = true
+    )]
     speed: f64,
     /// Seed of the ISO 8608 road's realisation (--road iso8608).
     #[arg(long, value_name = "N", default_value_t = 1)]
     seed: u64,
     /// Simulated time on the ISO 8608 road [s], the settle time included (--road iso8608).
-    #[arg(long, value_name = "S", default_value_t = 60.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 60.0,
+        allow_negative_numbers = true
+    )]
     duration: f64,
     /// Road amplitude A of r = A sin(2 pi f t) [m].
-    #[arg(long, value_name = "M", default_value_t = 0.02, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.02,
+        allow_negative_numbers = true
+    )]
     amplitude: f64,
     /// Road frequency f [Hz]; a comma-separated list runs each from rest (a stepped-sine sweep).
-    #[arg(long, value_name = "HZ", value_delimiter = ',', default_value = "1", conflicts_with = "sweep_from_hz", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        value_delimiter = ',',
+        default_value = "1",
+        conflicts_with = "sweep_from_hz",
+        allow_negative_numbers = true
+    )]
     frequency: Vec<f64>,
     /// Stepped-sine sweep over a range instead of --frequency: first frequency [Hz] (default:
     /// no range, --frequency's list).
     #[arg(long, value_name = "HZ", requires_all = ["sweep_to_hz", "sweep_step_hz"], allow_negative_numbers = true)]
     sweep_from_hz: Option<f64>,
     /// Last frequency of the sweep [Hz] (needed with --sweep-from-hz, no default).
-    #[arg(long, value_name = "HZ", requires = "sweep_from_hz", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        requires = "sweep_from_hz",
+        allow_negative_numbers = true
+    )]
     sweep_to_hz: Option<f64>,
     /// Frequency step of the sweep [Hz] (needed with --sweep-from-hz, no default).
-    #[arg(long, value_name = "HZ", requires = "sweep_from_hz", allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        requires = "sweep_from_hz",
+        allow_negative_numbers = true
+    )]
     sweep_step_hz: Option<f64>,
     /// Integration step [s].
-    #[arg(long, value_name = "S", default_value_t = 0.001, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.001,
+        allow_negative_numbers = true
+    )]
     dt: f64,
     /// Integrator (of the passive suspension; a semi-active one steps by RK4).
     #[arg(long, value_enum, default_value_t = IntegratorArg::Exact)]
@@ -324,8 +405,11 @@ pub fn params_json(p: &Params) -> Value {
 
 /// The ISO 8608 class of a `--road-class` argument (any case), or an error naming the argument.
 pub fn road_class_arg(letter: &str) -> Result<quarter_car::road::RoughnessClass> {
-    quarter_car::road::RoughnessClass::from_letter(letter)
-        .ok_or_else(|| anyhow::anyhow!("--road-class {letter:?} is invalid: ISO 8608 classes are A, B, C, D, E, F, G and H"))
+    quarter_car::road::RoughnessClass::from_letter(letter).ok_or_else(|| {
+        anyhow::anyhow!(
+            "--road-class {letter:?} is invalid: ISO 8608 classes are A, B, C, D, E, F, G and H"
+        )
+    })
 }
 
 /// Prints one JSON document on stdout (INTERFACE.md's `--json`), pretty, newline-terminated.
@@ -339,20 +423,44 @@ pub fn print_json(value: &Value) -> Result<()> {
 fn print_params(p: &Params) {
     let modes = Modes::of(p);
     println!("Parameters");
-    println!("  sprung mass m2               {:>16.6} kg", p.sprung_mass_kg());
-    println!("  unsprung mass m1             {:>16.6} kg", p.unsprung_mass_kg());
-    println!("  suspension stiffness Ks      {:>16.6} N/m", p.suspension_stiffness_n_per_m());
-    println!("  suspension damping C         {:>16.6} N s/m", p.suspension_damping_n_s_per_m());
-    println!("  tyre stiffness Kw            {:>16.6} N/m", p.tire_stiffness_n_per_m());
+    println!(
+        "  sprung mass m2               {:>16.6} kg",
+        p.sprung_mass_kg()
+    );
+    println!(
+        "  unsprung mass m1             {:>16.6} kg",
+        p.unsprung_mass_kg()
+    );
+    println!(
+        "  suspension stiffness Ks      {:>16.6} N/m",
+        p.suspension_stiffness_n_per_m()
+    );
+    println!(
+        "  suspension damping C         {:>16.6} N s/m",
+        p.suspension_damping_n_s_per_m()
+    );
+    println!(
+        "  tyre stiffness Kw            {:>16.6} N/m",
+        p.tire_stiffness_n_per_m()
+    );
     println!("Derived (the paper's definitions)");
-    println!("  ride rate RR                 {:>16.6} N/m", p.ride_rate_n_per_m());
+    println!(
+        "  ride rate RR                 {:>16.6} N/m",
+        p.ride_rate_n_per_m()
+    );
     println!(
         "  natural frequency sqrt(RR/m2) {:>15.9} rad/s = {:.9} Hz",
         p.natural_frequency_rad_per_s(),
         p.natural_frequency_hz()
     );
-    println!("  damping ratio C/sqrt(4 Ks m2) {:>15.9}", p.damping_ratio());
-    println!("  stiffness ratio Kw/Ks        {:>16.6}", p.stiffness_ratio());
+    println!(
+        "  damping ratio C/sqrt(4 Ks m2) {:>15.9}",
+        p.damping_ratio()
+    );
+    println!(
+        "  stiffness ratio Kw/Ks        {:>16.6}",
+        p.stiffness_ratio()
+    );
     println!(
         "  wheel hop sqrt((Ks+Kw)/m1)   {:>16.6} rad/s = {:.6} Hz",
         p.wheel_hop_frequency_rad_per_s(),
@@ -395,7 +503,12 @@ fn unwrap_phase_deg(wrapped_deg: &[f64]) -> Vec<f64> {
 /// `quarter-car response`.
 pub fn response(args: &ResponseArgs) -> Result<()> {
     let p = args.params.params()?;
-    let grid = frequency_grid(args.grid.from_hz, args.grid.to_hz, args.grid.step_hz, ["--from-hz", "--to-hz", "--step-hz"])?;
+    let grid = frequency_grid(
+        args.grid.from_hz,
+        args.grid.to_hz,
+        args.grid.step_hz,
+        ["--from-hz", "--to-hz", "--step-hz"],
+    )?;
     let max_hz = (*grid.last().unwrap_or(&25.0)).max(1e-3);
     let columns: Vec<(Output, Vec<f64>, Vec<f64>)> = Output::ALL
         .iter()
@@ -406,8 +519,10 @@ pub fn response(args: &ResponseArgs) -> Result<()> {
             (o, gain, unwrap_phase_deg(&wrapped))
         })
         .collect();
-    let peaks: Vec<(Output, Vec<quarter_car::model::Peak>)> =
-        Output::ALL.iter().map(|&o| (o, find_peaks(&p, o, max_hz))).collect();
+    let peaks: Vec<(Output, Vec<quarter_car::model::Peak>)> = Output::ALL
+        .iter()
+        .map(|&o| (o, find_peaks(&p, o, max_hz)))
+        .collect();
     if args.format.json {
         let mut outputs = serde_json::Map::new();
         for ((o, gain, phase), (_, pk)) in columns.iter().zip(&peaks) {
@@ -416,15 +531,26 @@ pub fn response(args: &ResponseArgs) -> Result<()> {
                 .iter()
                 .map(|pk| json!({ "kind": pk.kind.name(), "frequency_hz": pk.frequency_hz, &gain_key: pk.gain }))
                 .collect();
-            outputs.insert(o.name().into(), json!({ &gain_key: gain, "phase_deg": phase, "peaks": peaks }));
+            outputs.insert(
+                o.name().into(),
+                json!({ &gain_key: gain, "phase_deg": phase, "peaks": peaks }),
+            );
         }
-        return print_json(&json!({ "parameters": params_json(&p), "frequency_hz": grid, "outputs": outputs }));
+        return print_json(
+            &json!({ "parameters": params_json(&p), "frequency_hz": grid, "outputs": outputs }),
+        );
     }
     let mut out = std::io::stdout().lock();
     if args.format.csv {
         write!(out, "frequency_hz")?;
         for (o, _, _) in &columns {
-            write!(out, ",{}_gain_{},{}_phase_deg", o.name(), o.gain_key_suffix(), o.name())?;
+            write!(
+                out,
+                ",{}_gain_{},{}_phase_deg",
+                o.name(),
+                o.gain_key_suffix(),
+                o.name()
+            )?;
         }
         writeln!(out)?;
         for (i, f) in grid.iter().enumerate() {
@@ -436,10 +562,18 @@ pub fn response(args: &ResponseArgs) -> Result<()> {
         }
         return Ok(());
     }
-    writeln!(out, "Gain and phase relative to the road displacement (phase unwrapped along the grid)")?;
+    writeln!(
+        out,
+        "Gain and phase relative to the road displacement (phase unwrapped along the grid)"
+    )?;
     write!(out, "{:>9}", "f [Hz]")?;
     for (o, _, _) in &columns {
-        write!(out, " {:>22} {:>9}", format!("{} [{}]", short_name(*o), o.gain_unit()), "[deg]")?;
+        write!(
+            out,
+            " {:>22} {:>9}",
+            format!("{} [{}]", short_name(*o), o.gain_unit()),
+            "[deg]"
+        )?;
     }
     writeln!(out)?;
     for (i, f) in grid.iter().enumerate() {
@@ -449,7 +583,10 @@ pub fn response(args: &ResponseArgs) -> Result<()> {
         }
         writeln!(out)?;
     }
-    writeln!(out, "Peaks (found by golden-section search, not read off the grid)")?;
+    writeln!(
+        out,
+        "Peaks (found by golden-section search, not read off the grid)"
+    )?;
     for (o, pk) in &peaks {
         for pk in pk {
             writeln!(
@@ -480,9 +617,16 @@ impl SimulateArgs {
     fn frequencies(&self) -> Result<Vec<f64>> {
         match (self.sweep_from_hz, self.sweep_to_hz, self.sweep_step_hz) {
             (Some(from), Some(to), Some(step)) => {
-                let grid = frequency_grid(from, to, step, ["--sweep-from-hz", "--sweep-to-hz", "--sweep-step-hz"])?;
+                let grid = frequency_grid(
+                    from,
+                    to,
+                    step,
+                    ["--sweep-from-hz", "--sweep-to-hz", "--sweep-step-hz"],
+                )?;
                 if grid.first() == Some(&0.0) {
-                    bail!("--sweep-from-hz 0 is invalid: a sine run needs a frequency greater than 0");
+                    bail!(
+                        "--sweep-from-hz 0 is invalid: a sine run needs a frequency greater than 0"
+                    );
                 }
                 Ok(grid)
             }
@@ -505,7 +649,12 @@ impl SimulateArgs {
         if self.settle == "auto" {
             return Ok(Settle::Auto);
         }
-        let s: f64 = self.settle.parse().with_context(|| format!("--settle {:?} is invalid: expected seconds or auto", self.settle))?;
+        let s: f64 = self.settle.parse().with_context(|| {
+            format!(
+                "--settle {:?} is invalid: expected seconds or auto",
+                self.settle
+            )
+        })?;
         if !(s.is_finite() && s >= 0.0) {
             bail!("--settle {s} is invalid: it must be finite and at least 0");
         }
@@ -514,10 +663,16 @@ impl SimulateArgs {
 
     fn template(&self, params: &Params) -> Result<SineRun> {
         if !(self.amplitude.is_finite() && self.amplitude > 0.0) {
-            bail!("--amplitude {} is invalid: it must be finite and greater than 0", self.amplitude);
+            bail!(
+                "--amplitude {} is invalid: it must be finite and greater than 0",
+                self.amplitude
+            );
         }
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            bail!("--dt {} is invalid: it must be finite and greater than 0", self.dt);
+            bail!(
+                "--dt {} is invalid: it must be finite and greater than 0",
+                self.dt
+            );
         }
         if self.cycles == 0 {
             bail!("--cycles 0 is invalid: it must be at least 1");
@@ -530,8 +685,20 @@ impl SimulateArgs {
         // Check the step against the integrator's stability before any run starts.
         let mode = self.suspension.mode()?;
         crate::cli_optimize::check_mode(&mode, params, self.dt, integrator)?;
-        let run = SineRun { amplitude_m: self.amplitude, frequency_hz: 1.0, dt_s: self.dt, integrator, settle, cycles: self.cycles };
-        sim::effective_run(params, &mode, &run).map_err(|e| anyhow::anyhow!("{e} (--settle, with --min-damping {})", self.suspension.damper.min_damping))
+        let run = SineRun {
+            amplitude_m: self.amplitude,
+            frequency_hz: 1.0,
+            dt_s: self.dt,
+            integrator,
+            settle,
+            cycles: self.cycles,
+        };
+        sim::effective_run(params, &mode, &run).map_err(|e| {
+            anyhow::anyhow!(
+                "{e} (--settle, with --min-damping {})",
+                self.suspension.damper.min_damping
+            )
+        })
     }
 }
 
@@ -550,9 +717,14 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
     use quarter_car::road::{self, Iso8608};
     let mode = args.suspension.mode()?;
     let class = road_class_arg(&args.road_class)?;
-    let iso = Iso8608::new(class, args.speed, args.seed).map_err(|e| anyhow::anyhow!("{}", e.to_string().replace("road_vehicle_speed", "--speed")))?;
+    let iso = Iso8608::new(class, args.speed, args.seed).map_err(|e| {
+        anyhow::anyhow!("{}", e.to_string().replace("road_vehicle_speed", "--speed"))
+    })?;
     if !(args.dt.is_finite() && args.dt > 0.0) {
-        bail!("--dt {} is invalid: it must be finite and greater than 0", args.dt);
+        bail!(
+            "--dt {} is invalid: it must be finite and greater than 0",
+            args.dt
+        );
     }
     let integrator: Integrator = args.integrator.into();
     crate::cli_optimize::check_mode(&mode, p, args.dt, integrator)?;
@@ -560,13 +732,18 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
     // As for sines: `auto` waits until the slowest mode (of the least damping the damper
     // gives) has decayed by 1e-8.
     let settle_s = match args.settle()? {
-        Settle::Auto => sim::auto_settle_s(&sim::least_damped(p, &mode)?).map_err(|e| anyhow::anyhow!("{e} (--settle)"))?,
+        Settle::Auto => sim::auto_settle_s(&sim::least_damped(p, &mode)?)
+            .map_err(|e| anyhow::anyhow!("{e} (--settle)"))?,
         Settle::Seconds(s) => s,
     };
     if !(args.duration.is_finite() && args.duration > settle_s) {
-        bail!("--duration {} is invalid: it must be longer than the settle time ({settle_s:.3} s)", args.duration);
+        bail!(
+            "--duration {} is invalid: it must be longer than the settle time ({settle_s:.3} s)",
+            args.duration
+        );
     }
-    let mut metrics = MetricsAccumulator::new(p, args.dt, settle_s).map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
+    let mut metrics =
+        MetricsAccumulator::new(p, args.dt, settle_s).map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
     let steps = (args.duration / args.dt).round() as u64;
     let band = iso.frequency_band_hz();
     let road_json = json!({"source": "iso8608", "class": class.letter(), "vehicle_speed_m_per_s": args.speed, "seed": args.seed, "band_hz": [band.0, band.1], "rms_m": iso.rms_m(), "duration_s": args.duration, "settle_s": settle_s});
@@ -577,9 +754,15 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
             std::collections::BTreeMap::from([
                 ("command".to_string(), "simulate".to_string()),
                 ("road".to_string(), road_json.to_string()),
-                ("integrator".to_string(), suspension.integrator().name().to_string()),
+                (
+                    "integrator".to_string(),
+                    suspension.integrator().name().to_string(),
+                ),
                 ("dt_s".to_string(), format!("{:e}", args.dt)),
-                ("suspension".to_string(), crate::cli_optimize::mode_json(&mode).to_string()),
+                (
+                    "suspension".to_string(),
+                    crate::cli_optimize::mode_json(&mode).to_string(),
+                ),
             ]),
         )?),
         None => None,
@@ -623,7 +806,10 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
         args.dt
     );
     crate::cli_optimize::print_metrics(&m);
-    println!("simulated {:.3} s in {wall_s:.3} s of wall time", steps as f64 * args.dt);
+    println!(
+        "simulated {:.3} s in {wall_s:.3} s of wall time",
+        steps as f64 * args.dt
+    );
     Ok(())
 }
 
@@ -642,7 +828,14 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
     spinner.set_message(format!("{} sine runs", frequencies.len()));
     let results = match &args.out {
         None => sim::run_sweep_mode(&p, &mode, &template, &frequencies)?,
-        Some(path) => crate::batch_record::record_sweep(path, &p, &mode, &template, &frequencies, &args.settle)?,
+        Some(path) => crate::batch_record::record_sweep(
+            path,
+            &p,
+            &mode,
+            &template,
+            &frequencies,
+            &args.settle,
+        )?,
     };
     spinner.finish_and_clear();
     let wall_s = started.elapsed().as_secs_f64();
@@ -696,7 +889,14 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
     writeln!(
         out,
         "{:>9} {:<22} {:>16} {:>16} {:>11} {:>10} {:>10} {:>9}",
-        "f [Hz]", "output", "gain measured", "gain analytic", "rel. error", "phase [deg]", "analytic", "error"
+        "f [Hz]",
+        "output",
+        "gain measured",
+        "gain analytic",
+        "rel. error",
+        "phase [deg]",
+        "analytic",
+        "error"
     )?;
     for r in &results {
         for g in &r.gains {
@@ -714,11 +914,21 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
             )?;
         }
     }
-    writeln!(out, "simulated {simulated_s:.3} s in {wall_s:.3} s of wall time ({:.0}x real time)", simulated_s / wall_s)?;
+    writeln!(
+        out,
+        "simulated {simulated_s:.3} s in {wall_s:.3} s of wall time ({:.0}x real time)",
+        simulated_s / wall_s
+    )?;
     Ok(())
 }
 
-fn simulate_json(p: &Params, template: &SineRun, results: &[SineRunResult], wall_s: f64, simulated_s: f64) -> Value {
+fn simulate_json(
+    p: &Params,
+    template: &SineRun,
+    results: &[SineRunResult],
+    wall_s: f64,
+    simulated_s: f64,
+) -> Value {
     let runs: Vec<Value> = results
         .iter()
         .map(|r| {

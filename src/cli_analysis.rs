@@ -94,16 +94,36 @@ pub struct SimulateRoadArgs {
     #[arg(long, value_enum)]
     pub road: RoadArg,
     /// Simulated time [s].
-    #[arg(long, value_name = "S", default_value_t = 400.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 400.0,
+        allow_negative_numbers = true
+    )]
     pub duration: f64,
     /// Chirp amplitude [m].
-    #[arg(long, value_name = "M", default_value_t = 0.02, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.02,
+        allow_negative_numbers = true
+    )]
     pub amplitude: f64,
     /// Chirp start frequency [Hz].
-    #[arg(long, value_name = "HZ", default_value_t = 0.2, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 0.2,
+        allow_negative_numbers = true
+    )]
     pub chirp_start_hz: f64,
     /// Chirp end frequency [Hz].
-    #[arg(long, value_name = "HZ", default_value_t = 30.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        default_value_t = 30.0,
+        allow_negative_numbers = true
+    )]
     pub chirp_end_hz: f64,
     /// Chirp sweep duration [s] [default: three quarters of the run; the road then stays at the
     /// end frequency, so the last Welch windows still see the top of the sweep].
@@ -116,13 +136,23 @@ pub struct SimulateRoadArgs {
     #[arg(long, value_name = "A..H", default_value = "C", alias = "iso-class")]
     pub road_class: String,
     /// Vehicle speed over the ISO road [m/s].
-    #[arg(long, value_name = "M_PER_S", default_value_t = 20.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 20.0,
+        allow_negative_numbers = true
+    )]
     pub speed: f64,
     /// Seed of the ISO road.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Integration step [s].
-    #[arg(long, value_name = "S", default_value_t = 0.001, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.001,
+        allow_negative_numbers = true
+    )]
     pub dt: f64,
     /// The recording to write.
     #[arg(long, value_name = "FILE.mcap")]
@@ -158,8 +188,15 @@ fn params_value(p: &Params) -> Value {
 fn worst_errors(a: &Analysis) -> BTreeMap<&'static str, (f64, usize)> {
     let mut out = BTreeMap::new();
     for o in Output::ALL {
-        let es: Vec<Estimate> = a.estimates(o).into_iter().filter(|e| e.analytic_gain > 0.0 && e.coherence.is_none_or(|c| c > 0.99)).collect();
-        let worst = es.iter().map(|e| e.relative_gain_error().abs()).fold(0.0, f64::max);
+        let es: Vec<Estimate> = a
+            .estimates(o)
+            .into_iter()
+            .filter(|e| e.analytic_gain > 0.0 && e.coherence.is_none_or(|c| c > 0.99))
+            .collect();
+        let worst = es
+            .iter()
+            .map(|e| e.relative_gain_error().abs())
+            .fold(0.0, f64::max);
         out.insert(o.name(), (worst, es.len()));
     }
     out
@@ -170,7 +207,11 @@ fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
         .segments
         .iter()
         .map(|s| {
-            let outputs: serde_json::Map<String, Value> = s.estimates.iter().map(|e| (e.output.name().to_string(), estimate_json(e))).collect();
+            let outputs: serde_json::Map<String, Value> = s
+                .estimates
+                .iter()
+                .map(|e| (e.output.name().to_string(), estimate_json(e)))
+                .collect();
             let (settled_by, change) = match s.settled_by {
                 SettleBy::Model => ("model", None),
                 SettleBy::Data { change_per_cycle } => ("data", Some(change_per_cycle)),
@@ -216,9 +257,18 @@ fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
         .collect();
     let worst: serde_json::Map<String, Value> = worst_errors(a)
         .into_iter()
-        .map(|(k, (w, n))| (k.to_string(), json!({"max_abs_relative_gain_error": w, "estimates": n})))
+        .map(|(k, (w, n))| {
+            (
+                k.to_string(),
+                json!({"max_abs_relative_gain_error": w, "estimates": n}),
+            )
+        })
         .collect();
-    let params = a.segments.first().map(|s| s.params).or(a.spectra.first().map(|s| s.params));
+    let params = a
+        .segments
+        .first()
+        .map(|s| s.params)
+        .or(a.spectra.first().map(|s| s.params));
     json!({
         "file": path.display().to_string(),
         "topic": topic,
@@ -235,28 +285,49 @@ fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
 }
 
 fn plots(dir: &Path, a: &Analysis) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create the plot folder {}", dir.display()))?;
-    let params = a.segments.first().map(|s| s.params).or(a.spectra.first().map(|s| s.params));
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("cannot create the plot folder {}", dir.display()))?;
+    let params = a
+        .segments
+        .first()
+        .map(|s| s.params)
+        .or(a.spectra.first().map(|s| s.params));
     let mut written = Vec::new();
     for o in Output::ALL {
         let es = a.estimates(o);
-        let (lo, hi) = es.iter().fold((f64::INFINITY, 0.0f64), |m, e| (m.0.min(e.frequency_hz), m.1.max(e.frequency_hz)));
+        let (lo, hi) = es.iter().fold((f64::INFINITY, 0.0f64), |m, e| {
+            (m.0.min(e.frequency_hz), m.1.max(e.frequency_hz))
+        });
         let mut curves = Vec::new();
         if let Some(p) = params {
             let n = 400;
-            let pts: Vec<(f64, f64)> = (0..=n).map(|i| lo * (hi / lo).powf(i as f64 / n as f64)).map(|f| (f, frequency_response(&p, o, f).norm())).collect();
+            let pts: Vec<(f64, f64)> = (0..=n)
+                .map(|i| lo * (hi / lo).powf(i as f64 / n as f64))
+                .map(|f| (f, frequency_response(&p, o, f).norm()))
+                .collect();
             curves.push(Curve::line("analytic", pts, 0));
         }
         let label = match a.method {
             Method::SteppedSine => "sine fit per segment".to_string(),
             Method::H1 => "H1 estimate".to_string(),
         };
-        curves.push(Curve::markers(&label, es.iter().map(|e| (e.frequency_hz, e.gain)).collect(), 1));
+        curves.push(Curve::markers(
+            &label,
+            es.iter().map(|e| (e.frequency_hz, e.gain)).collect(),
+            1,
+        ));
         if a.method == Method::H1 {
-            let coherent: Vec<(f64, f64)> = es.iter().filter(|e| e.coherence.unwrap_or(0.0) > 0.99).map(|e| (e.frequency_hz, e.gain)).collect();
+            let coherent: Vec<(f64, f64)> = es
+                .iter()
+                .filter(|e| e.coherence.unwrap_or(0.0) > 0.99)
+                .map(|e| (e.frequency_hz, e.gain))
+                .collect();
             curves.push(Curve::markers("coherence > 0.99", coherent, 2));
         }
-        for (scale, stem) in [(Scale::Linear, format!("{}_gain", o.name())), (Scale::Log, format!("{}_gain_log", o.name()))] {
+        for (scale, stem) in [
+            (Scale::Linear, format!("{}_gain", o.name())),
+            (Scale::Log, format!("{}_gain_log", o.name())),
+        ] {
             let plot = Plot {
                 title: format!("{} / road", o.name()),
                 x_label: "frequency [Hz]".into(),
@@ -281,7 +352,10 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
     let input = gain::load(&recording, args.topic.as_deref())?;
     let read_s = started.elapsed().as_secs_f64();
     let topic = recording
-        .find_channel(quarter_car::record::schema::QUARTER_CAR_STATE.name, args.topic.as_deref())
+        .find_channel(
+            quarter_car::record::schema::QUARTER_CAR_STATE.name,
+            args.topic.as_deref(),
+        )
         .map(|c| c.topic)
         .unwrap_or_default();
     let options = Options {
@@ -300,8 +374,12 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
         }
     }
     let analysis_started = std::time::Instant::now();
-    spinner.set_message(format!("estimating gains from {} states", input.series.len()));
-    let a = gain::analyze(&input, &options).with_context(|| format!("{}: no gain estimated", args.file.display()))?;
+    spinner.set_message(format!(
+        "estimating gains from {} states",
+        input.series.len()
+    ));
+    let a = gain::analyze(&input, &options)
+        .with_context(|| format!("{}: no gain estimated", args.file.display()))?;
     let analysis_s = analysis_started.elapsed().as_secs_f64();
     spinner.finish_and_clear();
     for n in &a.notes {
@@ -322,7 +400,10 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
     }
     let mut out = std::io::stdout().lock();
     let rows = || {
-        Output::ALL.iter().flat_map(|&o| a.estimates(o)).collect::<Vec<_>>()
+        Output::ALL
+            .iter()
+            .flat_map(|&o| a.estimates(o))
+            .collect::<Vec<_>>()
     };
     if args.csv {
         writeln!(out, "frequency_hz,output,gain,analytic_gain,relative_gain_error,phase_deg,analytic_phase_deg,phase_error_deg,coherence")?;
@@ -345,14 +426,49 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
         }
         return Ok(());
     }
-    writeln!(out, "{} ({}): {} estimate, {}", args.file.display(), topic, a.method.name(), a.method_reason)?;
+    writeln!(
+        out,
+        "{} ({}): {} estimate, {}",
+        args.file.display(),
+        topic,
+        a.method.name(),
+        a.method_reason
+    )?;
     match a.method {
         Method::SteppedSine => {
-            writeln!(out, "{} segments; sine fits over whole cycles once settled", a.segments.len())?;
-            writeln!(out, "{:>10} {:>7} {:>8} {:<22} {:>14} {:>14} {:>10} {:>9} {:>9}", "f [Hz]", "cycles", "settle[s]", "output", "gain", "analytic", "rel.err", "phase", "analytic")?;
+            writeln!(
+                out,
+                "{} segments; sine fits over whole cycles once settled",
+                a.segments.len()
+            )?;
+            writeln!(
+                out,
+                "{:>10} {:>7} {:>8} {:<22} {:>14} {:>14} {:>10} {:>9} {:>9}",
+                "f [Hz]",
+                "cycles",
+                "settle[s]",
+                "output",
+                "gain",
+                "analytic",
+                "rel.err",
+                "phase",
+                "analytic"
+            )?;
             for s in &a.segments {
                 for e in &s.estimates {
-                    writeln!(out, "{:>10.4} {:>7} {:>8.2} {:<22} {:>14.8} {:>14.8} {:>10.2e} {:>9.3} {:>9.3}", s.frequency_hz, s.cycles, s.settle_s, e.output.name(), e.gain, e.analytic_gain, e.relative_gain_error(), e.phase_deg, e.analytic_phase_deg)?;
+                    writeln!(
+                        out,
+                        "{:>10.4} {:>7} {:>8.2} {:<22} {:>14.8} {:>14.8} {:>10.2e} {:>9.3} {:>9.3}",
+                        s.frequency_hz,
+                        s.cycles,
+                        s.settle_s,
+                        e.output.name(),
+                        e.gain,
+                        e.analytic_gain,
+                        e.relative_gain_error(),
+                        e.phase_deg,
+                        e.analytic_phase_deg
+                    )?;
                 }
             }
         }
@@ -364,15 +480,38 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
                     s.steps.0, s.steps.1, s.averages, s.segment_s, s.resolution_hz, s.skipped_s, s.band_hz.0, s.band_hz.1
                 )?;
             }
-            writeln!(out, "{:>10} {:<22} {:>14} {:>14} {:>10} {:>9} {:>9} {:>10}", "f [Hz]", "output", "gain", "analytic", "rel.err", "phase", "analytic", "coherence")?;
+            writeln!(
+                out,
+                "{:>10} {:<22} {:>14} {:>14} {:>10} {:>9} {:>9} {:>10}",
+                "f [Hz]", "output", "gain", "analytic", "rel.err", "phase", "analytic", "coherence"
+            )?;
             let mut all = rows();
             all.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
             for e in all {
-                writeln!(out, "{:>10.4} {:<22} {:>14.8} {:>14.8} {:>10.2e} {:>9.3} {:>9.3} {:>10.6}", e.frequency_hz, e.output.name(), e.gain, e.analytic_gain, e.relative_gain_error(), e.phase_deg, e.analytic_phase_deg, e.coherence.unwrap_or(f64::NAN))?;
+                writeln!(
+                    out,
+                    "{:>10.4} {:<22} {:>14.8} {:>14.8} {:>10.2e} {:>9.3} {:>9.3} {:>10.6}",
+                    e.frequency_hz,
+                    e.output.name(),
+                    e.gain,
+                    e.analytic_gain,
+                    e.relative_gain_error(),
+                    e.phase_deg,
+                    e.analytic_phase_deg,
+                    e.coherence.unwrap_or(f64::NAN)
+                )?;
             }
         }
     }
-    writeln!(out, "largest |relative gain error| per output{}:", if a.method == Method::H1 { " where the coherence exceeds 0.99" } else { "" })?;
+    writeln!(
+        out,
+        "largest |relative gain error| per output{}:",
+        if a.method == Method::H1 {
+            " where the coherence exceeds 0.99"
+        } else {
+            ""
+        }
+    )?;
     for (name, (w, n)) in worst_errors(&a) {
         writeln!(out, "  {name:<22} {w:.3e} over {n} estimates")?;
     }
@@ -393,7 +532,8 @@ pub fn study(args: &StudyArgs) -> Result<()> {
         bar.set_position(done);
     };
     let started = std::time::Instant::now();
-    let summary = quarter_car::study::run(&args.out, &progress).with_context(|| format!("study into {}", args.out.display()))?;
+    let summary = quarter_car::study::run(&args.out, &progress)
+        .with_context(|| format!("study into {}", args.out.display()))?;
     bar.finish_and_clear();
     if args.json {
         return print_json(&summary);
@@ -403,7 +543,9 @@ pub fn study(args: &StudyArgs) -> Result<()> {
         args.out.display(),
         started.elapsed().as_secs_f64(),
         args.out.join("report.md").display(),
-        summary["worst_relative_gain_error"].as_f64().unwrap_or(f64::NAN)
+        summary["worst_relative_gain_error"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
     );
     Ok(())
 }
@@ -412,10 +554,16 @@ pub fn study(args: &StudyArgs) -> Result<()> {
 pub fn simulate_road(args: &SimulateRoadArgs) -> Result<()> {
     let p = args.params.params()?;
     if !(args.duration.is_finite() && args.duration > 0.0) {
-        bail!("--duration {} is invalid: it must be finite and greater than 0", args.duration);
+        bail!(
+            "--duration {} is invalid: it must be finite and greater than 0",
+            args.duration
+        );
     }
     if !(args.dt.is_finite() && args.dt > 0.0) {
-        bail!("--dt {} is invalid: it must be finite and greater than 0", args.dt);
+        bail!(
+            "--dt {} is invalid: it must be finite and greater than 0",
+            args.dt
+        );
     }
     let mode = args.suspension.mode()?;
     crate::cli_optimize::check_mode(&mode, &p, args.dt, Integrator::Exact)?;
@@ -432,8 +580,14 @@ pub fn simulate_road(args: &SimulateRoadArgs) -> Result<()> {
             if args.chirp_end_hz >= nyquist || args.chirp_start_hz >= nyquist {
                 bail!("--chirp-end-hz {} is invalid: it must be below half the step rate ({nyquist} Hz at --dt {})", args.chirp_end_hz.max(args.chirp_start_hz), args.dt);
             }
-            let chirp = road::Chirp::new(args.chirp_start_hz, args.chirp_end_hz, duration, args.amplitude, sweep)
-                .map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
+            let chirp = road::Chirp::new(
+                args.chirp_start_hz,
+                args.chirp_end_hz,
+                duration,
+                args.amplitude,
+                sweep,
+            )
+            .map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
             (
                 json!({"source": "chirp", "start_frequency_hz": args.chirp_start_hz, "end_frequency_hz": args.chirp_end_hz, "duration_s": duration, "sweep": sweep.as_str(), "amplitude_m": args.amplitude}),
                 Box::new(chirp),
@@ -441,7 +595,8 @@ pub fn simulate_road(args: &SimulateRoadArgs) -> Result<()> {
         }
         RoadArg::Iso8608 => {
             let class = crate::cli::road_class_arg(&args.road_class)?;
-            let iso = road::Iso8608::new(class, args.speed, args.seed).map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
+            let iso = road::Iso8608::new(class, args.speed, args.seed)
+                .map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
             let band = iso.frequency_band_hz();
             (
                 json!({"source": "iso8608", "class": class.letter(), "vehicle_speed_m_per_s": args.speed, "seed": args.seed, "band_hz": [band.0, band.1], "rms_m": iso.rms_m()}),
@@ -458,9 +613,15 @@ pub fn simulate_road(args: &SimulateRoadArgs) -> Result<()> {
     let metadata = BTreeMap::from([
         ("command".to_string(), "simulate-road".to_string()),
         ("road".to_string(), road_json.to_string()),
-        ("integrator".to_string(), model.integrator().name().to_string()),
+        (
+            "integrator".to_string(),
+            model.integrator().name().to_string(),
+        ),
         ("dt_s".to_string(), format!("{:e}", args.dt)),
-        ("suspension".to_string(), crate::cli_optimize::mode_json(&mode).to_string()),
+        (
+            "suspension".to_string(),
+            crate::cli_optimize::mode_json(&mode).to_string(),
+        ),
     ]);
     let started = std::time::Instant::now();
     let mut writer = crate::batch_record::BatchWriter::create(&args.out, &p, metadata)?;
@@ -475,9 +636,16 @@ pub fn simulate_road(args: &SimulateRoadArgs) -> Result<()> {
     writer.finish()?;
     let wall_s = started.elapsed().as_secs_f64();
     if args.json {
-        return print_json(&json!({"file": args.out.display().to_string(), "road": road_json, "steps": steps, "dt_s": args.dt, "simulated_s": steps as f64 * args.dt, "wall_s": wall_s, "parameters": params_value(&p)}));
+        return print_json(
+            &json!({"file": args.out.display().to_string(), "road": road_json, "steps": steps, "dt_s": args.dt, "simulated_s": steps as f64 * args.dt, "wall_s": wall_s, "parameters": params_value(&p)}),
+        );
     }
-    println!("recorded {} s of {} road ({steps} steps) to {} in {wall_s:.2} s", steps as f64 * args.dt, road_json["source"].as_str().unwrap_or("?"), args.out.display());
+    println!(
+        "recorded {} s of {} road ({steps} steps) to {} in {wall_s:.2} s",
+        steps as f64 * args.dt,
+        road_json["source"].as_str().unwrap_or("?"),
+        args.out.display()
+    );
     Ok(())
 }
 

@@ -55,4 +55,3 @@ fn fix_bash_hyphenated_bin(script: &[u8]) -> Vec<u8> {
     let right = BIN_NAME.replace('-', "__");
     text.replace(&wrong, &right).into_bytes()
 }
-

@@ -99,7 +99,12 @@ fn every_option_of_every_subcommand_has_help_with_unit_and_default() {
     let command = crate::cli::Cli::command();
     let mut out = Vec::new();
     problems(&command, "quarter-car", &mut out);
-    assert!(out.is_empty(), "{} problems:\n{}", out.len(), out.join("\n"));
+    assert!(
+        out.is_empty(),
+        "{} problems:\n{}",
+        out.len(),
+        out.join("\n")
+    );
     // The numeric check sees the derived options' types (run's f64 --rate, u64 --steps).
     let run = command.find_subcommand("run").expect("run");
     for long in ["rate", "steps", "cpu"] {
@@ -136,5 +141,8 @@ fn the_rule_itself() {
     );
     problems(&unitless, "x", &mut out);
     assert_eq!(out.len(), 2, "{out:?}");
-    assert!(out[0].contains("no [unit]") && out[1].contains("neither a default"), "{out:?}");
+    assert!(
+        out[0].contains("no [unit]") && out[1].contains("neither a default"),
+        "{out:?}"
+    );
 }

@@ -13,8 +13,9 @@ use serde_json::{json, Value};
 use quarter_car::analysis::comfort::{analytic_metrics, Metrics, RoadSpectrum};
 use quarter_car::model::{DamperBounds, DamperLaw, Params, SemiActiveModel, SuspensionMode};
 use quarter_car::optimize::{
-    evaluate, grid_search, judge, log_space, optimize, pareto_front, refine_front, thin_front, tune_semi_active, Design, Judgement, Limits, Objective, OptimizeError,
-    SearchRange, SimulatedRoad,
+    evaluate, grid_search, judge, log_space, optimize, pareto_front, refine_front, thin_front,
+    tune_semi_active, Design, Judgement, Limits, Objective, OptimizeError, SearchRange,
+    SimulatedRoad,
 };
 use quarter_car::road::Iso8608;
 
@@ -39,17 +40,32 @@ pub struct RoadArgs {
     #[arg(long, value_name = "A..H", default_value = "C")]
     pub road_class: String,
     /// Vehicle speed [m/s].
-    #[arg(long, value_name = "M_PER_S", default_value_t = 20.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M_PER_S",
+        default_value_t = 20.0,
+        allow_negative_numbers = true
+    )]
     pub speed: f64,
     /// Seed of the ISO 8608 road's realisation (simulations only).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Sine amplitude [m] (--road sines).
-    #[arg(long, value_name = "M", default_value_t = 0.02, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.02,
+        allow_negative_numbers = true
+    )]
     pub amplitude: f64,
     /// Sine frequencies [Hz] (--road sines), comma-separated [default: 0.5 to 25 in steps of 0.5,
     /// the paper's range].
-    #[arg(long, value_name = "HZ", value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "HZ",
+        value_delimiter = ',',
+        allow_negative_numbers = true
+    )]
     pub frequencies: Vec<f64>,
 }
 
@@ -69,7 +85,8 @@ impl RoadArgs {
                 if !(self.speed.is_finite() && self.speed > 0.0) {
                     bail!("--speed {} is invalid: the vehicle speed must be finite and greater than 0 m/s", self.speed);
                 }
-                let spectrum = RoadSpectrum::iso8608(class, self.speed).context("ISO 8608 spectrum")?;
+                let spectrum =
+                    RoadSpectrum::iso8608(class, self.speed).context("ISO 8608 spectrum")?;
                 let iso = Iso8608::new(class, self.speed, self.seed).context("ISO 8608 road")?;
                 let (lo, hi) = iso.frequency_band_hz();
                 let json = json!({
@@ -82,11 +99,21 @@ impl RoadArgs {
                     "band_hz": [lo, hi],
                 });
                 let label = format!("ISO 8608 class {} at {} m/s", class.letter(), self.speed);
-                Ok(CheckedRoad { spectrum, iso: Some(iso), json, label })
+                Ok(CheckedRoad {
+                    spectrum,
+                    iso: Some(iso),
+                    json,
+                    label,
+                })
             }
             RoadKind::Sines => {
                 let frequencies = if self.frequencies.is_empty() {
-                    frequency_grid(0.5, 25.0, 0.5, ["--frequencies", "--frequencies", "--frequencies"])?
+                    frequency_grid(
+                        0.5,
+                        25.0,
+                        0.5,
+                        ["--frequencies", "--frequencies", "--frequencies"],
+                    )?
                 } else {
                     self.frequencies.clone()
                 };
@@ -94,12 +121,26 @@ impl RoadArgs {
                     bail!("--frequencies {f} is invalid: every frequency must be finite and greater than 0 Hz");
                 }
                 if !(self.amplitude.is_finite() && self.amplitude > 0.0) {
-                    bail!("--amplitude {} is invalid: it must be finite and greater than 0 m", self.amplitude);
+                    bail!(
+                        "--amplitude {} is invalid: it must be finite and greater than 0 m",
+                        self.amplitude
+                    );
                 }
                 let spectrum = RoadSpectrum::sines(self.amplitude, &frequencies)?;
                 let json = json!({ "kind": "sines", "amplitude_m": self.amplitude, "frequencies_hz": frequencies });
-                let label = format!("{} sines of {} m, {}..{} Hz", frequencies.len(), self.amplitude, frequencies[0], frequencies[frequencies.len() - 1]);
-                Ok(CheckedRoad { spectrum, iso: None, json, label })
+                let label = format!(
+                    "{} sines of {} m, {}..{} Hz",
+                    frequencies.len(),
+                    self.amplitude,
+                    frequencies[0],
+                    frequencies[frequencies.len() - 1]
+                );
+                Ok(CheckedRoad {
+                    spectrum,
+                    iso: None,
+                    json,
+                    label,
+                })
             }
         }
     }
@@ -118,13 +159,28 @@ pub enum Method {
 #[derive(Debug, Clone, Args)]
 pub struct SimArgs {
     /// Simulation step [s] (below 0.005 s for the Wk filter).
-    #[arg(long, value_name = "S", default_value_t = 0.002, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.002,
+        allow_negative_numbers = true
+    )]
     pub dt: f64,
     /// Simulated time per design [s].
-    #[arg(long, value_name = "S", default_value_t = 120.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 120.0,
+        allow_negative_numbers = true
+    )]
     pub duration: f64,
     /// Time before the metrics start counting [s].
-    #[arg(long, value_name = "S", default_value_t = 10.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 10.0,
+        allow_negative_numbers = true
+    )]
     pub settle: f64,
 }
 
@@ -132,28 +188,55 @@ pub struct SimArgs {
 #[derive(Debug, Clone, Args)]
 pub struct SemiActiveArgs {
     /// Least damping of the controllable damper [N s/m].
-    #[arg(long, value_name = "N_S_PER_M", default_value_t = 300.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_S_PER_M",
+        default_value_t = 300.0,
+        allow_negative_numbers = true
+    )]
     pub min_damping: f64,
     /// Most damping of the controllable damper [N s/m].
-    #[arg(long, value_name = "N_S_PER_M", default_value_t = 5000.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_S_PER_M",
+        default_value_t = 5000.0,
+        allow_negative_numbers = true
+    )]
     pub max_damping: f64,
     /// Ideal sky damping c_sky of the skyhook law [N s/m].
-    #[arg(long, value_name = "N_S_PER_M", default_value_t = 2500.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_S_PER_M",
+        default_value_t = 2500.0,
+        allow_negative_numbers = true
+    )]
     pub sky_damping: f64,
     /// Ideal ground damping c_gnd of the groundhook law [N s/m].
-    #[arg(long, value_name = "N_S_PER_M", default_value_t = 2500.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_S_PER_M",
+        default_value_t = 2500.0,
+        allow_negative_numbers = true
+    )]
     pub ground_damping: f64,
 }
 
 impl SemiActiveArgs {
     /// The checked bounds and the law of `kind`; errors name the options.
     pub fn mode(&self, kind: SuspensionKind) -> Result<SuspensionMode> {
-        let bounds = DamperBounds { min_n_s_per_m: self.min_damping, max_n_s_per_m: self.max_damping };
+        let bounds = DamperBounds {
+            min_n_s_per_m: self.min_damping,
+            max_n_s_per_m: self.max_damping,
+        };
         bounds.check().map_err(damper_option_names)?;
         let law = match kind {
             SuspensionKind::Passive => return Ok(SuspensionMode::Passive),
-            SuspensionKind::Skyhook => DamperLaw::Skyhook { sky_damping_n_s_per_m: self.sky_damping },
-            SuspensionKind::Groundhook => DamperLaw::Groundhook { ground_damping_n_s_per_m: self.ground_damping },
+            SuspensionKind::Skyhook => DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: self.sky_damping,
+            },
+            SuspensionKind::Groundhook => DamperLaw::Groundhook {
+                ground_damping_n_s_per_m: self.ground_damping,
+            },
         };
         law.check().map_err(damper_option_names)?;
         Ok(SuspensionMode::SemiActive { law, bounds })
@@ -195,8 +278,18 @@ pub fn mode_json(mode: &SuspensionMode) -> Value {
         SuspensionMode::Passive => json!({ "mode": "passive" }),
         SuspensionMode::SemiActive { law, bounds } => {
             let (key, gain) = match *law {
-                DamperLaw::Skyhook { sky_damping_n_s_per_m: g } | DamperLaw::ActiveSkyhook { sky_damping_n_s_per_m: g } | DamperLaw::IdealSkyhook { sky_damping_n_s_per_m: g } => ("sky_damping_n_s_per_m", g),
-                DamperLaw::Groundhook { ground_damping_n_s_per_m: g } => ("ground_damping_n_s_per_m", g),
+                DamperLaw::Skyhook {
+                    sky_damping_n_s_per_m: g,
+                }
+                | DamperLaw::ActiveSkyhook {
+                    sky_damping_n_s_per_m: g,
+                }
+                | DamperLaw::IdealSkyhook {
+                    sky_damping_n_s_per_m: g,
+                } => ("sky_damping_n_s_per_m", g),
+                DamperLaw::Groundhook {
+                    ground_damping_n_s_per_m: g,
+                } => ("ground_damping_n_s_per_m", g),
             };
             json!({ "mode": law.name(), "min_damping_n_s_per_m": bounds.min_n_s_per_m, "max_damping_n_s_per_m": bounds.max_n_s_per_m, key: gain })
         }
@@ -205,16 +298,29 @@ pub fn mode_json(mode: &SuspensionMode) -> Value {
 
 /// Checks that `mode` with `params` steps stably at `dt_s`; the error names the option at
 /// fault (--max-damping, or --dt).
-pub fn check_mode(mode: &SuspensionMode, params: &Params, dt_s: f64, passive_integrator: quarter_car::model::Integrator) -> Result<()> {
-    mode.check(params, dt_s, passive_integrator).map_err(|e| match e {
-        quarter_car::model::ModelError::UnstableDamper { .. } => damper_option_names(e),
-        e => anyhow!("--dt: {e}"),
-    })
+pub fn check_mode(
+    mode: &SuspensionMode,
+    params: &Params,
+    dt_s: f64,
+    passive_integrator: quarter_car::model::Integrator,
+) -> Result<()> {
+    mode.check(params, dt_s, passive_integrator)
+        .map_err(|e| match e {
+            quarter_car::model::ModelError::UnstableDamper { .. } => damper_option_names(e),
+            e => anyhow!("--dt: {e}"),
+        })
 }
 
 /// The model's damper parameter names in an error, as this CLI's options.
 fn damper_option_names(e: quarter_car::model::ModelError) -> anyhow::Error {
-    anyhow!("{}", e.to_string().replace("min_damping", "--min-damping").replace("max_damping", "--max-damping").replace("sky_damping", "--sky-damping").replace("ground_damping", "--ground-damping"))
+    anyhow!(
+        "{}",
+        e.to_string()
+            .replace("min_damping", "--min-damping")
+            .replace("max_damping", "--max-damping")
+            .replace("sky_damping", "--sky-damping")
+            .replace("ground_damping", "--ground-damping")
+    )
 }
 
 /// `quarter-car optimize`.
@@ -236,16 +342,36 @@ pub struct OptimizeArgs {
     #[arg(long, value_name = "RATIO|none")]
     pub max_tire_load_ratio: Option<String>,
     /// Smallest suspension stiffness searched [N/m].
-    #[arg(long, value_name = "N_PER_M", default_value_t = 5000.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_PER_M",
+        default_value_t = 5000.0,
+        allow_negative_numbers = true
+    )]
     pub ks_min: f64,
     /// Largest suspension stiffness searched [N/m].
-    #[arg(long, value_name = "N_PER_M", default_value_t = 100_000.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_PER_M",
+        default_value_t = 100_000.0,
+        allow_negative_numbers = true
+    )]
     pub ks_max: f64,
     /// Smallest damping searched [N s/m].
-    #[arg(long, value_name = "N_S_PER_M", default_value_t = 100.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_S_PER_M",
+        default_value_t = 100.0,
+        allow_negative_numbers = true
+    )]
     pub c_min: f64,
     /// Largest damping searched [N s/m].
-    #[arg(long, value_name = "N_S_PER_M", default_value_t = 10_000.0, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N_S_PER_M",
+        default_value_t = 10_000.0,
+        allow_negative_numbers = true
+    )]
     pub c_max: f64,
     /// Grid points per axis (log-spaced) before refinement (with --method simulation, 21 is
     /// plenty: each row's refinement costs about 150 simulations).
@@ -302,7 +428,10 @@ fn limit(text: &str, option: &str) -> Result<Option<f64>> {
     if text.trim().eq_ignore_ascii_case("none") {
         return Ok(None);
     }
-    let v: f64 = text.trim().parse().map_err(|_| anyhow!("{option} {text:?} is invalid: expected a number or `none`"))?;
+    let v: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| anyhow!("{option} {text:?} is invalid: expected a number or `none`"))?;
     if !(v.is_finite() && v > 0.0) {
         bail!("{option} {v} is invalid: it must be finite and greater than 0 (or `none`)");
     }
@@ -312,11 +441,19 @@ fn limit(text: &str, option: &str) -> Result<Option<f64>> {
 /// Rewrites the library's names into this command's options.
 fn explain(e: OptimizeError) -> anyhow::Error {
     let hint = match &e {
-        OptimizeError::EmptyRange { quantity, .. } if quantity.contains("stiffness") => " (--ks-min > --ks-max)",
+        OptimizeError::EmptyRange { quantity, .. } if quantity.contains("stiffness") => {
+            " (--ks-min > --ks-max)"
+        }
         OptimizeError::EmptyRange { .. } => " (--c-min > --c-max)",
-        OptimizeError::LimitUnreachable { limit, .. } if limit.contains("working") => " (relax --max-working-space or widen the search range)",
-        OptimizeError::LimitUnreachable { .. } => " (relax --max-tire-load-ratio or widen the search range)",
-        OptimizeError::LimitsConflict { .. } => " (relax --max-working-space or --max-tire-load-ratio)",
+        OptimizeError::LimitUnreachable { limit, .. } if limit.contains("working") => {
+            " (relax --max-working-space or widen the search range)"
+        }
+        OptimizeError::LimitUnreachable { .. } => {
+            " (relax --max-tire-load-ratio or widen the search range)"
+        }
+        OptimizeError::LimitsConflict { .. } => {
+            " (relax --max-working-space or --max-tire-load-ratio)"
+        }
         _ => "",
     };
     let text = e
@@ -331,10 +468,23 @@ fn explain(e: OptimizeError) -> anyhow::Error {
 
 /// The metrics of one time series, as `metrics --recording` and `simulate --road iso8608` print them.
 pub fn print_metrics(m: &Metrics) {
-    println!("  Wk-weighted RMS sprung acceleration  {:.4} m/s^2 ({})", m.wk_rms_sprung_acceleration_m_per_s2, m.comfort_rating());
-    println!("  RMS sprung acceleration              {:.4} m/s^2", m.rms_sprung_acceleration_m_per_s2);
-    println!("  RMS dynamic tyre load / static load  {:.4}", m.rms_dynamic_tire_load_ratio);
-    println!("  RMS working space                    {:.5} m", m.rms_working_space_m);
+    println!(
+        "  Wk-weighted RMS sprung acceleration  {:.4} m/s^2 ({})",
+        m.wk_rms_sprung_acceleration_m_per_s2,
+        m.comfort_rating()
+    );
+    println!(
+        "  RMS sprung acceleration              {:.4} m/s^2",
+        m.rms_sprung_acceleration_m_per_s2
+    );
+    println!(
+        "  RMS dynamic tyre load / static load  {:.4}",
+        m.rms_dynamic_tire_load_ratio
+    );
+    println!(
+        "  RMS working space                    {:.5} m",
+        m.rms_working_space_m
+    );
     println!(
         "  peaks: acceleration {:.4} m/s^2, tyre load ratio {:.4}, working space {:.5} m",
         m.peak_sprung_acceleration_m_per_s2.unwrap_or(f64::NAN),
@@ -371,7 +521,8 @@ fn design_json(d: &Design) -> Value {
 fn versus(d: &Design, optimum: &Design) -> (f64, f64, f64) {
     let (a, b) = (d.metrics, optimum.metrics);
     (
-        (a.wk_rms_sprung_acceleration_m_per_s2 / b.wk_rms_sprung_acceleration_m_per_s2 - 1.0) * 100.0,
+        (a.wk_rms_sprung_acceleration_m_per_s2 / b.wk_rms_sprung_acceleration_m_per_s2 - 1.0)
+            * 100.0,
         (a.rms_dynamic_tire_load_ratio / b.rms_dynamic_tire_load_ratio - 1.0) * 100.0,
         (a.rms_working_space_m / b.rms_working_space_m - 1.0) * 100.0,
     )
@@ -408,30 +559,89 @@ struct ModeMetrics {
 
 /// Simulates the passive `params` and the skyhook and groundhook dampers with the same spring
 /// over the same road realisation.
-fn compare_modes(params: &Params, sim: &SimulatedRoad, sa: &SemiActiveArgs, limits: Option<&Limits>) -> Result<Vec<ModeMetrics>> {
-    let bounds = DamperBounds { min_n_s_per_m: sa.min_damping, max_n_s_per_m: sa.max_damping };
+fn compare_modes(
+    params: &Params,
+    sim: &SimulatedRoad,
+    sa: &SemiActiveArgs,
+    limits: Option<&Limits>,
+) -> Result<Vec<ModeMetrics>> {
+    let bounds = DamperBounds {
+        min_n_s_per_m: sa.min_damping,
+        max_n_s_per_m: sa.max_damping,
+    };
     let named = damper_option_names;
     let passive = sim.passive_metrics(params).map_err(explain)?;
-    let mut rows = vec![ModeMetrics { mode: "passive", damping: format!("C = {:.1} N s/m", params.suspension_damping_n_s_per_m()), metrics: passive }];
+    let mut rows = vec![ModeMetrics {
+        mode: "passive",
+        damping: format!("C = {:.1} N s/m", params.suspension_damping_n_s_per_m()),
+        metrics: passive,
+    }];
     for (mode, law) in [
-        ("skyhook", DamperLaw::Skyhook { sky_damping_n_s_per_m: sa.sky_damping }),
-        ("groundhook", DamperLaw::Groundhook { ground_damping_n_s_per_m: sa.ground_damping }),
+        (
+            "skyhook",
+            DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: sa.sky_damping,
+            },
+        ),
+        (
+            "groundhook",
+            DamperLaw::Groundhook {
+                ground_damping_n_s_per_m: sa.ground_damping,
+            },
+        ),
     ] {
         let mut model = SemiActiveModel::new(*params, law, bounds, sim.dt_s()).map_err(named)?;
         let metrics = sim.run(params, |s| model.step(s)).map_err(explain)?;
         let gain = match law {
-            DamperLaw::Skyhook { sky_damping_n_s_per_m } | DamperLaw::ActiveSkyhook { sky_damping_n_s_per_m } | DamperLaw::IdealSkyhook { sky_damping_n_s_per_m } => sky_damping_n_s_per_m,
-            DamperLaw::Groundhook { ground_damping_n_s_per_m } => ground_damping_n_s_per_m,
+            DamperLaw::Skyhook {
+                sky_damping_n_s_per_m,
+            }
+            | DamperLaw::ActiveSkyhook {
+                sky_damping_n_s_per_m,
+            }
+            | DamperLaw::IdealSkyhook {
+                sky_damping_n_s_per_m,
+            } => sky_damping_n_s_per_m,
+            DamperLaw::Groundhook {
+                ground_damping_n_s_per_m,
+            } => ground_damping_n_s_per_m,
         };
-        rows.push(ModeMetrics { mode, damping: format!("c in {:.0}..{:.0} N s/m, gain {:.0} N s/m", sa.min_damping, sa.max_damping, gain), metrics });
+        rows.push(ModeMetrics {
+            mode,
+            damping: format!(
+                "c in {:.0}..{:.0} N s/m, gain {:.0} N s/m",
+                sa.min_damping, sa.max_damping, gain
+            ),
+            metrics,
+        });
     }
     if let Some(limits) = limits {
         // Skyhook with its gain tuned for comfort under the same limits as the passive optimum.
         let gains = log_space(100.0, 20_000.0, 16);
-        let (gain, metrics, met) = tune_semi_active(sim, params, bounds, |g| DamperLaw::Skyhook { sky_damping_n_s_per_m: g }, &gains, limits).map_err(explain)?;
+        let (gain, metrics, met) = tune_semi_active(
+            sim,
+            params,
+            bounds,
+            |g| DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: g,
+            },
+            &gains,
+            limits,
+        )
+        .map_err(explain)?;
         rows.push(ModeMetrics {
             mode: "skyhook_tuned",
-            damping: format!("c in {:.0}..{:.0} N s/m, gain {:.0} N s/m (best of 16 gains 100..20000 {})", sa.min_damping, sa.max_damping, gain, if met { "meeting the limits" } else { "- none meets the limits: least miss" }),
+            damping: format!(
+                "c in {:.0}..{:.0} N s/m, gain {:.0} N s/m (best of 16 gains 100..20000 {})",
+                sa.min_damping,
+                sa.max_damping,
+                gain,
+                if met {
+                    "meeting the limits"
+                } else {
+                    "- none meets the limits: least miss"
+                }
+            ),
             metrics,
         });
     }
@@ -459,14 +669,19 @@ fn modes_json(rows: &[ModeMetrics], limits: Option<&Limits>) -> Value {
 
 fn print_modes(rows: &[ModeMetrics]) {
     let passive = rows[0].metrics;
-    println!("  {:<13} {:>12} {:>9} {:>11} {:>9} {:>11} {:>9}   damper", "mode", "Wk RMS m/s2", "change", "tyre ratio", "change", "work. sp. m", "change");
+    println!(
+        "  {:<13} {:>12} {:>9} {:>11} {:>9} {:>11} {:>9}   damper",
+        "mode", "Wk RMS m/s2", "change", "tyre ratio", "change", "work. sp. m", "change"
+    );
     for r in rows {
         let m = r.metrics;
         println!(
             "  {:<13} {:>12.4} {:>8.1}% {:>11.4} {:>8.1}% {:>11.5} {:>8.1}%   {}",
             r.mode,
             m.wk_rms_sprung_acceleration_m_per_s2,
-            (m.wk_rms_sprung_acceleration_m_per_s2 / passive.wk_rms_sprung_acceleration_m_per_s2 - 1.0) * 100.0,
+            (m.wk_rms_sprung_acceleration_m_per_s2 / passive.wk_rms_sprung_acceleration_m_per_s2
+                - 1.0)
+                * 100.0,
             m.rms_dynamic_tire_load_ratio,
             (m.rms_dynamic_tire_load_ratio / passive.rms_dynamic_tire_load_ratio - 1.0) * 100.0,
             m.rms_working_space_m,
@@ -479,14 +694,28 @@ fn print_modes(rows: &[ModeMetrics]) {
 fn simulated_road(road: &CheckedRoad, sim: &SimArgs) -> Result<SimulatedRoad> {
     let iso = road.iso.as_ref().ok_or_else(|| anyhow!("simulation needs --road iso8608 (sine roads are evaluated exactly by the analytic method)"))?;
     SimulatedRoad::new(iso, sim.dt, sim.duration, sim.settle).map_err(|e| {
-        anyhow!("{}", e.to_string().replace("dt =", "--dt").replace("duration =", "--duration").replace("settle =", "--settle"))
+        anyhow!(
+            "{}",
+            e.to_string()
+                .replace("dt =", "--dt")
+                .replace("duration =", "--duration")
+                .replace("settle =", "--settle")
+        )
     })
 }
 
 /// The paper's recommendation: 1 Hz by its design rule and 40 % damping.
 fn paper_recommendation(base: &Params) -> Result<Params> {
-    Params::from_design(base.sprung_mass_kg(), base.unsprung_mass_kg(), base.tire_stiffness_n_per_m(), 1.0, 0.4)
-        .map_err(|e| anyhow!("the paper's recommendation (1 Hz, 40 %) is not reachable with this car: {e}"))
+    Params::from_design(
+        base.sprung_mass_kg(),
+        base.unsprung_mass_kg(),
+        base.tire_stiffness_n_per_m(),
+        1.0,
+        0.4,
+    )
+    .map_err(|e| {
+        anyhow!("the paper's recommendation (1 Hz, 40 %) is not reachable with this car: {e}")
+    })
 }
 
 /// `quarter-car optimize`.
@@ -495,8 +724,18 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
     let road = args.road.check()?;
     let default_limit = |iso: &'static str| if road.iso.is_some() { iso } else { "none" };
     let limits = Limits {
-        max_rms_working_space_m: limit(args.max_working_space.as_deref().unwrap_or(default_limit("0.03")), "--max-working-space")?,
-        max_rms_dynamic_tire_load_ratio: limit(args.max_tire_load_ratio.as_deref().unwrap_or(default_limit("0.333333")), "--max-tire-load-ratio")?,
+        max_rms_working_space_m: limit(
+            args.max_working_space
+                .as_deref()
+                .unwrap_or(default_limit("0.03")),
+            "--max-working-space",
+        )?,
+        max_rms_dynamic_tire_load_ratio: limit(
+            args.max_tire_load_ratio
+                .as_deref()
+                .unwrap_or(default_limit("0.333333")),
+            "--max-tire-load-ratio",
+        )?,
     };
     let range = SearchRange {
         min_ks_n_per_m: args.ks_min,
@@ -508,7 +747,10 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
     range.check().map_err(explain)?;
     let start = Instant::now();
     let spinner = crate::cli_progress::spinner("optimize");
-    spinner.set_message(format!("searching a {n} x {n} grid of Ks and C", n = range.points_per_axis));
+    spinner.set_message(format!(
+        "searching a {n} x {n} grid of Ks and C",
+        n = range.points_per_axis
+    ));
     let sim = match args.method {
         Method::Simulation => Some(simulated_road(&road, &args.sim)?),
         Method::Analytic => None,
@@ -530,15 +772,38 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
     spinner.set_message("tracing the Pareto front");
     let front = match args.method {
         Method::Analytic => {
-            let coarse = SearchRange { points_per_axis: range.points_per_axis.min(31), ..range };
-            refine_front(&objective, &reference, &coarse, limits.max_rms_working_space_m, &grid_front, args.front_points.max(30)).map_err(explain)?
+            let coarse = SearchRange {
+                points_per_axis: range.points_per_axis.min(31),
+                ..range
+            };
+            refine_front(
+                &objective,
+                &reference,
+                &coarse,
+                limits.max_rms_working_space_m,
+                &grid_front,
+                args.front_points.max(30),
+            )
+            .map_err(explain)?
         }
         Method::Simulation => grid_front.clone(),
     };
     let listed = thin_front(&front, args.front_points.max(2));
     let paper = paper_recommendation(&reference)?;
-    let paper_design = evaluate(&objective, &reference, paper.suspension_stiffness_n_per_m(), paper.suspension_damping_n_s_per_m()).map_err(explain)?;
-    let reference_design = evaluate(&objective, &reference, reference.suspension_stiffness_n_per_m(), reference.suspension_damping_n_s_per_m()).map_err(explain)?;
+    let paper_design = evaluate(
+        &objective,
+        &reference,
+        paper.suspension_stiffness_n_per_m(),
+        paper.suspension_damping_n_s_per_m(),
+    )
+    .map_err(explain)?;
+    let reference_design = evaluate(
+        &objective,
+        &reference,
+        reference.suspension_stiffness_n_per_m(),
+        reference.suspension_damping_n_s_per_m(),
+    )
+    .map_err(explain)?;
     let paper_judgement = judge(&front, &paper_design, &limits);
     let optimum_judgement = judge(&front, &optimum.best, &limits);
     let reference_judgement = judge(&front, &reference_design, &limits);
@@ -549,15 +814,34 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
                 Some(s) => s.clone(),
                 None => simulated_road(&road, &args.sim)?,
             };
-            Some(compare_modes(&optimum.best.params, &s, &args.semi_active, Some(&limits))?)
+            Some(compare_modes(
+                &optimum.best.params,
+                &s,
+                &args.semi_active,
+                Some(&limits),
+            )?)
         }
         _ => None,
     };
     spinner.finish_and_clear();
     if let Some(path) = &args.plot {
-        let verdict = format!("{}; {}", paper_judgement.verdict, versus_text(&paper_design, &optimum.best));
-        let svg = pareto_svg(&optimum.grid, &front, &optimum.best, &paper_judgement, &verdict, &reference_design, &limits, &road.label);
-        std::fs::write(path, svg).with_context(|| format!("writing the plot {}", path.display()))?;
+        let verdict = format!(
+            "{}; {}",
+            paper_judgement.verdict,
+            versus_text(&paper_design, &optimum.best)
+        );
+        let svg = pareto_svg(
+            &optimum.grid,
+            &front,
+            &optimum.best,
+            &paper_judgement,
+            &verdict,
+            &reference_design,
+            &limits,
+            &road.label,
+        );
+        std::fs::write(path, svg)
+            .with_context(|| format!("writing the plot {}", path.display()))?;
     }
     if args.format.json {
         return print_json(&json!({
@@ -620,8 +904,16 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
             m.rms_working_space_m
         );
     };
-    let fmt_limit = |l: Option<f64>, unit: &str| l.map_or("none".to_string(), |v| format!("{v}{unit}"));
-    println!("Road: {}; method: {}", road.label, match args.method { Method::Analytic => "analytic", Method::Simulation => "simulation" });
+    let fmt_limit =
+        |l: Option<f64>, unit: &str| l.map_or("none".to_string(), |v| format!("{v}{unit}"));
+    println!(
+        "Road: {}; method: {}",
+        road.label,
+        match args.method {
+            Method::Analytic => "analytic",
+            Method::Simulation => "simulation",
+        }
+    );
     println!(
         "Limits: RMS working space <= {}, RMS dynamic tyre load / static <= {}; search Ks {}..{} N/m, C {}..{} N s/m, {}x{} grid",
         fmt_limit(limits.max_rms_working_space_m, " m"),
@@ -633,20 +925,37 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
         range.points_per_axis,
         range.points_per_axis
     );
-    println!("Optimum ({} evaluations, {:.3} s):", optimum.evaluations, wall_s);
+    println!(
+        "Optimum ({} evaluations, {:.3} s):",
+        optimum.evaluations, wall_s
+    );
     show("optimum", &optimum.best);
-    println!("    comfort (ISO 2631-1): {}", optimum.best.metrics.comfort_rating());
+    println!(
+        "    comfort (ISO 2631-1): {}",
+        optimum.best.metrics.comfort_rating()
+    );
     show("paper (1 Hz, 40 %)", &paper_design);
-    println!("    {}; {}", paper_judgement.verdict, versus_text(&paper_design, &optimum.best));
+    println!(
+        "    {}; {}",
+        paper_judgement.verdict,
+        versus_text(&paper_design, &optimum.best)
+    );
     show("reference (given)", &reference_design);
-    println!("    {}; {}", reference_judgement.verdict, versus_text(&reference_design, &optimum.best));
+    println!(
+        "    {}; {}",
+        reference_judgement.verdict,
+        versus_text(&reference_design, &optimum.best)
+    );
     println!(
         "Pareto front, comfort against road holding ({} designs{}, {} listed; working-space limit applied):",
         front.len(),
         if args.method == Method::Analytic { ", traced exactly by the epsilon-constraint method" } else { " of the grid" },
         listed.len()
     );
-    println!("  {:>10} {:>9} {:>8} {:>7} {:>12} {:>11} {:>11}", "Ks N/m", "C N s/m", "f Hz", "zeta", "Wk RMS m/s2", "tyre ratio", "work. sp. m");
+    println!(
+        "  {:>10} {:>9} {:>8} {:>7} {:>12} {:>11} {:>11}",
+        "Ks N/m", "C N s/m", "f Hz", "zeta", "Wk RMS m/s2", "tyre ratio", "work. sp. m"
+    );
     for d in &listed {
         let m = d.metrics;
         println!(
@@ -663,7 +972,11 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
     if let Some(rows) = &modes {
         println!("Semi-active against the optimised passive suspension (same spring, simulated {} s at dt {} s):", args.sim.duration, args.sim.dt);
         print_modes(rows);
-        let misses: Vec<&str> = rows.iter().filter(|r| !limits.met_by(&r.metrics)).map(|r| r.mode).collect();
+        let misses: Vec<&str> = rows
+            .iter()
+            .filter(|r| !limits.met_by(&r.metrics))
+            .map(|r| r.mode)
+            .collect();
         if !misses.is_empty() {
             println!("  (judged on these simulated figures, these miss the limits: {}; the passive optimum sits on a limit analytically, so one road realisation can put it a fraction over)", misses.join(", "));
         }
@@ -678,13 +991,24 @@ pub fn optimize_command(args: &OptimizeArgs) -> Result<()> {
 fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
     use quarter_car::analysis::comfort::metrics_from_samples;
     use quarter_car::model::Outputs;
-    let recording = quarter_car::record::Recording::open(path).with_context(|| format!("opening {}", path.display()))?;
-    let (channel, s) = recording.states(args.topic.as_deref()).with_context(|| format!("reading the states of {}", path.display()))?;
+    let recording = quarter_car::record::Recording::open(path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    let (channel, s) = recording
+        .states(args.topic.as_deref())
+        .with_context(|| format!("reading the states of {}", path.display()))?;
     if s.len() < 3 {
-        bail!("{} has {} states on {}: too few to measure", path.display(), s.len(), channel.topic);
+        bail!(
+            "{} has {} states on {}: too few to measure",
+            path.display(),
+            s.len(),
+            channel.topic
+        );
     }
     let params = match quarter_car::record::optional(recording.parameter_sets(None))? {
-        Some((_, sets)) if !sets.is_empty() => sets[0].message.params().map_err(|e| anyhow!("the recording's parameter set is invalid: {e}"))?,
+        Some((_, sets)) if !sets.is_empty() => sets[0]
+            .message
+            .params()
+            .map_err(|e| anyhow!("the recording's parameter set is invalid: {e}"))?,
         _ => args.params.params()?,
     };
     let mut steps: Vec<f64> = s.stamp_s.windows(2).map(|w| w[1] - w[0]).collect();
@@ -708,8 +1032,14 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             },
         )
     });
-    let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples)
-        .map_err(|e| anyhow!("{}", e.to_string().replace("dt =", "the recording's sample step").replace("settle =", "--settle")))?;
+    let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples).map_err(|e| {
+        anyhow!(
+            "{}",
+            e.to_string()
+                .replace("dt =", "the recording's sample step")
+                .replace("settle =", "--settle")
+        )
+    })?;
     let duration_s = s.stamp_s[s.len() - 1] - t0;
     if args.json {
         return print_json(&json!({
@@ -724,10 +1054,22 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             "metrics": metrics_json(&m),
         }));
     }
-    println!("Recording: {} ({}: {} states, {:.3} s at {:.6} s steps, {} gaps; first {} s skipped)", path.display(), channel.topic, s.len(), duration_s, dt_s, gaps.len(), args.sim.settle);
+    println!(
+        "Recording: {} ({}: {} states, {:.3} s at {:.6} s steps, {} gaps; first {} s skipped)",
+        path.display(),
+        channel.topic,
+        s.len(),
+        duration_s,
+        dt_s,
+        gaps.len(),
+        args.sim.settle
+    );
     print_metrics(&m);
     if !gaps.is_empty() {
-        println!("  note: {} gaps in step; the Wk filter assumes evenly spaced samples", gaps.len());
+        println!(
+            "  note: {} gaps in step; the Wk filter assumes evenly spaced samples",
+            gaps.len()
+        );
     }
     Ok(())
 }
@@ -761,17 +1103,45 @@ pub fn metrics_command(args: &MetricsArgs) -> Result<()> {
         }));
     }
     println!("Road: {}", road.label);
-    println!("Design: Ks {:.1} N/m, C {:.1} N s/m ({:.3} Hz, {:.1} % damping)", params.suspension_stiffness_n_per_m(), params.suspension_damping_n_s_per_m(), params.natural_frequency_hz(), params.damping_ratio() * 100.0);
+    println!(
+        "Design: Ks {:.1} N/m, C {:.1} N s/m ({:.3} Hz, {:.1} % damping)",
+        params.suspension_stiffness_n_per_m(),
+        params.suspension_damping_n_s_per_m(),
+        params.natural_frequency_hz(),
+        params.damping_ratio() * 100.0
+    );
     println!("Analytic (transfer functions and the road spectrum):");
-    println!("  Wk-weighted RMS sprung acceleration  {:.4} m/s^2 ({})", analytic.wk_rms_sprung_acceleration_m_per_s2, analytic.comfort_rating());
-    println!("  RMS sprung acceleration              {:.4} m/s^2", analytic.rms_sprung_acceleration_m_per_s2);
-    println!("  RMS dynamic tyre load / static load  {:.4}", analytic.rms_dynamic_tire_load_ratio);
-    println!("  RMS working space                    {:.5} m", analytic.rms_working_space_m);
-    if let (Some(a), Some(t), Some(w)) = (analytic.peak_sprung_acceleration_m_per_s2, analytic.peak_dynamic_tire_load_ratio, analytic.peak_working_space_m) {
-        println!("  peaks: acceleration {a:.4} m/s^2, tyre load ratio {t:.4}, working space {w:.5} m");
+    println!(
+        "  Wk-weighted RMS sprung acceleration  {:.4} m/s^2 ({})",
+        analytic.wk_rms_sprung_acceleration_m_per_s2,
+        analytic.comfort_rating()
+    );
+    println!(
+        "  RMS sprung acceleration              {:.4} m/s^2",
+        analytic.rms_sprung_acceleration_m_per_s2
+    );
+    println!(
+        "  RMS dynamic tyre load / static load  {:.4}",
+        analytic.rms_dynamic_tire_load_ratio
+    );
+    println!(
+        "  RMS working space                    {:.5} m",
+        analytic.rms_working_space_m
+    );
+    if let (Some(a), Some(t), Some(w)) = (
+        analytic.peak_sprung_acceleration_m_per_s2,
+        analytic.peak_dynamic_tire_load_ratio,
+        analytic.peak_working_space_m,
+    ) {
+        println!(
+            "  peaks: acceleration {a:.4} m/s^2, tyre load ratio {t:.4}, working space {w:.5} m"
+        );
     }
     if let Some(rows) = &simulated {
-        println!("Simulated ({} s at dt {} s, seed {}), passive and semi-active with the same spring:", args.sim.duration, args.sim.dt, args.road.seed);
+        println!(
+            "Simulated ({} s at dt {} s, seed {}), passive and semi-active with the same spring:",
+            args.sim.duration, args.sim.dt, args.road.seed
+        );
         print_modes(rows);
         let p = rows[0].metrics;
         println!(
@@ -786,22 +1156,48 @@ pub fn metrics_command(args: &MetricsArgs) -> Result<()> {
 
 /// Escapes text for SVG.
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// The Pareto plot: road-holding ratio (x) against Wk-weighted RMS acceleration (y), the grid's
 /// designs that meet the working-space limit as grey dots, the front as a line, the optimum,
 /// the paper's recommendation and the reference design marked, the tyre-load limit dashed.
 #[allow(clippy::too_many_arguments)]
-fn pareto_svg(grid: &[Design], front: &[Design], optimum: &Design, paper: &Judgement, verdict: &str, reference: &Design, limits: &Limits, road: &str) -> String {
+fn pareto_svg(
+    grid: &[Design],
+    front: &[Design],
+    optimum: &Design,
+    paper: &Judgement,
+    verdict: &str,
+    reference: &Design,
+    limits: &Limits,
+    road: &str,
+) -> String {
     let (w, h) = (900.0, 620.0);
     let (left, right, top, bottom) = (80.0, 220.0, 50.0, 60.0);
-    let admissible: Vec<&Design> = grid.iter().filter(|d| limits.max_rms_working_space_m.is_none_or(|l| d.metrics.rms_working_space_m <= l)).collect();
+    let admissible: Vec<&Design> = grid
+        .iter()
+        .filter(|d| {
+            limits
+                .max_rms_working_space_m
+                .is_none_or(|l| d.metrics.rms_working_space_m <= l)
+        })
+        .collect();
     let marks = [optimum, &paper.design, reference];
     let xs = front.iter().chain(marks).map(|d| d.road_holding_ratio());
     let ys = front.iter().chain(marks).map(|d| d.comfort_m_per_s2());
-    let (mut x0, mut x1) = xs.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
-    let (mut y0, mut y1) = ys.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+    let (mut x0, mut x1) = xs
+        .clone()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    let (mut y0, mut y1) = ys
+        .clone()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+            (a.min(y), b.max(y))
+        });
     if let Some(l) = limits.max_rms_dynamic_tire_load_ratio {
         x0 = x0.min(l);
         x1 = x1.max(l);
@@ -819,8 +1215,14 @@ fn pareto_svg(grid: &[Design], front: &[Design], optimum: &Design, paper: &Judge
     };
     let mut s = String::new();
     s.push_str(&format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"13\">\n"));
-    s.push_str(&format!("<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n"));
-    s.push_str(&format!("<text x=\"{}\" y=\"28\" font-size=\"16\">Comfort against road holding: {}</text>\n", left, esc(road)));
+    s.push_str(&format!(
+        "<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n"
+    ));
+    s.push_str(&format!(
+        "<text x=\"{}\" y=\"28\" font-size=\"16\">Comfort against road holding: {}</text>\n",
+        left,
+        esc(road)
+    ));
     // Axes and ticks.
     let (ax0, ax1, ay0, ay1) = (px(x0), px(x1), py(y0), py(y1));
     s.push_str(&format!("<rect x=\"{ax0}\" y=\"{ay1}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n", ax1 - ax0, ay0 - ay1));
@@ -835,35 +1237,90 @@ fn pareto_svg(grid: &[Design], front: &[Design], optimum: &Design, paper: &Judge
     // Admissible grid designs, at most ~3000 dots.
     let stride = (admissible.len() / 3000).max(1);
     for d in admissible.iter().step_by(stride).filter(|d| inside(d)) {
-        s.push_str(&format!("<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.5\" fill=\"#bbbbbb\"/>\n", px(d.road_holding_ratio()), py(d.comfort_m_per_s2())));
+        s.push_str(&format!(
+            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.5\" fill=\"#bbbbbb\"/>\n",
+            px(d.road_holding_ratio()),
+            py(d.comfort_m_per_s2())
+        ));
     }
     // The tyre-load limit.
     if let Some(l) = limits.max_rms_dynamic_tire_load_ratio {
         s.push_str(&format!("<line x1=\"{0}\" y1=\"{ay0}\" x2=\"{0}\" y2=\"{ay1}\" stroke=\"#aa0000\" stroke-dasharray=\"6 4\"/><text x=\"{1}\" y=\"{2}\" fill=\"#aa0000\">tyre-load limit {l}</text>\n", px(l), px(l) + 4.0, ay1 + 16.0));
     }
     // The front.
-    let points: Vec<String> = front.iter().filter(|d| inside(d)).map(|d| format!("{:.1},{:.1}", px(d.road_holding_ratio()), py(d.comfort_m_per_s2()))).collect();
-    s.push_str(&format!("<polyline points=\"{}\" fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"2\"/>\n", points.join(" ")));
+    let points: Vec<String> = front
+        .iter()
+        .filter(|d| inside(d))
+        .map(|d| {
+            format!(
+                "{:.1},{:.1}",
+                px(d.road_holding_ratio()),
+                py(d.comfort_m_per_s2())
+            )
+        })
+        .collect();
+    s.push_str(&format!(
+        "<polyline points=\"{}\" fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"2\"/>\n",
+        points.join(" ")
+    ));
     let mark = |s: &mut String, d: &Design, color: &str, label: &str, dy: f64| {
         let (x, y) = (px(d.road_holding_ratio()), py(d.comfort_m_per_s2()));
-        s.push_str(&format!("<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"6\" fill=\"{color}\" stroke=\"black\"/>\n"));
-        s.push_str(&format!("<text x=\"{:.1}\" y=\"{:.1}\" fill=\"{color}\">{}</text>\n", x + 9.0, y + dy, esc(label)));
+        s.push_str(&format!(
+            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"6\" fill=\"{color}\" stroke=\"black\"/>\n"
+        ));
+        s.push_str(&format!(
+            "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"{color}\">{}</text>\n",
+            x + 9.0,
+            y + dy,
+            esc(label)
+        ));
     };
     mark(&mut s, &paper.design, "#cc0000", "paper: 1 Hz, 40 %", 14.0);
-    mark(&mut s, reference, "#aa6600", &format!("reference ({:.2} Hz, {:.0} %)", reference.params.natural_frequency_hz(), reference.params.damping_ratio() * 100.0), 20.0);
-    mark(&mut s, optimum, "#008800", &format!("optimum ({:.2} Hz, {:.0} %)", optimum.params.natural_frequency_hz(), optimum.params.damping_ratio() * 100.0), -8.0);
+    mark(
+        &mut s,
+        reference,
+        "#aa6600",
+        &format!(
+            "reference ({:.2} Hz, {:.0} %)",
+            reference.params.natural_frequency_hz(),
+            reference.params.damping_ratio() * 100.0
+        ),
+        20.0,
+    );
+    mark(
+        &mut s,
+        optimum,
+        "#008800",
+        &format!(
+            "optimum ({:.2} Hz, {:.0} %)",
+            optimum.params.natural_frequency_hz(),
+            optimum.params.damping_ratio() * 100.0
+        ),
+        -8.0,
+    );
     // Legend and verdict.
     let lx = w - right + 10.0;
-    s.push_str(&format!("<text x=\"{lx}\" y=\"{}\" fill=\"#1f5fbf\">— Pareto front</text>\n", top + 20.0));
-    s.push_str(&format!("<text x=\"{lx}\" y=\"{}\" fill=\"#888888\">• designs in range</text>\n", top + 40.0));
+    s.push_str(&format!(
+        "<text x=\"{lx}\" y=\"{}\" fill=\"#1f5fbf\">— Pareto front</text>\n",
+        top + 20.0
+    ));
+    s.push_str(&format!(
+        "<text x=\"{lx}\" y=\"{}\" fill=\"#888888\">• designs in range</text>\n",
+        top + 40.0
+    ));
     s.push_str(&format!("<text x=\"{lx}\" y=\"{}\">(working space</text><text x=\"{lx}\" y=\"{}\">limit met)</text>\n", top + 56.0, top + 72.0));
     let mut line_y = top + 110.0;
-    s.push_str(&format!("<text x=\"{lx}\" y=\"{line_y}\" fill=\"#cc0000\">Paper's design:</text>\n"));
+    s.push_str(&format!(
+        "<text x=\"{lx}\" y=\"{line_y}\" fill=\"#cc0000\">Paper's design:</text>\n"
+    ));
     let mut current = String::new();
     for word in verdict.split_whitespace() {
         if current.len() + word.len() > 26 {
             line_y += 16.0;
-            s.push_str(&format!("<text x=\"{lx}\" y=\"{line_y}\" font-size=\"12\">{}</text>\n", esc(&current)));
+            s.push_str(&format!(
+                "<text x=\"{lx}\" y=\"{line_y}\" font-size=\"12\">{}</text>\n",
+                esc(&current)
+            ));
             current.clear();
         }
         if !current.is_empty() {
@@ -873,7 +1330,10 @@ fn pareto_svg(grid: &[Design], front: &[Design], optimum: &Design, paper: &Judge
     }
     if !current.is_empty() {
         line_y += 16.0;
-        s.push_str(&format!("<text x=\"{lx}\" y=\"{line_y}\" font-size=\"12\">{}</text>\n", esc(&current)));
+        s.push_str(&format!(
+            "<text x=\"{lx}\" y=\"{line_y}\" font-size=\"12\">{}</text>\n",
+            esc(&current)
+        ));
     }
     s.push_str("</svg>\n");
     s

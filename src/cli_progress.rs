@@ -39,7 +39,9 @@ pub fn bar(what: &str, total: u64) -> ProgressBar {
     );
     // Cleared when dropped too, so an error message does not follow a stale bar.
     let bar = bars().add(ProgressBar::new(total.max(1)).with_finish(ProgressFinish::AndClear));
-    bar.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    bar.set_style(
+        ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
     bar
 }
 
@@ -48,7 +50,10 @@ pub fn bar(what: &str, total: u64) -> ProgressBar {
 pub fn spinner(what: &str) -> ProgressBar {
     let template = format!("{{spinner}} {what} [{{elapsed_precise}}] {{msg}}");
     let spinner = bars().add(ProgressBar::no_length().with_finish(ProgressFinish::AndClear));
-    spinner.set_style(ProgressStyle::with_template(&template).unwrap_or_else(|_| ProgressStyle::default_spinner()));
+    spinner.set_style(
+        ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+    );
     spinner.enable_steady_tick(TICK);
     spinner
 }

@@ -44,7 +44,8 @@ pub fn info(args: &InfoArgs) -> Result<()> {
     // A topic's rate over its own first to last message.
     let rate = |c: &record::ChannelSummary| {
         let (first, last) = bounds.get(&c.id).copied()?;
-        (last > first && c.message_count > 1).then(|| (c.message_count - 1) as f64 / ((last - first) as f64 * 1e-9))
+        (last > first && c.message_count > 1)
+            .then(|| (c.message_count - 1) as f64 / ((last - first) as f64 * 1e-9))
     };
 
     let state = record::optional(rec.states(None))?;
@@ -61,7 +62,9 @@ pub fn info(args: &InfoArgs) -> Result<()> {
             "gaps": gaps.iter().take(100).map(|(after, n)| json!({"after_step": after, "missing": n})).collect::<Vec<_>>(),
         })
     });
-    let sets = record::optional(rec.parameter_sets(None))?.map(|(_, sets)| sets).unwrap_or_default();
+    let sets = record::optional(rec.parameter_sets(None))?
+        .map(|(_, sets)| sets)
+        .unwrap_or_default();
     let sets_json: Vec<Value> = sets
         .iter()
         .map(|t| {
@@ -104,12 +107,20 @@ pub fn info(args: &InfoArgs) -> Result<()> {
             "metadata": metadata,
         }));
     }
-    println!("file       {} ({} bytes, profile {})", args.file.display(), rec.size_bytes(), rec.profile().unwrap_or_default());
+    println!(
+        "file       {} ({} bytes, profile {})",
+        args.file.display(),
+        rec.size_bytes(),
+        rec.profile().unwrap_or_default()
+    );
     println!("time       {start_s:.6} s to {end_s:.6} s log time: {duration_s:.6} s");
     println!("topics");
     for c in &channels {
         let r = rate(c).map_or(String::new(), |r| format!("{r:>10.3} Hz"));
-        println!("  {:<34} {:<40} {:>9} msgs {r}", c.topic, c.schema_name, c.message_count);
+        println!(
+            "  {:<34} {:<40} {:>9} msgs {r}",
+            c.topic, c.schema_name, c.message_count
+        );
     }
     if let Some((channel, series)) = &state {
         let gaps = series.gaps();
@@ -121,14 +132,22 @@ pub fn info(args: &InfoArgs) -> Result<()> {
         if gaps.is_empty() {
             println!("steps      {} on {}: no gap", range, channel.topic);
         } else {
-            println!("steps      {} on {}: {} gaps, {missing} steps missing", range, channel.topic, gaps.len());
+            println!(
+                "steps      {} on {}: {} gaps, {missing} steps missing",
+                range,
+                channel.topic,
+                gaps.len()
+            );
             for (after, n) in gaps.iter().take(10) {
                 println!("             after step {after}: {n} missing");
             }
         }
     }
     if !sets.is_empty() {
-        println!("parameter sets ({}: the first, then every change)", sets.len());
+        println!(
+            "parameter sets ({}: the first, then every change)",
+            sets.len()
+        );
         for t in sets.iter().take(20) {
             let p = &t.message;
             println!(
@@ -150,9 +169,19 @@ pub fn info(args: &InfoArgs) -> Result<()> {
             }
         }
     }
-    let others: Vec<&String> = metadata.keys().filter(|k| k.as_str() != "quarter_car").collect();
+    let others: Vec<&String> = metadata
+        .keys()
+        .filter(|k| k.as_str() != "quarter_car")
+        .collect();
     if !others.is_empty() {
-        println!("other metadata records: {}", others.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", "));
+        println!(
+            "other metadata records: {}",
+            others
+                .iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
     }
     Ok(())
 }
@@ -164,10 +193,15 @@ pub fn recover(args: &RecoverArgs) -> Result<()> {
         _ => false,
     };
     if same {
-        anyhow::bail!("recover: the output {} must not be the input", args.output.display());
+        anyhow::bail!(
+            "recover: the output {} must not be the input",
+            args.output.display()
+        );
     }
     let report = record::recover(&args.input, &args.output)?;
-    let (lo, hi) = report.log_time_bounds_ns.map_or((0.0, 0.0), |(a, b)| (a as f64 * 1e-9, b as f64 * 1e-9));
+    let (lo, hi) = report
+        .log_time_bounds_ns
+        .map_or((0.0, 0.0), |(a, b)| (a as f64 * 1e-9, b as f64 * 1e-9));
     if args.json {
         return print_json(&json!({
             "input": args.input,
@@ -265,7 +299,9 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     let rec = Recording::open(&args.input)?;
     let recorded = rp::read(&rec, args.road_topic.as_deref(), args.road_field.as_deref())?;
     let mut params = recorded.params;
-    if recorded.param_sets > 1 && !matches!(recorded.road, ReplayRoad::Node(_) | ReplayRoad::LockStep(_)) {
+    if recorded.param_sets > 1
+        && !matches!(recorded.road, ReplayRoad::Node(_) | ReplayRoad::LockStep(_))
+    {
         log::warn!(
             "{} changes the parameters {} times; the replay uses the first set throughout",
             args.input.display(),
@@ -275,7 +311,9 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     let mut overridden = false;
     for (name, value) in args.overrides() {
         if let Some(v) = value {
-            params = params.with(name, v).map_err(|e| anyhow::anyhow!("--{}: {e}", name.replace('_', "-")))?;
+            params = params
+                .with(name, v)
+                .map_err(|e| anyhow::anyhow!("--{}: {e}", name.replace('_', "-")))?;
             overridden = true;
         }
     }
@@ -290,7 +328,10 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
             &params,
             std::collections::BTreeMap::from([
                 ("command".to_string(), "replay".to_string()),
-                ("replayed_from".to_string(), args.input.display().to_string()),
+                (
+                    "replayed_from".to_string(),
+                    args.input.display().to_string(),
+                ),
                 ("road".to_string(), road_description.clone()),
             ]),
         )?),
@@ -299,52 +340,65 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
     let mut index = 0usize;
     let started = std::time::Instant::now();
     // The recorded states' last step is the length of the work, when there are any.
-    let last_step = recorded.as_ref().and_then(|s| s.step.last().copied()).unwrap_or(0);
+    let last_step = recorded
+        .as_ref()
+        .and_then(|s| s.step.last().copied())
+        .unwrap_or(0);
     let bar = crate::cli_progress::bar("replay", last_step);
-    let report = rp::replay(&params, &road, args.dt, args.integrator.into(), |step, t_s, out| {
-        if let Some(w) = writer.as_mut() {
-            w.state(step, t_s, out);
-        }
-        if step % crate::cli_progress::EVERY_STEPS == 0 {
-            bar.set_position(step);
-        }
-        if let Some(series) = &recorded {
-            while index < series.len() && series.step[index] < step {
-                index += 1;
+    let report = rp::replay(
+        &params,
+        &road,
+        args.dt,
+        args.integrator.into(),
+        |step, t_s, out| {
+            if let Some(w) = writer.as_mut() {
+                w.state(step, t_s, out);
             }
-            if index < series.len() && series.step[index] == step {
-                let mine = [
-                    out.road_displacement_m,
-                    out.sprung_displacement_m,
-                    out.unsprung_displacement_m,
-                    out.sprung_velocity_m_per_s,
-                    out.unsprung_velocity_m_per_s,
-                    out.sprung_acceleration_m_per_s2,
-                    out.unsprung_acceleration_m_per_s2,
-                    out.suspension_travel_m,
-                    out.tire_deflection_m,
-                ];
-                let theirs = [
-                    series.road_displacement_m[index],
-                    series.sprung_displacement_m[index],
-                    series.unsprung_displacement_m[index],
-                    series.sprung_velocity_m_per_s[index],
-                    series.unsprung_velocity_m_per_s[index],
-                    series.sprung_acceleration_m_per_s2[index],
-                    series.unsprung_acceleration_m_per_s2[index],
-                    series.suspension_travel_m[index],
-                    series.tire_deflection_m[index],
-                ];
-                comparison.compared += 1;
-                if mine.iter().zip(&theirs).all(|(a, b)| a.to_bits() == b.to_bits()) {
-                    comparison.bit_identical += 1;
+            if step % crate::cli_progress::EVERY_STEPS == 0 {
+                bar.set_position(step);
+            }
+            if let Some(series) = &recorded {
+                while index < series.len() && series.step[index] < step {
+                    index += 1;
                 }
-                for (a, b) in mine.iter().zip(&theirs) {
-                    comparison.max_abs_diff = comparison.max_abs_diff.max((a - b).abs());
+                if index < series.len() && series.step[index] == step {
+                    let mine = [
+                        out.road_displacement_m,
+                        out.sprung_displacement_m,
+                        out.unsprung_displacement_m,
+                        out.sprung_velocity_m_per_s,
+                        out.unsprung_velocity_m_per_s,
+                        out.sprung_acceleration_m_per_s2,
+                        out.unsprung_acceleration_m_per_s2,
+                        out.suspension_travel_m,
+                        out.tire_deflection_m,
+                    ];
+                    let theirs = [
+                        series.road_displacement_m[index],
+                        series.sprung_displacement_m[index],
+                        series.unsprung_displacement_m[index],
+                        series.sprung_velocity_m_per_s[index],
+                        series.unsprung_velocity_m_per_s[index],
+                        series.sprung_acceleration_m_per_s2[index],
+                        series.unsprung_acceleration_m_per_s2[index],
+                        series.suspension_travel_m[index],
+                        series.tire_deflection_m[index],
+                    ];
+                    comparison.compared += 1;
+                    if mine
+                        .iter()
+                        .zip(&theirs)
+                        .all(|(a, b)| a.to_bits() == b.to_bits())
+                    {
+                        comparison.bit_identical += 1;
+                    }
+                    for (a, b) in mine.iter().zip(&theirs) {
+                        comparison.max_abs_diff = comparison.max_abs_diff.max((a - b).abs());
+                    }
                 }
             }
-        }
-    })
+        },
+    )
     .map_err(|e| anyhow::anyhow!("{}: {e}", args.input.display()))?;
     let wall_s = started.elapsed().as_secs_f64();
     bar.finish_and_clear(); // before the writer logs what it recorded
@@ -366,9 +420,16 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
             "wall_s": wall_s,
         }));
     }
-    println!("replayed {} steps of the road from {road_description} in {wall_s:.3} s", report.steps);
+    println!(
+        "replayed {} steps of the road from {road_description} in {wall_s:.3} s",
+        report.steps
+    );
     if report.rejected_samples > 0 {
-        println!("{} road samples refused; the first: {}", report.rejected_samples, report.first_rejection.unwrap_or_default());
+        println!(
+            "{} road samples refused; the first: {}",
+            report.rejected_samples,
+            report.first_rejection.unwrap_or_default()
+        );
     }
     if comparison.compared > 0 {
         println!(

@@ -48,7 +48,12 @@ fn main() -> std::process::ExitCode {
             // One line per cause, no backtrace: a message a user can act on.
             let message = e.to_string();
             eprintln!("error: {message}");
-            for cause in e.chain().skip(1).map(|c| c.to_string()).filter(|c| !message.contains(c.as_str())) {
+            for cause in e
+                .chain()
+                .skip(1)
+                .map(|c| c.to_string())
+                .filter(|c| !message.contains(c.as_str()))
+            {
                 eprintln!("  caused by: {cause}");
             }
             std::process::ExitCode::FAILURE
@@ -64,18 +69,23 @@ fn main() -> std::process::ExitCode {
 /// Lines go through the progress bars' [`cli_progress::bars`], above any bar being drawn.
 fn init_logging() {
     use std::io::Write as _;
-    let logger = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("quarter_car=info"))
-        .format(|out, record| {
-            let target = record.target();
-            if target.starts_with("quarter_car") {
-                writeln!(out, "[{}] {}", record.level(), record.args())
-            } else {
-                writeln!(out, "[{}] {target}: {}", record.level(), record.args())
-            }
-        })
-        .build();
+    let logger = env_logger::Builder::from_env(
+        env_logger::Env::default().default_filter_or("quarter_car=info"),
+    )
+    .format(|out, record| {
+        let target = record.target();
+        if target.starts_with("quarter_car") {
+            writeln!(out, "[{}] {}", record.level(), record.args())
+        } else {
+            writeln!(out, "[{}] {target}: {}", record.level(), record.args())
+        }
+    })
+    .build();
     let max_level = logger.filter();
-    if indicatif_log_bridge::LogWrapper::new(cli_progress::bars().clone(), logger).try_init().is_ok() {
+    if indicatif_log_bridge::LogWrapper::new(cli_progress::bars().clone(), logger)
+        .try_init()
+        .is_ok()
+    {
         log::set_max_level(max_level);
     }
 }

@@ -45,7 +45,10 @@ pub struct Header {
 impl Header {
     /// A header with this stamp and frame.
     pub fn new(stamp: Time, frame_id: &str) -> Self {
-        Self { stamp, frame_id: frame_id.to_string() }
+        Self {
+            stamp,
+            frame_id: frame_id.to_string(),
+        }
     }
 }
 
@@ -133,7 +136,13 @@ impl Message for SuspensionParams {}
 impl SuspensionParams {
     /// The parameter set this message carries, validated as every set is.
     pub fn params(&self) -> Result<crate::model::Params, crate::model::ModelError> {
-        crate::model::Params::new(self.sprung_mass, self.unsprung_mass, self.suspension_stiffness, self.suspension_damping, self.tire_stiffness)
+        crate::model::Params::new(
+            self.sprung_mass,
+            self.unsprung_mass,
+            self.suspension_stiffness,
+            self.suspension_damping,
+            self.tire_stiffness,
+        )
     }
 }
 impl RosType for SuspensionParams {
@@ -287,7 +296,12 @@ mod tests {
     fn check<T: for<'de> Deserialize<'de> + Serialize + RosType>(sample: &T) {
         let fields = parse_msg(&msg_file(T::TYPE_NAME));
         let names: Vec<&str> = fields.iter().map(|(_, n)| n.as_str()).collect();
-        assert_eq!(field_names::<T>(), names, "{} field names/order", T::TYPE_NAME);
+        assert_eq!(
+            field_names::<T>(),
+            names,
+            "{} field names/order",
+            T::TYPE_NAME
+        );
         let json = serde_json::to_value(sample).unwrap();
         for (ty, name) in &fields {
             let v = &json[name.as_str()];
@@ -295,7 +309,9 @@ mod tests {
                 "float64" => v.is_f64(),
                 "uint64" => v.is_u64(),
                 "std_msgs/Header" => {
-                    v["stamp"]["sec"].is_i64() && v["stamp"]["nanosec"].is_u64() && v["frame_id"].is_string()
+                    v["stamp"]["sec"].is_i64()
+                        && v["stamp"]["nanosec"].is_u64()
+                        && v["frame_id"].is_string()
                 }
                 other => panic!("type {other} of {name} not covered by this test"),
             };
@@ -309,13 +325,19 @@ mod tests {
 
     #[test]
     fn quarter_car_state_matches_msg_file() {
-        let o = crate::model::Outputs { road_displacement_m: 0.5, ..Default::default() };
+        let o = crate::model::Outputs {
+            road_displacement_m: 0.5,
+            ..Default::default()
+        };
         check(&QuarterCarState::from_outputs(header(), 7, &o));
     }
 
     #[test]
     fn road_profile_matches_msg_file() {
-        check(&RoadProfile { header: header(), displacement: 0.25 });
+        check(&RoadProfile {
+            header: header(),
+            displacement: 0.25,
+        });
     }
 
     #[test]
@@ -329,7 +351,11 @@ mod tests {
         };
         check(&p);
         let names: Vec<&str> = field_names::<SuspensionParams>();
-        assert_eq!(names, crate::model::PARAM_NAMES, "parameter names follow the message");
+        assert_eq!(
+            names,
+            crate::model::PARAM_NAMES,
+            "parameter names follow the message"
+        );
     }
 
     #[test]
@@ -342,6 +368,9 @@ mod tests {
         );
         assert_eq!(field_names::<KeyValue>(), ["key", "value"]);
         assert_eq!(field_names::<Clock>(), ["clock"]);
-        assert_eq!(QuarterCarState::type_name().dds_msg_type(), "quarter_car_msgs::msg::dds_::QuarterCarState_");
+        assert_eq!(
+            QuarterCarState::type_name().dds_msg_type(),
+            "quarter_car_msgs::msg::dds_::QuarterCarState_"
+        );
     }
 }

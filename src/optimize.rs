@@ -36,7 +36,9 @@
 
 use rayon::prelude::*;
 
-use crate::analysis::comfort::{analytic_metrics, ComfortError, Metrics, MetricsAccumulator, RoadSpectrum};
+use crate::analysis::comfort::{
+    analytic_metrics, ComfortError, Metrics, MetricsAccumulator, RoadSpectrum,
+};
 use crate::model::{Integrator, Model, ModelError, Outputs, Params, RoadSpan};
 use crate::road::Road;
 
@@ -115,10 +117,20 @@ pub struct Limits {
 
 impl Limits {
     fn check(&self) -> Result<(), OptimizeError> {
-        for (name, v) in [("max_rms_working_space", self.max_rms_working_space_m), ("max_rms_dynamic_tire_load_ratio", self.max_rms_dynamic_tire_load_ratio)] {
+        for (name, v) in [
+            ("max_rms_working_space", self.max_rms_working_space_m),
+            (
+                "max_rms_dynamic_tire_load_ratio",
+                self.max_rms_dynamic_tire_load_ratio,
+            ),
+        ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {
-                    return Err(OptimizeError::InvalidValue { name, value: v, rule: "must be finite and greater than 0" });
+                    return Err(OptimizeError::InvalidValue {
+                        name,
+                        value: v,
+                        rule: "must be finite and greater than 0",
+                    });
                 }
             }
         }
@@ -129,7 +141,13 @@ impl Limits {
     /// (working space, tyre load).
     pub fn misses(&self, m: &Metrics) -> (f64, f64) {
         let miss = |limit: Option<f64>, v: f64| limit.map_or(0.0, |l| ((v - l) / l).max(0.0));
-        (miss(self.max_rms_working_space_m, m.rms_working_space_m), miss(self.max_rms_dynamic_tire_load_ratio, m.rms_dynamic_tire_load_ratio))
+        (
+            miss(self.max_rms_working_space_m, m.rms_working_space_m),
+            miss(
+                self.max_rms_dynamic_tire_load_ratio,
+                m.rms_dynamic_tire_load_ratio,
+            ),
+        )
     }
 
     /// Whether the metrics meet every limit.
@@ -163,29 +181,53 @@ impl SearchRange {
             ("max_suspension_damping", self.max_c_n_s_per_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(OptimizeError::InvalidValue { name, value: v, rule: "must be finite and greater than 0" });
+                return Err(OptimizeError::InvalidValue {
+                    name,
+                    value: v,
+                    rule: "must be finite and greater than 0",
+                });
             }
         }
         if self.min_ks_n_per_m > self.max_ks_n_per_m {
-            return Err(OptimizeError::EmptyRange { quantity: "suspension stiffness [N/m]", min: self.min_ks_n_per_m, max: self.max_ks_n_per_m });
+            return Err(OptimizeError::EmptyRange {
+                quantity: "suspension stiffness [N/m]",
+                min: self.min_ks_n_per_m,
+                max: self.max_ks_n_per_m,
+            });
         }
         if self.min_c_n_s_per_m > self.max_c_n_s_per_m {
-            return Err(OptimizeError::EmptyRange { quantity: "suspension damping [N s/m]", min: self.min_c_n_s_per_m, max: self.max_c_n_s_per_m });
+            return Err(OptimizeError::EmptyRange {
+                quantity: "suspension damping [N s/m]",
+                min: self.min_c_n_s_per_m,
+                max: self.max_c_n_s_per_m,
+            });
         }
         if self.points_per_axis == 0 {
-            return Err(OptimizeError::InvalidValue { name: "grid", value: 0.0, rule: "must be at least 1" });
+            return Err(OptimizeError::InvalidValue {
+                name: "grid",
+                value: 0.0,
+                rule: "must be at least 1",
+            });
         }
         Ok(())
     }
 
     /// The grid's Ks values [N/m], log-spaced, ends included.
     pub fn ks_values(&self) -> Vec<f64> {
-        log_space(self.min_ks_n_per_m, self.max_ks_n_per_m, self.points_per_axis)
+        log_space(
+            self.min_ks_n_per_m,
+            self.max_ks_n_per_m,
+            self.points_per_axis,
+        )
     }
 
     /// The grid's C values [N s/m], log-spaced, ends included.
     pub fn c_values(&self) -> Vec<f64> {
-        log_space(self.min_c_n_s_per_m, self.max_c_n_s_per_m, self.points_per_axis)
+        log_space(
+            self.min_c_n_s_per_m,
+            self.max_c_n_s_per_m,
+            self.points_per_axis,
+        )
     }
 }
 
@@ -216,19 +258,43 @@ pub struct SimulatedRoad {
 
 impl SimulatedRoad {
     /// Samples `road` for `duration_s` [s] at step `dt_s` [s]; metrics count from `settle_s` [s].
-    pub fn new(road: &(impl Road + Sync), dt_s: f64, duration_s: f64, settle_s: f64) -> Result<Self, OptimizeError> {
+    pub fn new(
+        road: &(impl Road + Sync),
+        dt_s: f64,
+        duration_s: f64,
+        settle_s: f64,
+    ) -> Result<Self, OptimizeError> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
-            return Err(OptimizeError::InvalidValue { name: "dt", value: dt_s, rule: "must be finite and greater than 0" });
+            return Err(OptimizeError::InvalidValue {
+                name: "dt",
+                value: dt_s,
+                rule: "must be finite and greater than 0",
+            });
         }
         if !(settle_s.is_finite() && settle_s >= 0.0) {
-            return Err(OptimizeError::InvalidValue { name: "settle", value: settle_s, rule: "must be finite and at least 0" });
+            return Err(OptimizeError::InvalidValue {
+                name: "settle",
+                value: settle_s,
+                rule: "must be finite and at least 0",
+            });
         }
         if !(duration_s.is_finite() && duration_s > settle_s + dt_s) {
-            return Err(OptimizeError::InvalidValue { name: "duration", value: duration_s, rule: "must be finite and longer than the settle time" });
+            return Err(OptimizeError::InvalidValue {
+                name: "duration",
+                value: duration_s,
+                rule: "must be finite and longer than the settle time",
+            });
         }
         let steps = (duration_s / dt_s).round() as usize;
-        let half_step_samples_m = (0..=2 * steps).into_par_iter().map(|k| road.displacement_m(k as f64 * 0.5 * dt_s)).collect();
-        Ok(Self { dt_s, settle_s, half_step_samples_m })
+        let half_step_samples_m = (0..=2 * steps)
+            .into_par_iter()
+            .map(|k| road.displacement_m(k as f64 * 0.5 * dt_s))
+            .collect();
+        Ok(Self {
+            dt_s,
+            settle_s,
+            half_step_samples_m,
+        })
     }
 
     /// The step [s].
@@ -243,11 +309,19 @@ impl SimulatedRoad {
 
     /// Drives any stepper over the road and returns the metrics of the car `params` (for Kw and
     /// the static load). `step` advances one step over the given road span.
-    pub fn run(&self, params: &Params, mut step: impl FnMut(RoadSpan) -> Outputs) -> Result<Metrics, OptimizeError> {
+    pub fn run(
+        &self,
+        params: &Params,
+        mut step: impl FnMut(RoadSpan) -> Outputs,
+    ) -> Result<Metrics, OptimizeError> {
         let mut acc = MetricsAccumulator::new(params, self.dt_s, self.settle_s)?;
         let r = &self.half_step_samples_m;
         for k in 0..self.steps() {
-            let out = step(RoadSpan { start_m: r[2 * k], mid_m: r[2 * k + 1], end_m: r[2 * k + 2] });
+            let out = step(RoadSpan {
+                start_m: r[2 * k],
+                mid_m: r[2 * k + 1],
+                end_m: r[2 * k + 2],
+            });
             acc.add((k + 1) as f64 * self.dt_s, &out);
         }
         Ok(acc.finish()?)
@@ -301,8 +375,19 @@ impl Design {
 }
 
 /// Evaluates one design: `base`'s masses and tyre with this Ks and C.
-pub fn evaluate(objective: &Objective, base: &Params, ks_n_per_m: f64, c_n_s_per_m: f64) -> Result<Design, OptimizeError> {
-    let params = Params::new(base.sprung_mass_kg(), base.unsprung_mass_kg(), ks_n_per_m, c_n_s_per_m, base.tire_stiffness_n_per_m())?;
+pub fn evaluate(
+    objective: &Objective,
+    base: &Params,
+    ks_n_per_m: f64,
+    c_n_s_per_m: f64,
+) -> Result<Design, OptimizeError> {
+    let params = Params::new(
+        base.sprung_mass_kg(),
+        base.unsprung_mass_kg(),
+        ks_n_per_m,
+        c_n_s_per_m,
+        base.tire_stiffness_n_per_m(),
+    )?;
     let metrics = match objective {
         Objective::Analytic(spectrum) => analytic_metrics(&params, spectrum),
         Objective::Simulation(road) => road.passive_metrics(&params)?,
@@ -311,13 +396,28 @@ pub fn evaluate(objective: &Objective, base: &Params, ks_n_per_m: f64, c_n_s_per
 }
 
 /// Evaluates every (Ks, C) pair of the two axes on all cores; rows of C for each Ks, in order.
-pub fn evaluate_axes(objective: &Objective, base: &Params, ks: &[f64], c: &[f64]) -> Result<Vec<Design>, OptimizeError> {
-    let pairs: Vec<(f64, f64)> = ks.iter().flat_map(|&k| c.iter().map(move |&c| (k, c))).collect();
-    pairs.par_iter().map(|&(k, c)| evaluate(objective, base, k, c)).collect()
+pub fn evaluate_axes(
+    objective: &Objective,
+    base: &Params,
+    ks: &[f64],
+    c: &[f64],
+) -> Result<Vec<Design>, OptimizeError> {
+    let pairs: Vec<(f64, f64)> = ks
+        .iter()
+        .flat_map(|&k| c.iter().map(move |&c| (k, c)))
+        .collect();
+    pairs
+        .par_iter()
+        .map(|&(k, c)| evaluate(objective, base, k, c))
+        .collect()
 }
 
 /// Evaluates the whole grid of a range.
-pub fn evaluate_grid(objective: &Objective, base: &Params, range: &SearchRange) -> Result<Vec<Design>, OptimizeError> {
+pub fn evaluate_grid(
+    objective: &Objective,
+    base: &Params,
+    range: &SearchRange,
+) -> Result<Vec<Design>, OptimizeError> {
     range.check()?;
     evaluate_axes(objective, base, &range.ks_values(), &range.c_values())
 }
@@ -345,7 +445,12 @@ fn best_feasible<'a>(designs: &'a [Design], limits: &Limits) -> Option<(usize, &
 
 /// The error for a grid on which no design meets the limits.
 fn infeasible(designs: &[Design], limits: &Limits) -> OptimizeError {
-    let min_by = |key: &dyn Fn(&Design) -> f64| designs.iter().min_by(|a, b| key(a).total_cmp(&key(b))).copied();
+    let min_by = |key: &dyn Fn(&Design) -> f64| {
+        designs
+            .iter()
+            .min_by(|a, b| key(a).total_cmp(&key(b)))
+            .copied()
+    };
     if let Some(limit) = limits.max_rms_working_space_m {
         if let Some(d) = min_by(&|d| d.metrics.rms_working_space_m) {
             if d.metrics.rms_working_space_m > limit {
@@ -389,19 +494,33 @@ fn infeasible(designs: &[Design], limits: &Limits) -> OptimizeError {
                 c_n_s_per_m: d.c_n_s_per_m(),
             }
         }
-        None => OptimizeError::InvalidValue { name: "grid", value: 0.0, rule: "must be at least 1" },
+        None => OptimizeError::InvalidValue {
+            name: "grid",
+            value: 0.0,
+            rule: "must be at least 1",
+        },
     }
 }
 
 /// The grid search alone: every design of the range's grid on all cores, the best feasible one
 /// as the optimum (no refinement).
-pub fn grid_search(objective: &Objective, base: &Params, range: &SearchRange, limits: &Limits) -> Result<Optimum, OptimizeError> {
+pub fn grid_search(
+    objective: &Objective,
+    base: &Params,
+    range: &SearchRange,
+    limits: &Limits,
+) -> Result<Optimum, OptimizeError> {
     range.check()?;
     limits.check()?;
     let grid = evaluate_grid(objective, base, range)?;
     let evaluations = grid.len();
     match best_feasible(&grid, limits) {
-        Some((_, d)) => Ok(Optimum { best: *d, grid_best: *d, evaluations, grid }),
+        Some((_, d)) => Ok(Optimum {
+            best: *d,
+            grid_best: *d,
+            evaluations,
+            grid,
+        }),
         None => Err(infeasible(&grid, limits)),
     }
 }
@@ -409,8 +528,18 @@ pub fn grid_search(objective: &Objective, base: &Params, range: &SearchRange, li
 /// Finds the Ks and C in `range` minimising the Wk-weighted RMS sprung acceleration subject to
 /// `limits`: the range's grid, then [`REFINEMENTS`] zoom refinements around the best feasible
 /// point (see the module docs).
-pub fn optimize(objective: &Objective, base: &Params, range: &SearchRange, limits: &Limits) -> Result<Optimum, OptimizeError> {
-    let Optimum { grid_best, grid, mut evaluations, .. } = grid_search(objective, base, range, limits)?;
+pub fn optimize(
+    objective: &Objective,
+    base: &Params,
+    range: &SearchRange,
+    limits: &Limits,
+) -> Result<Optimum, OptimizeError> {
+    let Optimum {
+        grid_best,
+        grid,
+        mut evaluations,
+        ..
+    } = grid_search(objective, base, range, limits)?;
     let ks = range.ks_values();
     let c = range.c_values();
     let index = grid.iter().position(|d| *d == grid_best).unwrap_or(0);
@@ -428,7 +557,9 @@ pub fn optimize(objective: &Objective, base: &Params, range: &SearchRange, limit
     };
     // Outer: golden section over ln Ks between the neighbours of the best grid row, of the
     // best feasible comfort over C at that Ks (the inner search).
-    let inner = |ks_n_per_m: f64| -> Result<Option<Design>, OptimizeError> { best_c(objective, base, ks_n_per_m, &c, limits, &count) };
+    let inner = |ks_n_per_m: f64| -> Result<Option<Design>, OptimizeError> {
+        best_c(objective, base, ks_n_per_m, &c, limits, &count)
+    };
     // Every grid row refined in C first: the coarse C axis can rank the rows wrongly.
     let rows: Vec<Option<Design>> = ks.par_iter().map(|&k| inner(k)).collect::<Result<_, _>>()?;
     let mut k = index / c.len();
@@ -471,7 +602,12 @@ pub fn optimize(objective: &Objective, base: &Params, range: &SearchRange, limit
         }
     }
     evaluations += evaluations_cell.load(std::sync::atomic::Ordering::Relaxed);
-    Ok(Optimum { best, grid_best, grid, evaluations })
+    Ok(Optimum {
+        best,
+        grid_best,
+        grid,
+        evaluations,
+    })
 }
 
 /// The best feasible design at one Ks: the C axis scanned, then refined between the best
@@ -523,7 +659,10 @@ fn best_c(
             }
         }
     }
-    for j in [i.checked_sub(1), Some(i + 1).filter(|&j| j < c.len())].into_iter().flatten() {
+    for j in [i.checked_sub(1), Some(i + 1).filter(|&j| j < c.len())]
+        .into_iter()
+        .flatten()
+    {
         if limits.met_by(&row[j].metrics) {
             continue;
         }
@@ -562,14 +701,18 @@ pub fn tune_semi_active(
     let runs: Vec<(f64, Metrics)> = gains
         .par_iter()
         .map(|&g| {
-            let mut model = crate::model::SemiActiveModel::new(*params, law_for(g), bounds, road.dt_s())?;
+            let mut model =
+                crate::model::SemiActiveModel::new(*params, law_for(g), bounds, road.dt_s())?;
             Ok((g, road.run(params, |s| model.step(s))?))
         })
         .collect::<Result<_, OptimizeError>>()?;
     let feasible = runs
         .iter()
         .filter(|(_, m)| limits.met_by(m))
-        .min_by(|a, b| a.1.wk_rms_sprung_acceleration_m_per_s2.total_cmp(&b.1.wk_rms_sprung_acceleration_m_per_s2));
+        .min_by(|a, b| {
+            a.1.wk_rms_sprung_acceleration_m_per_s2
+                .total_cmp(&b.1.wk_rms_sprung_acceleration_m_per_s2)
+        });
     if let Some((g, m)) = feasible {
         return Ok((*g, *m, true));
     }
@@ -580,7 +723,11 @@ pub fn tune_semi_active(
     runs.iter()
         .min_by(|a, b| worst(&a.1).total_cmp(&worst(&b.1)))
         .map(|(g, m)| (*g, *m, false))
-        .ok_or(OptimizeError::InvalidValue { name: "gains", value: 0.0, rule: "must not be empty" })
+        .ok_or(OptimizeError::InvalidValue {
+            name: "gains",
+            value: 0.0,
+            rule: "must not be empty",
+        })
 }
 
 /// The Pareto front of comfort (Wk-weighted RMS acceleration) against road holding (RMS
@@ -592,10 +739,17 @@ pub fn pareto_front(designs: &[Design], max_rms_working_space_m: Option<f64>) ->
         .filter(|d| max_rms_working_space_m.is_none_or(|l| d.metrics.rms_working_space_m <= l))
         .copied()
         .collect();
-    candidates.sort_by(|a, b| a.comfort_m_per_s2().total_cmp(&b.comfort_m_per_s2()).then(a.road_holding_ratio().total_cmp(&b.road_holding_ratio())));
+    candidates.sort_by(|a, b| {
+        a.comfort_m_per_s2()
+            .total_cmp(&b.comfort_m_per_s2())
+            .then(a.road_holding_ratio().total_cmp(&b.road_holding_ratio()))
+    });
     let mut front: Vec<Design> = Vec::new();
     for d in candidates {
-        if front.last().is_none_or(|last| d.road_holding_ratio() < last.road_holding_ratio()) {
+        if front
+            .last()
+            .is_none_or(|last| d.road_holding_ratio() < last.road_holding_ratio())
+        {
             front.push(d);
         }
     }
@@ -621,8 +775,14 @@ pub fn refine_front(
     let mut designs: Vec<Design> = vec![*first, *last];
     // The levels: the road holding of grid-front designs spread evenly along it by index (the
     // grid front is dense where the front bends, unlike even steps in either objective).
-    for level in thin_front(grid_front, points.max(2)).iter().map(|d| d.road_holding_ratio()) {
-        let limits = Limits { max_rms_working_space_m, max_rms_dynamic_tire_load_ratio: Some(level * (1.0 + 1e-9)) };
+    for level in thin_front(grid_front, points.max(2))
+        .iter()
+        .map(|d| d.road_holding_ratio())
+    {
+        let limits = Limits {
+            max_rms_working_space_m,
+            max_rms_dynamic_tire_load_ratio: Some(level * (1.0 + 1e-9)),
+        };
         if let Ok(opt) = optimize(objective, base, range, &limits) {
             designs.push(opt.best);
         }
@@ -636,7 +796,9 @@ pub fn thin_front(front: &[Design], n: usize) -> Vec<Design> {
     if front.len() <= n || n < 2 {
         return front.to_vec();
     }
-    (0..n).map(|i| front[(i * (front.len() - 1) + (n - 1) / 2) / (n - 1)]).collect()
+    (0..n)
+        .map(|i| front[(i * (front.len() - 1) + (n - 1) / 2) / (n - 1)])
+        .collect()
 }
 
 /// How a design compares with the Pareto front.
@@ -666,7 +828,11 @@ fn interpolate(points: &[(f64, f64)], x: f64) -> Option<f64> {
     for w in points.windows(2) {
         let ((x0, y0), (x1, y1)) = (w[0], w[1]);
         if x >= x0 && x <= x1 {
-            return Some(if x1 > x0 { y0 + (y1 - y0) * (x - x0) / (x1 - x0) } else { y0.min(y1) });
+            return Some(if x1 > x0 {
+                y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+            } else {
+                y0.min(y1)
+            });
         }
     }
     Some(points[0].1)
@@ -679,26 +845,47 @@ pub fn judge(front: &[Design], design: &Design, limits: &Limits) -> Judgement {
     let comfort = design.comfort_m_per_s2();
     let holding = design.road_holding_ratio();
     // Front as comfort(holding): holding ascending.
-    let mut by_holding: Vec<(f64, f64)> = front.iter().map(|f| (f.road_holding_ratio(), f.comfort_m_per_s2())).collect();
+    let mut by_holding: Vec<(f64, f64)> = front
+        .iter()
+        .map(|f| (f.road_holding_ratio(), f.comfort_m_per_s2()))
+        .collect();
     by_holding.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let by_comfort: Vec<(f64, f64)> = front.iter().map(|f| (f.comfort_m_per_s2(), f.road_holding_ratio())).collect();
+    let by_comfort: Vec<(f64, f64)> = front
+        .iter()
+        .map(|f| (f.comfort_m_per_s2(), f.road_holding_ratio()))
+        .collect();
     let front_comfort = interpolate(&by_holding, holding);
     let front_holding = interpolate(&by_comfort, comfort);
     // Dominated: a front design better in both by over 1 %, or the front (interpolated between
     // its designs) over 1 % better in one at the same value of the other.
-    let dominated = front.iter().any(|f| f.comfort_m_per_s2() < comfort * 0.99 && f.road_holding_ratio() < holding * 0.99)
+    let dominated = front
+        .iter()
+        .any(|f| f.comfort_m_per_s2() < comfort * 0.99 && f.road_holding_ratio() < holding * 0.99)
         || front_comfort.is_some_and(|c| c < comfort * 0.99)
         || front_holding.is_some_and(|h| h < holding * 0.99);
     let meets_limits = limits.met_by(&design.metrics);
     let mut verdict = if dominated {
         let mut parts = Vec::new();
         if let Some(c) = front_comfort {
-            parts.push(format!("{:.1} % less weighted acceleration at the same road holding", (1.0 - c / comfort) * 100.0));
+            parts.push(format!(
+                "{:.1} % less weighted acceleration at the same road holding",
+                (1.0 - c / comfort) * 100.0
+            ));
         }
         if let Some(h) = front_holding {
-            parts.push(format!("{:.1} % less dynamic tyre load at the same comfort", (1.0 - h / holding) * 100.0));
+            parts.push(format!(
+                "{:.1} % less dynamic tyre load at the same comfort",
+                (1.0 - h / holding) * 100.0
+            ));
         }
-        format!("dominated: the front offers {}", if parts.is_empty() { "better comfort and road holding".to_string() } else { parts.join(", or ") })
+        format!(
+            "dominated: the front offers {}",
+            if parts.is_empty() {
+                "better comfort and road holding".to_string()
+            } else {
+                parts.join(", or ")
+            }
+        )
     } else {
         "on the Pareto front (within 1 %)".to_string()
     };
@@ -729,7 +916,13 @@ mod tests {
     use crate::road::RoughnessClass;
 
     fn range(n: usize) -> SearchRange {
-        SearchRange { min_ks_n_per_m: 5e3, max_ks_n_per_m: 1e5, min_c_n_s_per_m: 100.0, max_c_n_s_per_m: 1e4, points_per_axis: n }
+        SearchRange {
+            min_ks_n_per_m: 5e3,
+            max_ks_n_per_m: 1e5,
+            min_c_n_s_per_m: 100.0,
+            max_c_n_s_per_m: 1e4,
+            points_per_axis: n,
+        }
     }
 
     #[test]
@@ -750,9 +943,18 @@ mod tests {
         let objective = Objective::Analytic(&spectrum);
         let base = Params::paper_base_case();
         for limits in [
-            Limits { max_rms_working_space_m: Some(0.02), max_rms_dynamic_tire_load_ratio: Some(0.35) },
-            Limits { max_rms_working_space_m: Some(0.012), max_rms_dynamic_tire_load_ratio: None },
-            Limits { max_rms_working_space_m: None, max_rms_dynamic_tire_load_ratio: Some(0.3) },
+            Limits {
+                max_rms_working_space_m: Some(0.02),
+                max_rms_dynamic_tire_load_ratio: Some(0.35),
+            },
+            Limits {
+                max_rms_working_space_m: Some(0.012),
+                max_rms_dynamic_tire_load_ratio: None,
+            },
+            Limits {
+                max_rms_working_space_m: None,
+                max_rms_dynamic_tire_load_ratio: Some(0.3),
+            },
         ] {
             let opt = optimize(&objective, &base, &range(31), &limits).unwrap();
             assert!(limits.met_by(&opt.best.metrics));
@@ -763,8 +965,12 @@ mod tests {
             assert!(
                 opt.best.comfort_m_per_s2() <= b.comfort_m_per_s2() * (1.0 + 1e-4),
                 "{limits:?}: optimum {} (Ks {}, C {}) vs brute force {} (Ks {}, C {})",
-                opt.best.comfort_m_per_s2(), opt.best.ks_n_per_m(), opt.best.c_n_s_per_m(),
-                b.comfort_m_per_s2(), b.ks_n_per_m(), b.c_n_s_per_m()
+                opt.best.comfort_m_per_s2(),
+                opt.best.ks_n_per_m(),
+                opt.best.c_n_s_per_m(),
+                b.comfort_m_per_s2(),
+                b.ks_n_per_m(),
+                b.c_n_s_per_m()
             );
         }
     }
@@ -781,12 +987,23 @@ mod tests {
         assert!(err.to_string().contains("suspension stiffness"), "{err}");
         let mut r = range(11);
         r.min_c_n_s_per_m = -1.0;
-        assert!(optimize(&objective, &base, &r, &Limits::default()).unwrap_err().to_string().contains("min_suspension_damping = -1"));
+        assert!(optimize(&objective, &base, &r, &Limits::default())
+            .unwrap_err()
+            .to_string()
+            .contains("min_suspension_damping = -1"));
         // A working space nobody can meet.
-        let limits = Limits { max_rms_working_space_m: Some(1e-4), max_rms_dynamic_tire_load_ratio: None };
+        let limits = Limits {
+            max_rms_working_space_m: Some(1e-4),
+            max_rms_dynamic_tire_load_ratio: None,
+        };
         let err = optimize(&objective, &base, &range(11), &limits).unwrap_err();
         match &err {
-            OptimizeError::LimitUnreachable { limit, best_value, miss_percent, .. } => {
+            OptimizeError::LimitUnreachable {
+                limit,
+                best_value,
+                miss_percent,
+                ..
+            } => {
                 assert!(limit.contains("working space"));
                 assert!(*best_value > 1e-4 && *miss_percent > 0.0);
             }
@@ -795,9 +1012,18 @@ mod tests {
         assert!(err.to_string().contains("missing it by"), "{err}");
         // Tight in both: each alone reachable, not together.
         let ws = evaluate_grid(&objective, &base, &range(11)).unwrap();
-        let min_ws = ws.iter().map(|d| d.metrics.rms_working_space_m).fold(f64::INFINITY, f64::min);
-        let min_tl = ws.iter().map(|d| d.metrics.rms_dynamic_tire_load_ratio).fold(f64::INFINITY, f64::min);
-        let limits = Limits { max_rms_working_space_m: Some(min_ws * 1.001), max_rms_dynamic_tire_load_ratio: Some(min_tl * 1.001) };
+        let min_ws = ws
+            .iter()
+            .map(|d| d.metrics.rms_working_space_m)
+            .fold(f64::INFINITY, f64::min);
+        let min_tl = ws
+            .iter()
+            .map(|d| d.metrics.rms_dynamic_tire_load_ratio)
+            .fold(f64::INFINITY, f64::min);
+        let limits = Limits {
+            max_rms_working_space_m: Some(min_ws * 1.001),
+            max_rms_dynamic_tire_load_ratio: Some(min_tl * 1.001),
+        };
         let err = optimize(&objective, &base, &range(11), &limits).unwrap_err();
         assert!(matches!(err, OptimizeError::LimitsConflict { .. }), "{err}");
     }
@@ -815,8 +1041,14 @@ mod tests {
             assert!(w[1].road_holding_ratio() < w[0].road_holding_ratio());
         }
         // Every admissible design is weakly dominated by a front design.
-        for d in grid.iter().filter(|d| d.metrics.rms_working_space_m <= 0.02) {
-            assert!(front.iter().any(|f| f.comfort_m_per_s2() <= d.comfort_m_per_s2() && f.road_holding_ratio() <= d.road_holding_ratio()));
+        for d in grid
+            .iter()
+            .filter(|d| d.metrics.rms_working_space_m <= 0.02)
+        {
+            assert!(front
+                .iter()
+                .any(|f| f.comfort_m_per_s2() <= d.comfort_m_per_s2()
+                    && f.road_holding_ratio() <= d.road_holding_ratio()));
         }
         // A front point judges as on the front; a poor design as dominated.
         let j = judge(&front, &front[front.len() / 2], &Limits::default());
@@ -836,15 +1068,27 @@ mod tests {
         let exact = refine_front(&objective, &base, &range(21), Some(0.02), &front, 15).unwrap();
         assert!(exact.len() >= 10, "{}", exact.len());
         for w in exact.windows(2) {
-            assert!(w[1].comfort_m_per_s2() >= w[0].comfort_m_per_s2() && w[1].road_holding_ratio() < w[0].road_holding_ratio());
+            assert!(
+                w[1].comfort_m_per_s2() >= w[0].comfort_m_per_s2()
+                    && w[1].road_holding_ratio() < w[0].road_holding_ratio()
+            );
         }
         // No grid design lies more than 1 % beyond the exact front (interpolated between its
         // designs, in whichever direction is well conditioned where the front is steep or flat).
         for g in &front {
             let j = judge(&exact, g, &Limits::default());
-            let by_comfort = j.front_comfort_at_same_road_holding_m_per_s2.is_some_and(|c| c <= g.comfort_m_per_s2() * 1.01);
-            let by_holding = j.front_road_holding_at_same_comfort.is_some_and(|h| h <= g.road_holding_ratio() * 1.01);
-            assert!(by_comfort || by_holding, "grid ({}, {}) beyond the exact front: {j:?}", g.comfort_m_per_s2(), g.road_holding_ratio());
+            let by_comfort = j
+                .front_comfort_at_same_road_holding_m_per_s2
+                .is_some_and(|c| c <= g.comfort_m_per_s2() * 1.01);
+            let by_holding = j
+                .front_road_holding_at_same_comfort
+                .is_some_and(|h| h <= g.road_holding_ratio() * 1.01);
+            assert!(
+                by_comfort || by_holding,
+                "grid ({}, {}) beyond the exact front: {j:?}",
+                g.comfort_m_per_s2(),
+                g.road_holding_ratio()
+            );
         }
     }
 
@@ -858,7 +1102,12 @@ mod tests {
             let a = evaluate(&Objective::Analytic(&spectrum), &base, ks, c).unwrap();
             let s = evaluate(&Objective::Simulation(&sim), &base, ks, c).unwrap();
             let e = s.comfort_m_per_s2() / a.comfort_m_per_s2() - 1.0;
-            assert!(e.abs() < 0.03, "Ks {ks} C {c}: simulated {} analytic {}", s.comfort_m_per_s2(), a.comfort_m_per_s2());
+            assert!(
+                e.abs() < 0.03,
+                "Ks {ks} C {c}: simulated {} analytic {}",
+                s.comfort_m_per_s2(),
+                a.comfort_m_per_s2()
+            );
         }
     }
 }

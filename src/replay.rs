@@ -8,7 +8,9 @@
 //! batch recording is re-run segment by segment through [`crate::sim::run_sine`]; samples are
 //! interpolated by the same [`SampledRoad`] the node uses.
 
-use crate::model::{Integrator, Model, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode};
+use crate::model::{
+    Integrator, Model, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode,
+};
 use crate::road::{self, Road, RoadSource, SampleRejection, SampledRoad};
 use crate::sim::{self, SimError, SineRun};
 
@@ -95,31 +97,45 @@ pub fn replay(
     match road {
         ReplayRoad::Node(run) => replay_node(params, run, false, on_sample),
         ReplayRoad::LockStep(run) => replay_node(params, run, true, on_sample),
-        ReplayRoad::BatchSine { template, frequencies_hz, mode } => {
+        ReplayRoad::BatchSine {
+            template,
+            frequencies_hz,
+            mode,
+        } => {
             let mut offset = 0;
             for &frequency_hz in frequencies_hz {
-                let run = SineRun { frequency_hz, ..*template };
+                let run = SineRun {
+                    frequency_hz,
+                    ..*template
+                };
                 let result = sim::run_sine_mode(params, mode, &run, |n, _, out| {
                     let step = offset + n;
                     on_sample(step, step as f64 * run.dt_s, out)
                 })?;
                 offset += result.steps;
             }
-            Ok(ReplayReport { steps: offset, ..Default::default() })
+            Ok(ReplayReport {
+                steps: offset,
+                ..Default::default()
+            })
         }
         ReplayRoad::Samples(samples) => {
             let mut report = ReplayReport::default();
             let capacity = samples.len().max(2);
             // Every sample is known from the start, so there is no 'now' to be ahead of: any lead
             // is accepted (the ceiling only has to be finite).
-            let mut sampled = SampledRoad::new(capacity, f64::MAX).map_err(|_| ReplayError::TooFewSamples(samples.len()))?;
+            let mut sampled = SampledRoad::new(capacity, f64::MAX)
+                .map_err(|_| ReplayError::TooFewSamples(samples.len()))?;
             for &(t_s, r_m) in samples {
                 if let Err(rejection) = sampled.push(t_s, r_m, 0.0) {
                     report.rejected_samples += 1;
-                    report.first_rejection.get_or_insert_with(|| describe(&rejection, t_s, r_m));
+                    report
+                        .first_rejection
+                        .get_or_insert_with(|| describe(&rejection, t_s, r_m));
                 }
             }
-            let (Some((first_s, _)), Some((last_s, _))) = (sampled.oldest(), sampled.newest()) else {
+            let (Some((first_s, _)), Some((last_s, _))) = (sampled.oldest(), sampled.newest())
+            else {
                 return Err(ReplayError::TooFewSamples(0));
             };
             if sampled.len() < 2 {
@@ -128,9 +144,16 @@ pub fn replay(
             let mut model = Model::new(*params, dt_s, integrator)?;
             // Start at rest on the road's first value, as a car parked on it.
             let steps = ((last_s - first_s) / dt_s + 1e-9).floor() as u64;
-            let shifted = Shifted { road: &sampled, by_s: first_s };
+            let shifted = Shifted {
+                road: &sampled,
+                by_s: first_s,
+            };
             let r0 = shifted.displacement_m(0.0);
-            model.set_state(crate::model::State { sprung_displacement_m: r0, unsprung_displacement_m: r0, ..Default::default() });
+            model.set_state(crate::model::State {
+                sprung_displacement_m: r0,
+                unsprung_displacement_m: r0,
+                ..Default::default()
+            });
             for k in 0..steps {
                 let span: RoadSpan = road::span(&shifted, k, dt_s);
                 let out = model.step(span);
@@ -159,10 +182,16 @@ fn replay_node(
     let mut last_good = model.state();
     let (mut next_sample, mut next_params) = (0usize, 0usize);
     let mut prev_r: Option<f64> = None;
-    let steps = if lock_step { run.samples.len() as u64 } else { run.steps };
+    let steps = if lock_step {
+        run.samples.len() as u64
+    } else {
+        run.steps
+    };
     let param_t0 = if lock_step { 0 } else { run.t0_ns };
     for k in 0..steps {
-        while next_params < run.param_changes.len() && run.param_changes[next_params].0 <= param_t0 + (k as i64 + 1) * p {
+        while next_params < run.param_changes.len()
+            && run.param_changes[next_params].0 <= param_t0 + (k as i64 + 1) * p
+        {
             model.set_params(run.param_changes[next_params].1)?;
             next_params += 1;
         }
@@ -170,15 +199,23 @@ fn replay_node(
             let (_, _, r_m) = run.samples[k as usize];
             let start = prev_r.unwrap_or(r_m);
             prev_r = Some(r_m);
-            RoadSpan { start_m: start, mid_m: 0.5 * (start + r_m), end_m: r_m }
+            RoadSpan {
+                start_m: start,
+                mid_m: 0.5 * (start + r_m),
+                end_m: r_m,
+            }
         } else {
-            while next_sample < run.samples.len() && run.samples[next_sample].0 <= run.t0_ns + k as i64 * p {
+            while next_sample < run.samples.len()
+                && run.samples[next_sample].0 <= run.t0_ns + k as i64 * p
+            {
                 let (_, stamp_ns, r_m) = run.samples[next_sample];
                 if let Some(sampled) = road.sampled_mut() {
                     let t_s = (stamp_ns - run.t0_ns) as f64 * 1e-9;
                     if let Err(rejection) = sampled.push(t_s, r_m, f64::INFINITY) {
                         report.rejected_samples += 1;
-                        report.first_rejection.get_or_insert_with(|| describe(&rejection, t_s, r_m));
+                        report
+                            .first_rejection
+                            .get_or_insert_with(|| describe(&rejection, t_s, r_m));
                     }
                 }
                 next_sample += 1;
@@ -195,7 +232,11 @@ fn replay_node(
             model.set_state(last_good);
             out = model.outputs(span.end_m);
         }
-        let stamp_s = if lock_step { run.samples[k as usize].1 as f64 * 1e-9 } else { (run.t0_ns + (k as i64 + 1) * p) as f64 * 1e-9 };
+        let stamp_s = if lock_step {
+            run.samples[k as usize].1 as f64 * 1e-9
+        } else {
+            (run.t0_ns + (k as i64 + 1) * p) as f64 * 1e-9
+        };
         on_sample(k + 1, stamp_s, &out);
     }
     report.steps = steps;
@@ -238,7 +279,11 @@ pub struct Recorded {
 /// this program's node or batch run settings when the file has them and no `road_topic` is
 /// named, else the numeric `road_field` (default `displacement`) of `road_topic` (default: the
 /// first RoadProfile topic). Errors name the file and what is missing or wrong.
-pub fn read(rec: &crate::record::Recording, road_topic: Option<&str>, road_field: Option<&str>) -> anyhow::Result<Recorded> {
+pub fn read(
+    rec: &crate::record::Recording,
+    road_topic: Option<&str>,
+    road_field: Option<&str>,
+) -> anyhow::Result<Recorded> {
     use crate::record::dynamic::MessageLayout;
     use crate::sim::Settle;
     use anyhow::{anyhow, bail};
@@ -247,13 +292,22 @@ pub fn read(rec: &crate::record::Recording, road_topic: Option<&str>, road_field
     let path = rec.path().display().to_string();
     let metadata = rec.metadata()?;
     let ours = metadata.get("quarter_car");
-    let sets = crate::record::optional(rec.parameter_sets(None))?.map(|(_, s)| s).unwrap_or_default();
+    let sets = crate::record::optional(rec.parameter_sets(None))?
+        .map(|(_, s)| s)
+        .unwrap_or_default();
     let params = match sets.first() {
-        Some(t) => t.message.params().map_err(|e| anyhow!("{path}: the recorded parameter set is invalid: {e}"))?,
+        Some(t) => t
+            .message
+            .params()
+            .map_err(|e| anyhow!("{path}: the recorded parameter set is invalid: {e}"))?,
         None => Params::paper_base_case(),
     };
-    let batch = ours.filter(|m| m.get("command").map(String::as_str) == Some("simulate") && road_topic.is_none());
-    let node = ours.filter(|m| m.contains_key("period_ns") && m.contains_key("parameters") && road_topic.is_none());
+    let batch = ours.filter(|m| {
+        m.get("command").map(String::as_str) == Some("simulate") && road_topic.is_none()
+    });
+    let node = ours.filter(|m| {
+        m.contains_key("period_ns") && m.contains_key("parameters") && road_topic.is_none()
+    });
     let mut node_parameters = None;
     let (road, description) = if let Some(m) = node {
         let (road, description, parameters) = node_run(rec, m, &sets)?;
@@ -261,7 +315,10 @@ pub fn read(rec: &crate::record::Recording, road_topic: Option<&str>, road_field
         (road, description)
     } else if let Some(m) = batch {
         let road: Value = serde_json::from_str(m.get("road").map(String::as_str).unwrap_or("{}"))?;
-        let dt_s: f64 = m.get("dt_s").and_then(|s| s.parse().ok()).ok_or_else(|| anyhow!("{path}: no dt_s in its settings"))?;
+        let dt_s: f64 = m
+            .get("dt_s")
+            .and_then(|s| s.parse().ok())
+            .ok_or_else(|| anyhow!("{path}: no dt_s in its settings"))?;
         let integrator = match m.get("integrator").map(String::as_str) {
             Some("rk4") => Integrator::Rk4,
             _ => Integrator::Exact,
@@ -270,7 +327,10 @@ pub fn read(rec: &crate::record::Recording, road_topic: Option<&str>, road_field
             Some("auto") | None => Settle::Auto,
             Some(s) => Settle::Seconds(s.parse()?),
         };
-        let frequencies_hz: Vec<f64> = road["frequencies_hz"].as_array().map(|a| a.iter().filter_map(Value::as_f64).collect()).unwrap_or_default();
+        let frequencies_hz: Vec<f64> = road["frequencies_hz"]
+            .as_array()
+            .map(|a| a.iter().filter_map(Value::as_f64).collect())
+            .unwrap_or_default();
         let template = SineRun {
             amplitude_m: road["amplitude_m"].as_f64().unwrap_or(0.02),
             frequency_hz: 1.0,
@@ -282,27 +342,52 @@ pub fn read(rec: &crate::record::Recording, road_topic: Option<&str>, road_field
         if road["source"].as_str() == Some("iso8608") {
             bail!("{path}: an ISO 8608 run of simulate: replay repeats sine runs, road topics and node runs, not this (run simulate --road iso8608 again with the recorded settings: the road is seeded)");
         }
-        let mode = recorded_mode(m.get("suspension").map(String::as_str)).map_err(|e| anyhow!("{path}: the recorded suspension: {e}"))?;
-        (ReplayRoad::BatchSine { template, frequencies_hz, mode }, "the recorded run settings (quarter_car metadata)".to_string())
+        let mode = recorded_mode(m.get("suspension").map(String::as_str))
+            .map_err(|e| anyhow!("{path}: the recorded suspension: {e}"))?;
+        (
+            ReplayRoad::BatchSine {
+                template,
+                frequencies_hz,
+                mode,
+            },
+            "the recorded run settings (quarter_car metadata)".to_string(),
+        )
     } else {
         let channel = match road_topic {
             Some(topic) => rec.channel_by_topic(topic)?,
             None => rec.find_channel(crate::record::schema::ROAD_PROFILE.name, None)?,
         };
-        let (schema_name, encoding, schema_data) = rec.schema_of(channel.id).ok_or_else(|| anyhow!("{path}: topic {} has no schema", channel.topic))?;
+        let (schema_name, encoding, schema_data) = rec
+            .schema_of(channel.id)
+            .ok_or_else(|| anyhow!("{path}: topic {} has no schema", channel.topic))?;
         if encoding != "ros2msg" || channel.message_encoding != "cdr" {
-            bail!("{path}: topic {} is {encoding}/{}, not a ROS 2 (ros2msg, cdr) topic", channel.topic, channel.message_encoding);
+            bail!(
+                "{path}: topic {} is {encoding}/{}, not a ROS 2 (ros2msg, cdr) topic",
+                channel.topic,
+                channel.message_encoding
+            );
         }
-        let layout =
-            MessageLayout::parse(&schema_name, &String::from_utf8_lossy(&schema_data)).map_err(|e| anyhow!("{path}: schema {schema_name}: {e}"))?;
+        let layout = MessageLayout::parse(&schema_name, &String::from_utf8_lossy(&schema_data))
+            .map_err(|e| anyhow!("{path}: schema {schema_name}: {e}"))?;
         let field = road_field.unwrap_or("displacement");
-        layout.check_numeric(field).map_err(|e| anyhow!("--road-field {field}: {schema_name} on {}: {e}", channel.topic))?;
+        layout.check_numeric(field).map_err(|e| {
+            anyhow!(
+                "--road-field {field}: {schema_name} on {}: {e}",
+                channel.topic
+            )
+        })?;
         let mut samples = Vec::new();
         for (log_ns, _, data) in rec.raw_messages(channel.id)? {
-            let r_m = layout.read_f64(&data, field).map_err(|e| anyhow!("{}: {e}", channel.topic))?;
+            let r_m = layout
+                .read_f64(&data, field)
+                .map_err(|e| anyhow!("{}: {e}", channel.topic))?;
             let t_ns = if layout.has_header() {
-                let sec = layout.read_f64(&data, "header.stamp.sec").map_err(|e| anyhow!("{e}"))?;
-                let nsec = layout.read_f64(&data, "header.stamp.nanosec").map_err(|e| anyhow!("{e}"))?;
+                let sec = layout
+                    .read_f64(&data, "header.stamp.sec")
+                    .map_err(|e| anyhow!("{e}"))?;
+                let nsec = layout
+                    .read_f64(&data, "header.stamp.nanosec")
+                    .map_err(|e| anyhow!("{e}"))?;
                 sec as i64 * 1_000_000_000 + nsec as i64
             } else {
                 log_ns as i64
@@ -310,26 +395,51 @@ pub fn read(rec: &crate::record::Recording, road_topic: Option<&str>, road_field
             samples.push((t_ns, r_m));
         }
         let t0 = samples.first().map(|s| s.0).unwrap_or(0);
-        let samples: Vec<(f64, f64)> = samples.iter().map(|&(t, r)| ((t - t0) as f64 * 1e-9, r)).collect();
-        (ReplayRoad::Samples(samples), format!("{} ({schema_name}, field {field})", channel.topic))
+        let samples: Vec<(f64, f64)> = samples
+            .iter()
+            .map(|&(t, r)| ((t - t0) as f64 * 1e-9, r))
+            .collect();
+        (
+            ReplayRoad::Samples(samples),
+            format!("{} ({schema_name}, field {field})", channel.topic),
+        )
     };
-    Ok(Recorded { road, description, params, param_sets: sets.len(), node_parameters })
+    Ok(Recorded {
+        road,
+        description,
+        params,
+        param_sets: sets.len(),
+        node_parameters,
+    })
 }
 
 /// The damper of a batch recording's `suspension` metadata (none: passive, as before there was
 /// a choice).
 fn recorded_mode(json: Option<&str>) -> anyhow::Result<SuspensionMode> {
     use crate::model::{DamperBounds, DamperLaw};
-    let Some(json) = json else { return Ok(SuspensionMode::Passive) };
+    let Some(json) = json else {
+        return Ok(SuspensionMode::Passive);
+    };
     let v: serde_json::Value = serde_json::from_str(json)?;
-    let num = |key: &str| v[key].as_f64().ok_or_else(|| anyhow::anyhow!("no {key} in {json}"));
+    let num = |key: &str| {
+        v[key]
+            .as_f64()
+            .ok_or_else(|| anyhow::anyhow!("no {key} in {json}"))
+    };
     let law = match v["mode"].as_str() {
         Some("passive") => return Ok(SuspensionMode::Passive),
-        Some("skyhook") => DamperLaw::Skyhook { sky_damping_n_s_per_m: num("sky_damping_n_s_per_m")? },
-        Some("groundhook") => DamperLaw::Groundhook { ground_damping_n_s_per_m: num("ground_damping_n_s_per_m")? },
+        Some("skyhook") => DamperLaw::Skyhook {
+            sky_damping_n_s_per_m: num("sky_damping_n_s_per_m")?,
+        },
+        Some("groundhook") => DamperLaw::Groundhook {
+            ground_damping_n_s_per_m: num("ground_damping_n_s_per_m")?,
+        },
         other => anyhow::bail!("unknown mode {other:?} in {json}"),
     };
-    let bounds = DamperBounds { min_n_s_per_m: num("min_damping_n_s_per_m")?, max_n_s_per_m: num("max_damping_n_s_per_m")? };
+    let bounds = DamperBounds {
+        min_n_s_per_m: num("min_damping_n_s_per_m")?,
+        max_n_s_per_m: num("max_damping_n_s_per_m")?,
+    };
     Ok(SuspensionMode::SemiActive { law, bounds })
 }
 
@@ -340,12 +450,18 @@ fn node_run(
     rec: &crate::record::Recording,
     meta: &std::collections::BTreeMap<String, String>,
     sets: &[crate::record::Timed<crate::msgs::SuspensionParams>],
-) -> anyhow::Result<(ReplayRoad, String, std::collections::BTreeMap<String, ros2_client::ParameterValue>)> {
+) -> anyhow::Result<(
+    ReplayRoad,
+    String,
+    std::collections::BTreeMap<String, ros2_client::ParameterValue>,
+)> {
     use anyhow::{anyhow, bail};
     use ros2_client::ParameterValue;
     use serde_json::Value;
     let path = rec.path().display().to_string();
-    let period_ns: u64 = meta["period_ns"].parse().map_err(|_| anyhow!("{path}: period_ns {:?} is not a number", meta["period_ns"]))?;
+    let period_ns: u64 = meta["period_ns"]
+        .parse()
+        .map_err(|_| anyhow!("{path}: period_ns {:?} is not a number", meta["period_ns"]))?;
     let parameters: serde_json::Map<String, Value> = serde_json::from_str(&meta["parameters"])?;
     let to_value = |v: &Value| -> Option<ParameterValue> {
         Some(match v {
@@ -353,38 +469,82 @@ fn node_run(
             Value::Number(n) if n.is_f64() => ParameterValue::Double(n.as_f64()?),
             Value::Number(n) => ParameterValue::Integer(n.as_i64()?),
             Value::String(s) => ParameterValue::String(s.clone()),
-            Value::Array(a) if a.iter().all(|x| x.is_f64()) && !a.is_empty() => ParameterValue::DoubleArray(a.iter().filter_map(Value::as_f64).collect()),
-            Value::Array(a) if a.iter().all(Value::is_i64) && !a.is_empty() => ParameterValue::IntegerArray(a.iter().filter_map(Value::as_i64).collect()),
-            Value::Array(a) if a.iter().all(Value::is_boolean) && !a.is_empty() => ParameterValue::BooleanArray(a.iter().filter_map(Value::as_bool).collect()),
-            Value::Array(a) => ParameterValue::StringArray(a.iter().filter_map(|x| x.as_str().map(String::from)).collect()),
+            Value::Array(a) if a.iter().all(|x| x.is_f64()) && !a.is_empty() => {
+                ParameterValue::DoubleArray(a.iter().filter_map(Value::as_f64).collect())
+            }
+            Value::Array(a) if a.iter().all(Value::is_i64) && !a.is_empty() => {
+                ParameterValue::IntegerArray(a.iter().filter_map(Value::as_i64).collect())
+            }
+            Value::Array(a) if a.iter().all(Value::is_boolean) && !a.is_empty() => {
+                ParameterValue::BooleanArray(a.iter().filter_map(Value::as_bool).collect())
+            }
+            Value::Array(a) => ParameterValue::StringArray(
+                a.iter()
+                    .filter_map(|x| x.as_str().map(String::from))
+                    .collect(),
+            ),
             Value::Null | Value::Object(_) => return None,
         })
     };
-    let map: std::collections::BTreeMap<String, ParameterValue> =
-        parameters.iter().filter_map(|(k, v)| to_value(v).map(|v| (k.clone(), v))).collect();
-    let road = RoadSource::from_parameter_map(&map).map_err(|e| anyhow!("{path}: the recorded road settings: {e}"))?;
+    let map: std::collections::BTreeMap<String, ParameterValue> = parameters
+        .iter()
+        .filter_map(|(k, v)| to_value(v).map(|v| (k.clone(), v)))
+        .collect();
+    let road = RoadSource::from_parameter_map(&map)
+        .map_err(|e| anyhow!("{path}: the recorded road settings: {e}"))?;
     let (_, states) = rec.states(None)?;
-    let (Some(&first_step), Some(&first_stamp), Some(&last_step)) = (states.step.first(), states.stamp_ns.first(), states.step.last()) else {
+    let (Some(&first_step), Some(&first_stamp), Some(&last_step)) = (
+        states.step.first(),
+        states.stamp_ns.first(),
+        states.step.last(),
+    ) else {
         bail!("{path}: no states to replay against");
     };
     let t0_ns = first_stamp - first_step as i64 * period_ns as i64;
     let lock_step = meta.get("clock").map(String::as_str) == Some("lockstep");
     let samples: Vec<(i64, i64, f64)> = if lock_step {
-        states.stamp_ns.iter().zip(&states.road_displacement_m).map(|(&t, &r)| (t, t, r)).collect()
+        states
+            .stamp_ns
+            .iter()
+            .zip(&states.road_displacement_m)
+            .map(|(&t, &r)| (t, t, r))
+            .collect()
     } else {
-        let samples = crate::record::optional(rec.road_samples(None))?.map(|(_, s)| s).unwrap_or_default();
-        samples.iter().map(|t| (t.log_time_ns as i64, t.publish_time_ns as i64, t.message.displacement)).collect()
+        let samples = crate::record::optional(rec.road_samples(None))?
+            .map(|(_, s)| s)
+            .unwrap_or_default();
+        samples
+            .iter()
+            .map(|t| {
+                (
+                    t.log_time_ns as i64,
+                    t.publish_time_ns as i64,
+                    t.message.displacement,
+                )
+            })
+            .collect()
     };
     let mut param_changes = Vec::new();
     for t in sets.iter().skip(1) {
-        let set = t.message.params().map_err(|e| anyhow!("{path}: a recorded parameter set is invalid: {e}"))?;
+        let set = t
+            .message
+            .params()
+            .map_err(|e| anyhow!("{path}: a recorded parameter set is invalid: {e}"))?;
         param_changes.push((t.log_time_ns as i64, set));
     }
     // Road and damper settings changed at run time are not replayed: say so.
     if let Ok(channel) = rec.channel_by_topic("/parameter_events") {
-        let events = rec.decode_channel::<ros2_client::parameters::raw::ParameterEvent>(channel.id)?;
-        let not_replayed = |name: &str| name.starts_with("road_") || crate::node::params::is_damper_parameter(name);
-        if let Some(e) = events.iter().find(|e| e.message.changed_parameters.iter().any(|p| not_replayed(&p.name))) {
+        let events =
+            rec.decode_channel::<ros2_client::parameters::raw::ParameterEvent>(channel.id)?;
+        let not_replayed = |name: &str| {
+            name.starts_with("road_") || crate::node::params::is_damper_parameter(name)
+        };
+        if let Some(e) = events.iter().find(|e| {
+            e.message
+                .changed_parameters
+                .iter()
+                .any(|p| not_replayed(&p.name))
+        }) {
             log::warn!(
                 "{path}: the road or damper settings changed at {:.3} s; the replay uses the settings of the start throughout",
                 (e.log_time_ns as i64 - t0_ns) as f64 * 1e-9
@@ -392,8 +552,28 @@ fn node_run(
         }
     }
     let kind = road.kind();
-    let mode = crate::node::params::suspension_mode_of(&map).map_err(|e| anyhow!("{path}: the recorded damper settings: {e}"))?;
-    let run = NodeRun { road, t0_ns, period_ns, steps: last_step, samples, param_changes, mode };
-    let description = format!("the node's run (road {kind:?}, clock {}, period {period_ns} ns)", meta.get("clock").map(String::as_str).unwrap_or("?"));
-    Ok((if lock_step { ReplayRoad::LockStep(run) } else { ReplayRoad::Node(run) }, description, map))
+    let mode = crate::node::params::suspension_mode_of(&map)
+        .map_err(|e| anyhow!("{path}: the recorded damper settings: {e}"))?;
+    let run = NodeRun {
+        road,
+        t0_ns,
+        period_ns,
+        steps: last_step,
+        samples,
+        param_changes,
+        mode,
+    };
+    let description = format!(
+        "the node's run (road {kind:?}, clock {}, period {period_ns} ns)",
+        meta.get("clock").map(String::as_str).unwrap_or("?")
+    );
+    Ok((
+        if lock_step {
+            ReplayRoad::LockStep(run)
+        } else {
+            ReplayRoad::Node(run)
+        },
+        description,
+        map,
+    ))
 }

@@ -10,7 +10,10 @@
 use std::f64::consts::PI;
 
 use crate::analysis::{SineFitAccumulator, SineFitError};
-use crate::model::{frequency_response, Integrator, Model, ModelError, Modes, Output, Outputs, Params, RoadSpan, Suspension, SuspensionMode};
+use crate::model::{
+    frequency_response, Integrator, Model, ModelError, Modes, Output, Outputs, Params, RoadSpan,
+    Suspension, SuspensionMode,
+};
 use crate::road::{self, Road};
 
 /// How much of the residual transient, relative to its start, the automatic settle time leaves:
@@ -138,7 +141,11 @@ fn check_run(run: &SineRun) -> Result<(), SimError> {
         if value.is_finite() && value > 0.0 {
             Ok(())
         } else {
-            Err(SimError::InvalidOption { name, value, rule: "must be finite and greater than 0".into() })
+            Err(SimError::InvalidOption {
+                name,
+                value,
+                rule: "must be finite and greater than 0".into(),
+            })
         }
     };
     positive("amplitude", run.amplitude_m)?;
@@ -149,16 +156,27 @@ fn check_run(run: &SineRun) -> Result<(), SimError> {
         return Err(SimError::InvalidOption {
             name: "frequency",
             value: run.frequency_hz,
-            rule: format!("must be below half the step rate ({nyquist_hz} Hz at dt = {} s)", run.dt_s),
+            rule: format!(
+                "must be below half the step rate ({nyquist_hz} Hz at dt = {} s)",
+                run.dt_s
+            ),
         });
     }
     if let Settle::Seconds(s) = run.settle {
         if !(s.is_finite() && s >= 0.0) {
-            return Err(SimError::InvalidOption { name: "settle", value: s, rule: "must be finite and at least 0".into() });
+            return Err(SimError::InvalidOption {
+                name: "settle",
+                value: s,
+                rule: "must be finite and at least 0".into(),
+            });
         }
     }
     if run.cycles == 0 {
-        return Err(SimError::InvalidOption { name: "cycles", value: 0.0, rule: "must be at least 1".into() });
+        return Err(SimError::InvalidOption {
+            name: "cycles",
+            value: 0.0,
+            rule: "must be at least 1".into(),
+        });
     }
     Ok(())
 }
@@ -183,7 +201,10 @@ pub fn plan_sine(params: &Params, run: &SineRun) -> Result<SinePlan, SimError> {
     let settle_cycles = (settle_s * f).ceil();
     let settle_steps = (settle_cycles / f / h).round() as u64;
     let window_steps = ((run.cycles as f64) / f / h).round() as u64;
-    Ok(SinePlan { settle_steps, total_steps: settle_steps + window_steps })
+    Ok(SinePlan {
+        settle_steps,
+        total_steps: settle_steps + window_steps,
+    })
 }
 
 /// Runs one sine from rest and measures every output's gain and phase. `on_sample` sees every
@@ -229,11 +250,18 @@ pub fn run_sine_stepping(
         if n % ANCHOR_STEPS == 0 {
             (sin_end, cos_end) = (omega_rad_per_s * t_s).sin_cos();
         } else {
-            (sin_end, cos_end) = (sin_end * step_cos + cos_end * step_sin, cos_end * step_cos - sin_end * step_sin);
+            (sin_end, cos_end) = (
+                sin_end * step_cos + cos_end * step_sin,
+                cos_end * step_cos - sin_end * step_sin,
+            );
         }
         let road_end_m = amplitude_m * sin_end;
         let road_mid_m = amplitude_m * (sin_end * half_cos - cos_end * half_sin);
-        let out = step(RoadSpan { start_m: road_start_m, mid_m: road_mid_m, end_m: road_end_m });
+        let out = step(RoadSpan {
+            start_m: road_start_m,
+            mid_m: road_mid_m,
+            end_m: road_end_m,
+        });
         road_start_m = road_end_m;
         on_sample(n, t_s, &out);
         if n > first_fit_step {
@@ -295,7 +323,11 @@ pub fn run_sine_mode(
 
 /// The run [`run_sine_mode`] makes of `run` with `mode`: unchanged when passive; RK4 and the
 /// automatic settle time of the least-damped passive suspension (c_min) when semi-active.
-pub fn effective_run(params: &Params, mode: &SuspensionMode, run: &SineRun) -> Result<SineRun, SimError> {
+pub fn effective_run(
+    params: &Params,
+    mode: &SuspensionMode,
+    run: &SineRun,
+) -> Result<SineRun, SimError> {
     if *mode == SuspensionMode::Passive {
         return Ok(*run);
     }
@@ -303,15 +335,24 @@ pub fn effective_run(params: &Params, mode: &SuspensionMode, run: &SineRun) -> R
         Settle::Auto => Settle::Seconds(auto_settle_s(&least_damped(params, mode)?)?),
         s => s,
     };
-    Ok(SineRun { settle, integrator: Integrator::Rk4, ..*run })
+    Ok(SineRun {
+        settle,
+        integrator: Integrator::Rk4,
+        ..*run
+    })
 }
 
 /// The parameters whose slowest mode bounds the settling under `mode`: the passive set, or
 /// with the least damping a semi-active damper gives.
-pub fn least_damped(params: &Params, mode: &SuspensionMode) -> Result<Params, crate::model::ModelError> {
+pub fn least_damped(
+    params: &Params,
+    mode: &SuspensionMode,
+) -> Result<Params, crate::model::ModelError> {
     match mode {
         SuspensionMode::Passive => Ok(*params),
-        SuspensionMode::SemiActive { bounds, .. } => params.with("suspension_damping", bounds.min_n_s_per_m),
+        SuspensionMode::SemiActive { bounds, .. } => {
+            params.with("suspension_damping", bounds.min_n_s_per_m)
+        }
     }
 }
 
@@ -335,7 +376,17 @@ pub fn run_sweep_mode(
     use rayon::prelude::*;
     frequencies_hz
         .par_iter()
-        .map(|&frequency_hz| run_sine_mode(params, mode, &SineRun { frequency_hz, ..*template }, |_, _, _| {}))
+        .map(|&frequency_hz| {
+            run_sine_mode(
+                params,
+                mode,
+                &SineRun {
+                    frequency_hz,
+                    ..*template
+                },
+                |_, _, _| {},
+            )
+        })
         .collect()
 }
 
@@ -387,7 +438,14 @@ mod tests {
     use super::*;
 
     fn base_run(frequency_hz: f64, integrator: Integrator) -> SineRun {
-        SineRun { amplitude_m: 0.02, frequency_hz, dt_s: 1e-3, integrator, settle: Settle::Auto, cycles: 10 }
+        SineRun {
+            amplitude_m: 0.02,
+            frequency_hz,
+            dt_s: 1e-3,
+            integrator,
+            settle: Settle::Auto,
+            cycles: 10,
+        }
     }
 
     #[test]
@@ -427,7 +485,10 @@ mod tests {
         let result = run_sine(&params, &base_run(2.0, Integrator::Exact), |_, _, _| {}).unwrap();
         assert!((result.window_s - 5.0).abs() < 1e-12);
         assert!(result.settle_s >= auto_settle_s(&params).unwrap());
-        assert_eq!(result.steps, ((result.settle_s + result.window_s) / 1e-3).round() as u64);
+        assert_eq!(
+            result.steps,
+            ((result.settle_s + result.window_s) / 1e-3).round() as u64
+        );
     }
 
     #[test]
@@ -435,19 +496,36 @@ mod tests {
         let params = Params::paper_base_case();
         let mut run = base_run(1.0, Integrator::Exact);
         run.frequency_hz = 600.0;
-        let err = run_sine(&params, &run, |_, _, _| {}).unwrap_err().to_string();
-        assert!(err.contains("frequency = 600") && err.contains("500 Hz"), "{err}");
+        let err = run_sine(&params, &run, |_, _, _| {})
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("frequency = 600") && err.contains("500 Hz"),
+            "{err}"
+        );
         run.frequency_hz = -1.0;
-        assert!(run_sine(&params, &run, |_, _, _| {}).unwrap_err().to_string().contains("frequency = -1"));
+        assert!(run_sine(&params, &run, |_, _, _| {})
+            .unwrap_err()
+            .to_string()
+            .contains("frequency = -1"));
         let undamped = Params::new(290.0, 59.0, 12000.0, 0.0, 190_000.0).unwrap();
-        assert_eq!(run_sine(&undamped, &base_run(1.0, Integrator::Exact), |_, _, _| {}), Err(SimError::NeverSettles));
+        assert_eq!(
+            run_sine(&undamped, &base_run(1.0, Integrator::Exact), |_, _, _| {}),
+            Err(SimError::NeverSettles)
+        );
     }
 
     #[test]
     fn batch_sine_road_is_the_sine_road() {
         let params = Params::paper_base_case();
-        let run = SineRun { settle: Settle::Seconds(100.0), ..base_run(7.3, Integrator::Exact) };
-        let road = crate::road::Sine { amplitude_m: 0.02, frequency_hz: 7.3 };
+        let run = SineRun {
+            settle: Settle::Seconds(100.0),
+            ..base_run(7.3, Integrator::Exact)
+        };
+        let road = crate::road::Sine {
+            amplitude_m: 0.02,
+            frequency_hz: 7.3,
+        };
         let mut worst: f64 = 0.0;
         let mut count = 0u64;
         run_sine(&params, &run, |n, t_s, out| {

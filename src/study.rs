@@ -38,7 +38,8 @@ pub const NATURAL_FREQUENCIES_HZ: [f64; 6] = [1.0, 1.16, 1.25, 1.5, 1.75, 2.0];
 /// Section 4.3's damping ratios.
 pub const DAMPING_RATIOS: [f64; 5] = [0.1, 0.2, 0.4, 1.0, 2.0];
 /// Section 4.4's damping ratios (the curve's parameter).
-pub const SECTION_4_4_DAMPING_RATIOS: [f64; 12] = [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0];
+pub const SECTION_4_4_DAMPING_RATIOS: [f64; 12] =
+    [0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.5, 2.0, 3.0];
 
 /// What can go wrong.
 #[derive(Debug, thiserror::Error)]
@@ -108,7 +109,9 @@ struct CaseResult {
 
 fn grid(params: &Params) -> Vec<f64> {
     let n = 24;
-    let mut f: Vec<f64> = (0..n).map(|i| 0.2 * (25.0f64 / 0.2).powf(i as f64 / (n - 1) as f64)).collect();
+    let mut f: Vec<f64> = (0..n)
+        .map(|i| 0.2 * (25.0f64 / 0.2).powf(i as f64 / (n - 1) as f64))
+        .collect();
     for p in find_peaks(params, Output::SprungDisplacement, 25.0) {
         f.extend([p.frequency_hz * 0.97, p.frequency_hz, p.frequency_hz * 1.03]);
     }
@@ -134,12 +137,31 @@ fn params_json(p: &Params) -> Value {
 /// Records a stepped sine, each frequency from rest, in the batch layout (the same as
 /// `quarter-car simulate --out`): states, the parameter set, and a `quarter_car` metadata
 /// record with the road and the segment list.
-pub fn record_stepped_sine(path: &Path, params: &Params, frequencies_hz: &[f64], cycles: u32, dt_s: f64) -> Result<u64, StudyError> {
-    let template = SineRun { amplitude_m: ROAD_AMPLITUDE_M, frequency_hz: 1.0, dt_s, integrator: Integrator::Exact, settle: Settle::Auto, cycles };
+pub fn record_stepped_sine(
+    path: &Path,
+    params: &Params,
+    frequencies_hz: &[f64],
+    cycles: u32,
+    dt_s: f64,
+) -> Result<u64, StudyError> {
+    let template = SineRun {
+        amplitude_m: ROAD_AMPLITUDE_M,
+        frequency_hz: 1.0,
+        dt_s,
+        integrator: Integrator::Exact,
+        settle: Settle::Auto,
+        cycles,
+    };
     let mut segments = Vec::new();
     let mut first = 1u64;
     for &f in frequencies_hz {
-        let plan = sim::plan_sine(params, &SineRun { frequency_hz: f, ..template })?;
+        let plan = sim::plan_sine(
+            params,
+            &SineRun {
+                frequency_hz: f,
+                ..template
+            },
+        )?;
         segments.push(json!({"frequency_hz": f, "first_step": first, "fit_first_step": first + plan.settle_steps, "last_step": first + plan.total_steps - 1}));
         first += plan.total_steps;
     }
@@ -154,25 +176,58 @@ pub fn record_stepped_sine(path: &Path, params: &Params, frequencies_hz: &[f64],
         ("version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
     ]);
     let mut recorder = Recorder::create(path)?;
-    let states = recorder.add_channel("/quarter_car/state", &schema::QUARTER_CAR_STATE, Qos::DEFAULT)?;
-    let params_channel = recorder.add_channel("/quarter_car/suspension_params", &schema::SUSPENSION_PARAMS, Qos::DEFAULT)?;
+    let states = recorder.add_channel(
+        "/quarter_car/state",
+        &schema::QUARTER_CAR_STATE,
+        Qos::DEFAULT,
+    )?;
+    let params_channel = recorder.add_channel(
+        "/quarter_car/suspension_params",
+        &schema::SUSPENSION_PARAMS,
+        Qos::DEFAULT,
+    )?;
     recorder.write_metadata("quarter_car", metadata)?;
     let [m2, m1, ks, c, kw] = params.to_array();
-    recorder.write(params_channel, 0, 0, &SuspensionParams { sprung_mass: m2, unsprung_mass: m1, suspension_stiffness: ks, suspension_damping: c, tire_stiffness: kw })?;
+    recorder.write(
+        params_channel,
+        0,
+        0,
+        &SuspensionParams {
+            sprung_mass: m2,
+            unsprung_mass: m1,
+            suspension_stiffness: ks,
+            suspension_damping: c,
+            tire_stiffness: kw,
+        },
+    )?;
     let mut offset = 0u64;
     let mut failed = None;
     for &f in frequencies_hz {
-        let result = sim::run_sine(params, &SineRun { frequency_hz: f, ..template }, |n, _t, out| {
-            if failed.is_some() {
-                return;
-            }
-            let step = offset + n;
-            let t_ns = (step as f64 * dt_s * 1e9).round() as u64;
-            let state = QuarterCarState::from_outputs(Header::new(ros2_client::builtin_interfaces::Time::from_nanos(t_ns as i64), "quarter_car"), step, out);
-            if let Err(e) = recorder.write(states, t_ns, t_ns, &state) {
-                failed = Some(e);
-            }
-        })?;
+        let result = sim::run_sine(
+            params,
+            &SineRun {
+                frequency_hz: f,
+                ..template
+            },
+            |n, _t, out| {
+                if failed.is_some() {
+                    return;
+                }
+                let step = offset + n;
+                let t_ns = (step as f64 * dt_s * 1e9).round() as u64;
+                let state = QuarterCarState::from_outputs(
+                    Header::new(
+                        ros2_client::builtin_interfaces::Time::from_nanos(t_ns as i64),
+                        "quarter_car",
+                    ),
+                    step,
+                    out,
+                );
+                if let Err(e) = recorder.write(states, t_ns, t_ns, &state) {
+                    failed = Some(e);
+                }
+            },
+        )?;
         if let Some(e) = failed.take() {
             return Err(e.into());
         }
@@ -185,13 +240,20 @@ pub fn record_stepped_sine(path: &Path, params: &Params, frequencies_hz: &[f64],
 fn analyse_file(path: &Path) -> Result<Analysis, StudyError> {
     let recording = Recording::open(path)?;
     let input = gain::load(&recording, None)?;
-    gain::analyze(&input, &Options::default()).map_err(|source| StudyError::Gain { path: path.to_path_buf(), source })
+    gain::analyze(&input, &Options::default()).map_err(|source| StudyError::Gain {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// The vertex of the parabola (in log f) through the measured point nearest `near_hz` and its
 /// neighbours.
 fn measured_peak(points: &[(f64, f64)], near_hz: f64) -> Option<(f64, f64)> {
-    let i = points.iter().enumerate().min_by(|a, b| ((a.1 .0 / near_hz).ln().abs()).total_cmp(&(b.1 .0 / near_hz).ln().abs()))?.0;
+    let i = points
+        .iter()
+        .enumerate()
+        .min_by(|a, b| ((a.1 .0 / near_hz).ln().abs()).total_cmp(&(b.1 .0 / near_hz).ln().abs()))?
+        .0;
     if i == 0 || i + 1 >= points.len() {
         return None;
     }
@@ -209,11 +271,21 @@ fn measured_peak(points: &[(f64, f64)], near_hz: f64) -> Option<(f64, f64)> {
 }
 
 fn gain_points(a: &Analysis, output: Output) -> Vec<(f64, f64)> {
-    a.estimates(output).iter().map(|e| (e.frequency_hz, e.gain)).collect()
+    a.estimates(output)
+        .iter()
+        .map(|e| (e.frequency_hz, e.gain))
+        .collect()
 }
 
-fn analytic_curve(p: &Params, output: Output, transform: impl Fn(f64, f64) -> f64) -> Vec<(f64, f64)> {
-    (0..=500).map(|i| 0.2 * (125.0f64).powf(i as f64 / 500.0)).map(|f| (f, transform(f, frequency_response(p, output, f).norm()))).collect()
+fn analytic_curve(
+    p: &Params,
+    output: Output,
+    transform: impl Fn(f64, f64) -> f64,
+) -> Vec<(f64, f64)> {
+    (0..=500)
+        .map(|i| 0.2 * (125.0f64).powf(i as f64 / 500.0))
+        .map(|f| (f, transform(f, frequency_response(p, output, f).norm())))
+        .collect()
 }
 
 /// Progress of a study: (work done, total work), in simulated steps.
@@ -222,18 +294,29 @@ pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
 /// The study's numbers, as `study --json` prints them.
 pub fn run(out: &Path, progress: Progress) -> Result<Value, StudyError> {
     use rayon::prelude::*;
-    std::fs::create_dir_all(out).map_err(|source| StudyError::Folder { path: out.to_path_buf(), source })?;
+    std::fs::create_dir_all(out).map_err(|source| StudyError::Folder {
+        path: out.to_path_buf(),
+        source,
+    })?;
     let started = std::time::Instant::now();
     let design = |fn_hz: f64, zeta: f64| Params::from_design(290.0, 59.0, 190_000.0, fn_hz, zeta);
     let mut cases = Vec::new();
     for &f in &NATURAL_FREQUENCIES_HZ {
-        cases.push(Case { name: format!("4_2_fn_{f:.2}hz"), label: format!("fn = {f} Hz"), params: design(f, 0.2)? });
+        cases.push(Case {
+            name: format!("4_2_fn_{f:.2}hz"),
+            label: format!("fn = {f} Hz"),
+            params: design(f, 0.2)?,
+        });
     }
     let base = Params::paper_base_case();
     let ks = base.suspension_stiffness_n_per_m();
     for &z in &DAMPING_RATIOS {
         let c = z * (4.0 * ks * 290.0).sqrt();
-        cases.push(Case { name: format!("4_3_damping_{:03.0}pct", z * 100.0), label: format!("{:.0} % damping", z * 100.0), params: Params::new(290.0, 59.0, ks, c, 190_000.0)? });
+        cases.push(Case {
+            name: format!("4_3_damping_{:03.0}pct", z * 100.0),
+            label: format!("{:.0} % damping", z * 100.0),
+            params: Params::new(290.0, 59.0, ks, c, 190_000.0)?,
+        });
     }
     let dt_s = 1e-3;
     let cycles = 4;
@@ -248,10 +331,33 @@ pub fn run(out: &Path, progress: Progress) -> Result<Value, StudyError> {
     }
     // Work, in steps, for the progress bar.
     let steps_of = |p: &Params, freqs: &[f64]| -> u64 {
-        freqs.iter().map(|&f| sim::plan_sine(p, &SineRun { amplitude_m: 0.02, frequency_hz: f, dt_s, integrator: Integrator::Exact, settle: Settle::Auto, cycles }).map(|x| x.total_steps).unwrap_or(0)).sum()
+        freqs
+            .iter()
+            .map(|&f| {
+                sim::plan_sine(
+                    p,
+                    &SineRun {
+                        amplitude_m: 0.02,
+                        frequency_hz: f,
+                        dt_s,
+                        integrator: Integrator::Exact,
+                        settle: Settle::Auto,
+                        cycles,
+                    },
+                )
+                .map(|x| x.total_steps)
+                .unwrap_or(0)
+            })
+            .sum()
     };
-    let total: u64 = cases.iter().map(|c| steps_of(&c.params, &grid(&c.params))).sum::<u64>()
-        + runs_4_4.iter().map(|(_, _, p)| steps_of(p, &[SECTION_4_4_FREQUENCY_HZ])).sum::<u64>();
+    let total: u64 = cases
+        .iter()
+        .map(|c| steps_of(&c.params, &grid(&c.params)))
+        .sum::<u64>()
+        + runs_4_4
+            .iter()
+            .map(|(_, _, p)| steps_of(p, &[SECTION_4_4_FREQUENCY_HZ]))
+            .sum::<u64>();
     let done = std::sync::atomic::AtomicU64::new(0);
     let tick = |n: u64| {
         let d = done.fetch_add(n, std::sync::atomic::Ordering::Relaxed) + n;
@@ -270,10 +376,21 @@ pub fn run(out: &Path, progress: Progress) -> Result<Value, StudyError> {
             let peaks = find_peaks(&case.params, Output::SprungDisplacement, 25.0)
                 .into_iter()
                 .filter_map(|p| {
-                    measured_peak(&points, p.frequency_hz).map(|(mf, mg)| PeakPair { kind: p.kind, measured_hz: mf, measured_gain: mg, analytic_hz: p.frequency_hz, analytic_gain: p.gain })
+                    measured_peak(&points, p.frequency_hz).map(|(mf, mg)| PeakPair {
+                        kind: p.kind,
+                        measured_hz: mf,
+                        measured_gain: mg,
+                        analytic_hz: p.frequency_hz,
+                        analytic_gain: p.gain,
+                    })
                 })
                 .collect();
-            Ok(CaseResult { case: case.clone(), file, analysis, peaks })
+            Ok(CaseResult {
+                case: case.clone(),
+                file,
+                analysis,
+                peaks,
+            })
         })
         .collect::<Result<_, StudyError>>()?;
     // 4.4: steady state from the analysis of each recording, start-up from the recorded series.
@@ -329,7 +446,10 @@ fn verdict(holds: bool) -> &'static str {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), StudyError> {
-    std::fs::write(path, text).map_err(|source| StudyError::Io { path: path.to_path_buf(), source })
+    std::fs::write(path, text).map_err(|source| StudyError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// The paper's "mean square acceleration": gain^2 times the peak road acceleration A w^2.
@@ -338,10 +458,22 @@ fn paper_msa(f_hz: f64, gain: f64) -> f64 {
 }
 
 #[allow(clippy::too_many_lines, clippy::approx_constant)] // the paper's tables, as printed
-fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, total_steps: u64) -> Result<Value, StudyError> {
+fn report(
+    out: &Path,
+    results: &[CaseResult],
+    rows_4_4: &[Value],
+    wall_s: f64,
+    total_steps: u64,
+) -> Result<Value, StudyError> {
     let by = |name: &str| results.iter().find(|r| r.case.name == name);
-    let fam_42: Vec<&CaseResult> = results.iter().filter(|r| r.case.name.starts_with("4_2")).collect();
-    let fam_43: Vec<&CaseResult> = results.iter().filter(|r| r.case.name.starts_with("4_3")).collect();
+    let fam_42: Vec<&CaseResult> = results
+        .iter()
+        .filter(|r| r.case.name.starts_with("4_2"))
+        .collect();
+    let fam_43: Vec<&CaseResult> = results
+        .iter()
+        .filter(|r| r.case.name.starts_with("4_3"))
+        .collect();
     let base = by("4_2_fn_1.00hz").expect("the base case is part of the study");
     let mut md = String::new();
     md.push_str("# The paper's section 4, reproduced\n\n");
@@ -369,22 +501,50 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
     for (name, paper, ours) in [
         ("tyre stiffness [N/m]", 190000.0, p.tire_stiffness_n_per_m()),
         ("natural frequency [Hz]", 1.0, p.natural_frequency_hz()),
-        ("angular natural frequency [rad/s]", 6.283185307, p.natural_frequency_rad_per_s()),
+        (
+            "angular natural frequency [rad/s]",
+            6.283185307,
+            p.natural_frequency_rad_per_s(),
+        ),
         ("ride rate [N/m]", 11448.74111, p.ride_rate_n_per_m()),
-        ("suspension stiffness [N/m]", 12182.83659, p.suspension_stiffness_n_per_m()),
+        (
+            "suspension stiffness [N/m]",
+            12182.83659,
+            p.suspension_stiffness_n_per_m(),
+        ),
         ("damping ratio", 0.2, p.damping_ratio()),
-        ("suspension damping [N s/m]", 751.853455, p.suspension_damping_n_s_per_m()),
+        (
+            "suspension damping [N s/m]",
+            751.853455,
+            p.suspension_damping_n_s_per_m(),
+        ),
     ] {
         md.push_str(&format!("| {name} | {paper} | {ours:.6} |\n"));
     }
     let pts = gain_points(&base.analysis, Output::SprungDisplacement);
     let first = pts[0];
     let last = *pts.last().unwrap_or(&first);
-    let body = base.peaks.iter().find(|x| x.kind == PeakKind::Body).copied();
-    let hop = base.peaks.iter().find(|x| x.kind == PeakKind::WheelHop).copied();
+    let body = base
+        .peaks
+        .iter()
+        .find(|x| x.kind == PeakKind::Body)
+        .copied();
+    let hop = base
+        .peaks
+        .iter()
+        .find(|x| x.kind == PeakKind::WheelHop)
+        .copied();
     md.push_str("\n| peak | measured frequency [Hz] | measured gain | analytic frequency [Hz] | analytic gain | gain error |\n|---|---|---|---|---|---|\n");
     for pk in &base.peaks {
-        md.push_str(&format!("| {} | {:.4} | {:.5} | {:.4} | {:.5} | {:.1e} |\n", pk.kind.name(), pk.measured_hz, pk.measured_gain, pk.analytic_hz, pk.analytic_gain, (pk.measured_gain - pk.analytic_gain) / pk.analytic_gain));
+        md.push_str(&format!(
+            "| {} | {:.4} | {:.5} | {:.4} | {:.5} | {:.1e} |\n",
+            pk.kind.name(),
+            pk.measured_hz,
+            pk.measured_gain,
+            pk.analytic_hz,
+            pk.analytic_gain,
+            (pk.measured_gain - pk.analytic_gain) / pk.analytic_gain
+        ));
     }
     md.push_str("\nThe paper's conclusions:\n\n");
     md.push_str(&format!("- Gain 1 at 0 Hz: {} (analytically exactly 1 at 0 Hz; measured {:.4} at {:.2} Hz, the lowest frequency run).\n", verdict((first.1 - 1.0).abs() < 0.05), first.1, first.0));
@@ -392,44 +552,132 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
         md.push_str(&format!("- The gain rises to a maximum at resonance: {} (measured peak {:.4} at {:.4} Hz; the bounce natural frequency sqrt(RR/m2) is {:.4} Hz: the peak sits {:.1} % below it, as damping moves a peak of transmissibility).\n", verdict(b.measured_gain > first.1), b.measured_gain, b.measured_hz, p.natural_frequency_hz(), 100.0 * (1.0 - b.measured_hz / p.natural_frequency_hz())));
         md.push_str(&format!("- A slight increase at wheel hop: {} (a local maximum {:.4} at {:.3} Hz; wheel hop sqrt((Ks+Kw)/m1)/2pi = {:.3} Hz).\n", verdict(h.measured_gain > 0.0), h.measured_gain, h.measured_hz, p.wheel_hop_frequency_hz()));
     }
-    md.push_str(&format!("- Beyond wheel hop the gain tends to 0: {} ({:.4} at {:.1} Hz).\n\n", verdict(last.1 < 0.05), last.1, last.0));
-    let pl = |title: &str, y: &str, curves: Vec<Curve>, markers: Vec<Marker>, xs: Scale, ys: Scale| Plot { title: title.into(), x_label: "road frequency [Hz]".into(), y_label: y.into(), x_scale: xs, y_scale: ys, curves, markers };
+    md.push_str(&format!(
+        "- Beyond wheel hop the gain tends to 0: {} ({:.4} at {:.1} Hz).\n\n",
+        verdict(last.1 < 0.05),
+        last.1,
+        last.0
+    ));
+    let pl =
+        |title: &str, y: &str, curves: Vec<Curve>, markers: Vec<Marker>, xs: Scale, ys: Scale| {
+            Plot {
+                title: title.into(),
+                x_label: "road frequency [Hz]".into(),
+                y_label: y.into(),
+                x_scale: xs,
+                y_scale: ys,
+                curves,
+                markers,
+            }
+        };
     let base_curves = vec![
-        Curve::line("analytic y2/r", analytic_curve(&p, Output::SprungDisplacement, |_, g| g), 0),
+        Curve::line(
+            "analytic y2/r",
+            analytic_curve(&p, Output::SprungDisplacement, |_, g| g),
+            0,
+        ),
         Curve::markers("measured from the recording", pts.clone(), 1),
     ];
-    let base_markers: Vec<Marker> = base.peaks.iter().map(|pk| Marker { at: (pk.measured_hz, pk.measured_gain), label: format!("{} {:.3} at {:.2} Hz", pk.kind.name(), pk.measured_gain, pk.measured_hz), color: 1 }).collect();
-    pl("4.1 response gain y2/r, base case", "gain [m/m]", base_curves.clone(), base_markers.clone(), Scale::Linear, Scale::Linear).write_both(out, "4_1_gain")?;
-    pl("4.1 response gain y2/r, base case", "gain [m/m]", base_curves, base_markers, Scale::Log, Scale::Log).write_both(out, "4_1_gain_log")?;
+    let base_markers: Vec<Marker> = base
+        .peaks
+        .iter()
+        .map(|pk| Marker {
+            at: (pk.measured_hz, pk.measured_gain),
+            label: format!(
+                "{} {:.3} at {:.2} Hz",
+                pk.kind.name(),
+                pk.measured_gain,
+                pk.measured_hz
+            ),
+            color: 1,
+        })
+        .collect();
+    pl(
+        "4.1 response gain y2/r, base case",
+        "gain [m/m]",
+        base_curves.clone(),
+        base_markers.clone(),
+        Scale::Linear,
+        Scale::Linear,
+    )
+    .write_both(out, "4_1_gain")?;
+    pl(
+        "4.1 response gain y2/r, base case",
+        "gain [m/m]",
+        base_curves,
+        base_markers,
+        Scale::Log,
+        Scale::Log,
+    )
+    .write_both(out, "4_1_gain_log")?;
 
     // 4.1 family + 4.2
     md.push_str("## 4.1 (family) and 4.2: natural frequencies 1 to 2 Hz\n\n![gain family](4_1_family.png)\n![mean square acceleration](4_2_msa.png)\n![RMS acceleration](4_2_rms.png)\n\n");
     md.push_str("| fn [Hz] | paper Ks [N/m] | our Ks [N/m] | paper C [N s/m] | our C [N s/m] | paper RR [N/m] | our RR [N/m] | body peak measured (f, gain) | analytic | wheel-hop peak measured (f, gain) | analytic |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
-    let paper_42 = [(12182.83659, 751.853453, 11448.74), (16764.73031, 881.9770328, 15405.43), (19747.94325, 957.2379887, 17888.66), (29799.84726, 1175.888138, 25759.67), (42996.07795, 1412.451067, 35061.77), (60337.99864, 1673.225365, 45794.96)];
+    let paper_42 = [
+        (12182.83659, 751.853453, 11448.74),
+        (16764.73031, 881.9770328, 15405.43),
+        (19747.94325, 957.2379887, 17888.66),
+        (29799.84726, 1175.888138, 25759.67),
+        (42996.07795, 1412.451067, 35061.77),
+        (60337.99864, 1673.225365, 45794.96),
+    ];
     let mut family_json = Vec::new();
     let mut msa_rows = Vec::new();
     for (r, (pks, pc, prr)) in fam_42.iter().zip(paper_42) {
         let q = r.case.params;
         let cell = |k: PeakKind, measured: bool| {
-            r.peaks.iter().find(|x| x.kind == k).map(|x| if measured { format!("{:.4} Hz, {:.4}", x.measured_hz, x.measured_gain) } else { format!("{:.4} Hz, {:.4}", x.analytic_hz, x.analytic_gain) }).unwrap_or_else(|| "none".into())
+            r.peaks
+                .iter()
+                .find(|x| x.kind == k)
+                .map(|x| {
+                    if measured {
+                        format!("{:.4} Hz, {:.4}", x.measured_hz, x.measured_gain)
+                    } else {
+                        format!("{:.4} Hz, {:.4}", x.analytic_hz, x.analytic_gain)
+                    }
+                })
+                .unwrap_or_else(|| "none".into())
         };
         md.push_str(&format!(
             "| {:.2} | {pks} | {:.5} | {pc} | {:.5} | {prr} | {:.2} | {} | {} | {} | {} |\n",
-            q.natural_frequency_hz(), q.suspension_stiffness_n_per_m(), q.suspension_damping_n_s_per_m(), q.ride_rate_n_per_m(),
-            cell(PeakKind::Body, true), cell(PeakKind::Body, false), cell(PeakKind::WheelHop, true), cell(PeakKind::WheelHop, false)
+            q.natural_frequency_hz(),
+            q.suspension_stiffness_n_per_m(),
+            q.suspension_damping_n_s_per_m(),
+            q.ride_rate_n_per_m(),
+            cell(PeakKind::Body, true),
+            cell(PeakKind::Body, false),
+            cell(PeakKind::WheelHop, true),
+            cell(PeakKind::WheelHop, false)
         ));
         // Mean square acceleration (paper's), from the measured gains; true RMS from the measured
         // acceleration gains.
         let y2 = gain_points(&r.analysis, Output::SprungDisplacement);
         let acc = gain_points(&r.analysis, Output::SprungAcceleration);
         let msa: Vec<(f64, f64)> = y2.iter().map(|&(f, g)| (f, paper_msa(f, g))).collect();
-        let rms: Vec<(f64, f64)> = acc.iter().map(|&(f, g)| (f, g * ROAD_AMPLITUDE_M / 2f64.sqrt())).collect();
-        let max_of = |v: &[(f64, f64)], lo: f64, hi: f64| v.iter().filter(|x| x.0 >= lo && x.0 <= hi).copied().fold((0.0, 0.0), |m, x| if x.1 > m.1 { x } else { m });
+        let rms: Vec<(f64, f64)> = acc
+            .iter()
+            .map(|&(f, g)| (f, g * ROAD_AMPLITUDE_M / 2f64.sqrt()))
+            .collect();
+        let max_of = |v: &[(f64, f64)], lo: f64, hi: f64| {
+            v.iter()
+                .filter(|x| x.0 >= lo && x.0 <= hi)
+                .copied()
+                .fold((0.0, 0.0), |m, x| if x.1 > m.1 { x } else { m })
+        };
         let msa_body = max_of(&msa, 0.2, 4.0);
         let msa_hop = max_of(&msa, 5.0, 25.0);
         let rms_body = max_of(&rms, 0.2, 4.0);
         let rms_hop = max_of(&rms, 5.0, 25.0);
-        msa_rows.push((q.natural_frequency_hz(), msa_body, msa_hop, rms_body, rms_hop, msa, rms));
+        msa_rows.push((
+            q.natural_frequency_hz(),
+            msa_body,
+            msa_hop,
+            rms_body,
+            rms_hop,
+            msa,
+            rms,
+        ));
         family_json.push(json!({
             "case": r.case.name,
             "file": r.file.file_name().map(|f| f.to_string_lossy().to_string()),
@@ -441,20 +689,65 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
             "rms_acceleration_wheel_hop_peak": {"frequency_hz": rms_hop.0, "value_m_per_s2": rms_hop.1},
         }));
     }
-    let body_gains: Vec<f64> = fam_42.iter().map(|r| r.peaks.iter().find(|x| x.kind == PeakKind::Body).map(|x| x.measured_gain).unwrap_or(f64::NAN)).collect();
+    let body_gains: Vec<f64> = fam_42
+        .iter()
+        .map(|r| {
+            r.peaks
+                .iter()
+                .find(|x| x.kind == PeakKind::Body)
+                .map(|x| x.measured_gain)
+                .unwrap_or(f64::NAN)
+        })
+        .collect();
     let increasing = body_gains.windows(2).all(|w| w[1] > w[0]);
-    md.push_str(&format!("\n- The gain is higher for a higher natural frequency: {} (body peak gains {}).\n", verdict(increasing), body_gains.iter().map(|g| format!("{g:.4}")).collect::<Vec<_>>().join(", ")));
+    md.push_str(&format!(
+        "\n- The gain is higher for a higher natural frequency: {} (body peak gains {}).\n",
+        verdict(increasing),
+        body_gains
+            .iter()
+            .map(|g| format!("{g:.4}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    ));
     md.push_str("\n| fn [Hz] | paper's MSA peak near bounce (f, value [m/s^2]) | at wheel hop | true RMS acceleration peak near bounce (f, [m/s^2]) | at wheel hop |\n|---|---|---|---|---|\n");
     for (f, mb, mh, rb, rh, _, _) in &msa_rows {
-        md.push_str(&format!("| {f:.2} | {:.3} Hz, {:.4} | {:.3} Hz, {:.4} | {:.3} Hz, {:.4} | {:.3} Hz, {:.4} |\n", mb.0, mb.1, mh.0, mh.1, rb.0, rb.1, rh.0, rh.1));
+        md.push_str(&format!(
+            "| {f:.2} | {:.3} Hz, {:.4} | {:.3} Hz, {:.4} | {:.3} Hz, {:.4} | {:.3} Hz, {:.4} |\n",
+            mb.0, mb.1, mh.0, mh.1, rb.0, rb.1, rh.0, rh.1
+        ));
     }
     let msa_b: Vec<f64> = msa_rows.iter().map(|x| x.1 .1).collect();
     let msa_h: Vec<f64> = msa_rows.iter().map(|x| x.2 .1).collect();
-    let argmax = |v: &[f64]| v.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map(|x| x.0).unwrap_or(0);
-    let argmin = |v: &[f64]| v.iter().enumerate().min_by(|a, b| a.1.total_cmp(b.1)).map(|x| x.0).unwrap_or(0);
+    let argmax = |v: &[f64]| {
+        v.iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|x| x.0)
+            .unwrap_or(0)
+    };
+    let argmin = |v: &[f64]| {
+        v.iter()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(b.1))
+            .map(|x| x.0)
+            .unwrap_or(0)
+    };
     md.push_str(&format!("\n- The mean square acceleration is largest for 2 Hz: {} (largest body-resonance value {:.4} for fn = {} Hz).\n", verdict(argmax(&msa_b) == 5), msa_b[argmax(&msa_b)], NATURAL_FREQUENCIES_HZ[argmax(&msa_b)]));
-    md.push_str(&format!("- The stiffer the spring, the larger the peak at resonance: {} ({}).\n", verdict(msa_b.windows(2).all(|w| w[1] > w[0])), msa_b.iter().map(|g| format!("{g:.4}")).collect::<Vec<_>>().join(" < ")));
-    md.push_str(&format!("- The least for 1 Hz: {} (smallest {:.4} for fn = {} Hz).\n", verdict(argmin(&msa_b) == 0), msa_b[argmin(&msa_b)], NATURAL_FREQUENCIES_HZ[argmin(&msa_b)]));
+    md.push_str(&format!(
+        "- The stiffer the spring, the larger the peak at resonance: {} ({}).\n",
+        verdict(msa_b.windows(2).all(|w| w[1] > w[0])),
+        msa_b
+            .iter()
+            .map(|g| format!("{g:.4}"))
+            .collect::<Vec<_>>()
+            .join(" < ")
+    ));
+    md.push_str(&format!(
+        "- The least for 1 Hz: {} (smallest {:.4} for fn = {} Hz).\n",
+        verdict(argmin(&msa_b) == 0),
+        msa_b[argmin(&msa_b)],
+        NATURAL_FREQUENCIES_HZ[argmin(&msa_b)]
+    ));
     md.push_str(&format!("- Stiffer springs give more mean square acceleration at wheel hop too: {} (wheel-hop values {}).\n", verdict(msa_h.windows(2).all(|w| w[1] > w[0])), msa_h.iter().map(|g| format!("{g:.4}")).collect::<Vec<_>>().join(", ")));
     let rms_b: Vec<f64> = msa_rows.iter().map(|x| x.3 .1).collect();
     let rms_h: Vec<f64> = msa_rows.iter().map(|x| x.4 .1).collect();
@@ -468,15 +761,53 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
     let fam_curves = |transform: &dyn Fn(f64, f64) -> f64, output: Output| -> Vec<Curve> {
         let mut v = Vec::new();
         for (i, r) in fam_42.iter().enumerate() {
-            v.push(Curve::thin(&format!("{} analytic", r.case.label), analytic_curve(&r.case.params, output, transform), i));
-            let meas: Vec<(f64, f64)> = gain_points(&r.analysis, output).iter().map(|&(f, g)| (f, transform(f, g))).collect();
-            v.push(Curve::markers(&format!("{} measured", r.case.label), meas, i));
+            v.push(Curve::thin(
+                &format!("{} analytic", r.case.label),
+                analytic_curve(&r.case.params, output, transform),
+                i,
+            ));
+            let meas: Vec<(f64, f64)> = gain_points(&r.analysis, output)
+                .iter()
+                .map(|&(f, g)| (f, transform(f, g)))
+                .collect();
+            v.push(Curve::markers(
+                &format!("{} measured", r.case.label),
+                meas,
+                i,
+            ));
         }
         v
     };
-    pl("4.1 response gain y2/r for natural frequencies 1 to 2 Hz", "gain [m/m]", fam_curves(&|_, g| g, Output::SprungDisplacement), vec![], Scale::Log, Scale::Linear).write_both(out, "4_1_family")?;
-    pl("4.2 mean square acceleration (paper's definition: gain^2 x A w^2)", "MSA [m/s^2]", fam_curves(&paper_msa, Output::SprungDisplacement), vec![], Scale::Log, Scale::Linear).write_both(out, "4_2_msa")?;
-    pl("4.2 true RMS sprung-mass acceleration, road 0.02 sin(w t)", "RMS y2'' [m/s^2]", fam_curves(&|_, g| g * ROAD_AMPLITUDE_M / 2f64.sqrt(), Output::SprungAcceleration), vec![], Scale::Log, Scale::Linear).write_both(out, "4_2_rms")?;
+    pl(
+        "4.1 response gain y2/r for natural frequencies 1 to 2 Hz",
+        "gain [m/m]",
+        fam_curves(&|_, g| g, Output::SprungDisplacement),
+        vec![],
+        Scale::Log,
+        Scale::Linear,
+    )
+    .write_both(out, "4_1_family")?;
+    pl(
+        "4.2 mean square acceleration (paper's definition: gain^2 x A w^2)",
+        "MSA [m/s^2]",
+        fam_curves(&paper_msa, Output::SprungDisplacement),
+        vec![],
+        Scale::Log,
+        Scale::Linear,
+    )
+    .write_both(out, "4_2_msa")?;
+    pl(
+        "4.2 true RMS sprung-mass acceleration, road 0.02 sin(w t)",
+        "RMS y2'' [m/s^2]",
+        fam_curves(
+            &|_, g| g * ROAD_AMPLITUDE_M / 2f64.sqrt(),
+            Output::SprungAcceleration,
+        ),
+        vec![],
+        Scale::Log,
+        Scale::Linear,
+    )
+    .write_both(out, "4_2_rms")?;
 
     // 4.3
     md.push_str("## 4.3 Damping 10 to 200 % of critical\n\n![damping family](4_3_damping.png)\n![damping family, log axes](4_3_damping_log.png)\n\n");
@@ -489,12 +820,32 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
     for (r, pc) in fam_43.iter().zip(paper_43) {
         let q = r.case.params;
         let pts = gain_points(&r.analysis, Output::SprungDisplacement);
-        let at = |f: f64| pts.iter().min_by(|a, b| (a.0 - f).abs().total_cmp(&(b.0 - f).abs())).map(|x| x.1).unwrap_or(f64::NAN);
+        let at = |f: f64| {
+            pts.iter()
+                .min_by(|a, b| (a.0 - f).abs().total_cmp(&(b.0 - f).abs()))
+                .map(|x| x.1)
+                .unwrap_or(f64::NAN)
+        };
         let high: Vec<f64> = pts.iter().filter(|x| x.0 >= 2.0).map(|x| x.1).collect();
         let mean_high = high.iter().sum::<f64>() / high.len().max(1) as f64;
-        let top = pts.iter().copied().fold((0.0, 0.0), |m, x| if x.1 > m.1 { x } else { m });
-        let analytic_top = find_peaks(&q, Output::SprungDisplacement, 25.0).into_iter().map(|p| p.gain).fold(1.0f64, f64::max);
-        md.push_str(&format!("| {:.0} % | {pc} | {:.2} | {:.4} at {:.3} Hz | {:.4} | {:.4} | {:.4} |\n", q.damping_ratio() * 100.0, q.suspension_damping_n_s_per_m(), top.1, top.0, analytic_top, at(1.0), mean_high));
+        let top = pts
+            .iter()
+            .copied()
+            .fold((0.0, 0.0), |m, x| if x.1 > m.1 { x } else { m });
+        let analytic_top = find_peaks(&q, Output::SprungDisplacement, 25.0)
+            .into_iter()
+            .map(|p| p.gain)
+            .fold(1.0f64, f64::max);
+        md.push_str(&format!(
+            "| {:.0} % | {pc} | {:.2} | {:.4} at {:.3} Hz | {:.4} | {:.4} | {:.4} |\n",
+            q.damping_ratio() * 100.0,
+            q.suspension_damping_n_s_per_m(),
+            top.1,
+            top.0,
+            analytic_top,
+            at(1.0),
+            mean_high
+        ));
         at_res.push(at(1.0));
         beyond.push(mean_high);
         peak_max.push(top.1);
@@ -511,25 +862,68 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
         .enumerate()
         .flat_map(|(i, r)| {
             vec![
-                Curve::thin(&format!("{} analytic", r.case.label), analytic_curve(&r.case.params, Output::SprungDisplacement, |_, g| g), i),
-                Curve::markers(&format!("{} measured", r.case.label), gain_points(&r.analysis, Output::SprungDisplacement), i),
+                Curve::thin(
+                    &format!("{} analytic", r.case.label),
+                    analytic_curve(&r.case.params, Output::SprungDisplacement, |_, g| g),
+                    i,
+                ),
+                Curve::markers(
+                    &format!("{} measured", r.case.label),
+                    gain_points(&r.analysis, Output::SprungDisplacement),
+                    i,
+                ),
             ]
         })
         .collect();
-    pl("4.3 response gain y2/r, damping 10 to 200 % of critical", "gain [m/m]", damp_curves.clone(), vec![], Scale::Linear, Scale::Linear).write_both(out, "4_3_damping")?;
-    pl("4.3 response gain y2/r, damping 10 to 200 % of critical", "gain [m/m]", damp_curves, vec![], Scale::Log, Scale::Log).write_both(out, "4_3_damping_log")?;
+    pl(
+        "4.3 response gain y2/r, damping 10 to 200 % of critical",
+        "gain [m/m]",
+        damp_curves.clone(),
+        vec![],
+        Scale::Linear,
+        Scale::Linear,
+    )
+    .write_both(out, "4_3_damping")?;
+    pl(
+        "4.3 response gain y2/r, damping 10 to 200 % of critical",
+        "gain [m/m]",
+        damp_curves,
+        vec![],
+        Scale::Log,
+        Scale::Log,
+    )
+    .write_both(out, "4_3_damping_log")?;
 
     // 4.4
     md.push_str("## 4.4 Sprung-mass acceleration against suspension travel, damping varied\n\nRoad 0.02 sin(3.14 t) (0.4997 Hz). Steady state: amplitudes from the sine fit of each recording; start-up: the largest |value| over the whole run from rest.\n\n![4.4 steady state](4_4_steady.png)\n![4.4 including the start-up](4_4_startup.png)\n\n");
     md.push_str("| stiffness ratio | paper Ks | our Ks | paper RR | our RR | paper fn [Hz] | our fn [Hz] |\n|---|---|---|---|---|---|---|\n");
-    for (ratio, pks, prr, pfn) in [(5.0, 38000.0, 31666.66667, 1.663115105), (20.0, 9500.0, 9047.619048, 0.888972417)] {
+    for (ratio, pks, prr, pfn) in [
+        (5.0, 38000.0, 31666.66667, 1.663115105),
+        (20.0, 9500.0, 9047.619048, 0.888972417),
+    ] {
         let q = Params::new(290.0, 59.0, 190_000.0 / ratio, 1000.0, 190_000.0)?;
-        md.push_str(&format!("| {ratio} | {pks} | {:.3} | {prr} | {:.5} | {pfn} | {:.9} |\n", q.suspension_stiffness_n_per_m(), q.ride_rate_n_per_m(), q.natural_frequency_hz()));
+        md.push_str(&format!(
+            "| {ratio} | {pks} | {:.3} | {prr} | {:.5} | {pfn} | {:.9} |\n",
+            q.suspension_stiffness_n_per_m(),
+            q.ride_rate_n_per_m(),
+            q.natural_frequency_hz()
+        ));
     }
     md.push_str("\n| ratio | damping | C [N s/m] | steady acc. [m/s^2] | analytic | steady travel [m] | analytic | start-up max acc. [m/s^2] | start-up max travel [m] |\n|---|---|---|---|---|---|---|---|---|\n");
     let g = |v: &Value, k: &str| v.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
     for v in rows_4_4 {
-        md.push_str(&format!("| {} | {:.0} % | {:.1} | {:.5} | {:.5} | {:.6} | {:.6} | {:.5} | {:.6} |\n", g(v, "stiffness_ratio"), 100.0 * g(v, "damping_ratio"), g(v, "suspension_damping_n_s_per_m"), g(v, "steady_acceleration_amplitude_m_per_s2"), g(v, "analytic_acceleration_amplitude_m_per_s2"), g(v, "steady_travel_amplitude_m"), g(v, "analytic_travel_amplitude_m"), g(v, "startup_max_acceleration_m_per_s2"), g(v, "startup_max_travel_m")));
+        md.push_str(&format!(
+            "| {} | {:.0} % | {:.1} | {:.5} | {:.5} | {:.6} | {:.6} | {:.5} | {:.6} |\n",
+            g(v, "stiffness_ratio"),
+            100.0 * g(v, "damping_ratio"),
+            g(v, "suspension_damping_n_s_per_m"),
+            g(v, "steady_acceleration_amplitude_m_per_s2"),
+            g(v, "analytic_acceleration_amplitude_m_per_s2"),
+            g(v, "steady_travel_amplitude_m"),
+            g(v, "analytic_travel_amplitude_m"),
+            g(v, "startup_max_acceleration_m_per_s2"),
+            g(v, "startup_max_travel_m")
+        ));
     }
     let mut s44 = serde_json::Map::new();
     let mut steady_curves = Vec::new();
@@ -537,25 +931,66 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
     let mut steady_markers = Vec::new();
     let mut startup_markers = Vec::new();
     for (ci, ratio) in [5.0, 20.0].into_iter().enumerate() {
-        let rows: Vec<&Value> = rows_4_4.iter().filter(|v| g(v, "stiffness_ratio") == ratio).collect();
-        let pts = |ka: &str, kt: &str| rows.iter().map(|v| (g(v, kt), g(v, ka))).collect::<Vec<_>>();
-        let steady = pts("steady_acceleration_amplitude_m_per_s2", "steady_travel_amplitude_m");
+        let rows: Vec<&Value> = rows_4_4
+            .iter()
+            .filter(|v| g(v, "stiffness_ratio") == ratio)
+            .collect();
+        let pts = |ka: &str, kt: &str| {
+            rows.iter()
+                .map(|v| (g(v, kt), g(v, ka)))
+                .collect::<Vec<_>>()
+        };
+        let steady = pts(
+            "steady_acceleration_amplitude_m_per_s2",
+            "steady_travel_amplitude_m",
+        );
         let startup = pts("startup_max_acceleration_m_per_s2", "startup_max_travel_m");
-        let opt = |v: &[(f64, f64)]| v.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).map(|x| x.0).unwrap_or(0);
+        let opt = |v: &[(f64, f64)]| {
+            v.iter()
+                .enumerate()
+                .min_by(|a, b| a.1 .1.total_cmp(&b.1 .1))
+                .map(|x| x.0)
+                .unwrap_or(0)
+        };
         let (os, ou) = (opt(&steady), opt(&startup));
         let zeta = |i: usize| g(rows[i], "damping_ratio");
-        steady_markers.push(Marker { at: steady[os], label: format!("optimum, ratio {ratio}: {:.0} %", zeta(os) * 100.0), color: ci });
-        startup_markers.push(Marker { at: startup[ou], label: format!("optimum, ratio {ratio}: {:.0} %", zeta(ou) * 100.0), color: ci });
-        steady_curves.push(Curve::line(&format!("stiffness ratio {ratio}"), steady.clone(), ci));
-        steady_curves.push(Curve::markers(&format!("ratio {ratio}, one point per damping"), steady.clone(), ci));
-        startup_curves.push(Curve::line(&format!("stiffness ratio {ratio}"), startup.clone(), ci));
-        startup_curves.push(Curve::markers(&format!("ratio {ratio}, one point per damping"), startup.clone(), ci));
+        steady_markers.push(Marker {
+            at: steady[os],
+            label: format!("optimum, ratio {ratio}: {:.0} %", zeta(os) * 100.0),
+            color: ci,
+        });
+        startup_markers.push(Marker {
+            at: startup[ou],
+            label: format!("optimum, ratio {ratio}: {:.0} %", zeta(ou) * 100.0),
+            color: ci,
+        });
+        steady_curves.push(Curve::line(
+            &format!("stiffness ratio {ratio}"),
+            steady.clone(),
+            ci,
+        ));
+        steady_curves.push(Curve::markers(
+            &format!("ratio {ratio}, one point per damping"),
+            steady.clone(),
+            ci,
+        ));
+        startup_curves.push(Curve::line(
+            &format!("stiffness ratio {ratio}"),
+            startup.clone(),
+            ci,
+        ));
+        startup_curves.push(Curve::markers(
+            &format!("ratio {ratio}, one point per damping"),
+            startup.clone(),
+            ci,
+        ));
         let interior = |i: usize, n: usize| i > 0 && i + 1 < n;
         // Below the optimum: acc and travel both larger; above: acc larger, travel smaller.
         let sides = |v: &[(f64, f64)], o: usize| {
             // Vacuous at an end of the range: nothing was run on that side of the optimum.
             let below = o > 0 && (0..o).all(|i| v[i].1 > v[o].1 && v[i].0 > v[o].0);
-            let above = o + 1 < v.len() && (o + 1..v.len()).all(|i| v[i].1 > v[o].1 && v[i].0 < v[o].0);
+            let above =
+                o + 1 < v.len() && (o + 1..v.len()).all(|i| v[i].1 > v[o].1 && v[i].0 < v[o].0);
             (below, above)
         };
         let (sb, sa) = sides(&steady, os);
@@ -576,7 +1011,10 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
     let r5 = &s44["ratio_5"];
     let r20 = &s44["ratio_20"];
     let b = |v: &Value, k: &str| v.get(k).and_then(Value::as_bool).unwrap_or(false);
-    for (label, prefix) in [("steady state", "steady"), ("including the start-up from rest", "startup")] {
+    for (label, prefix) in [
+        ("steady state", "steady"),
+        ("including the start-up from rest", "startup"),
+    ] {
         md.push_str(&format!("\nConclusions, {label}:\n\n"));
         let k = |s: &str| format!("{prefix}_{s}");
         md.push_str(&format!("- The largest suspension travel is much smaller for ratio 5 than for ratio 20: {} ({:.5} m against {:.5} m).\n", verdict(g(r5, &k("max_travel_m")) < g(r20, &k("max_travel_m"))), g(r5, &k("max_travel_m")), g(r20, &k("max_travel_m"))));
@@ -585,9 +1023,29 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
         md.push_str(&format!("- Less damping than the optimum: more acceleration and more travel: {} (ratio 5: {}, ratio 20: {}).\n", verdict(b(r5, &k("less_damping_more_acc_and_travel")) && b(r20, &k("less_damping_more_acc_and_travel"))), b(r5, &k("less_damping_more_acc_and_travel")), b(r20, &k("less_damping_more_acc_and_travel"))));
         md.push_str(&format!("- More damping than the optimum: more acceleration, less travel: {} (ratio 5: {}, ratio 20: {}).\n", verdict(b(r5, &k("more_damping_more_acc_less_travel")) && b(r20, &k("more_damping_more_acc_less_travel"))), b(r5, &k("more_damping_more_acc_less_travel")), b(r20, &k("more_damping_more_acc_less_travel"))));
     }
-    let xy = |title: &str, x_label: &str, curves: Vec<Curve>, markers: Vec<Marker>| Plot { title: title.into(), x_label: x_label.into(), y_label: "sprung-mass acceleration amplitude / largest |y2''| [m/s^2]".into(), x_scale: Scale::Log, y_scale: Scale::Linear, curves, markers };
-    xy("4.4 steady state, road 0.02 sin(3.14 t), damping 5 to 300 %", "suspension travel amplitude [m]", steady_curves, steady_markers).write_both(out, "4_4_steady")?;
-    xy("4.4 largest values including the start-up from rest", "largest |suspension travel| [m]", startup_curves, startup_markers).write_both(out, "4_4_startup")?;
+    let xy = |title: &str, x_label: &str, curves: Vec<Curve>, markers: Vec<Marker>| Plot {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: "sprung-mass acceleration amplitude / largest |y2''| [m/s^2]".into(),
+        x_scale: Scale::Log,
+        y_scale: Scale::Linear,
+        curves,
+        markers,
+    };
+    xy(
+        "4.4 steady state, road 0.02 sin(3.14 t), damping 5 to 300 %",
+        "suspension travel amplitude [m]",
+        steady_curves,
+        steady_markers,
+    )
+    .write_both(out, "4_4_steady")?;
+    xy(
+        "4.4 largest values including the start-up from rest",
+        "largest |suspension travel| [m]",
+        startup_curves,
+        startup_markers,
+    )
+    .write_both(out, "4_4_startup")?;
     md.push_str(&format!("\n## Conclusion (section 5)\n\n- Lower natural frequency, less transmissibility and mean square acceleration: {} (see 4.1 and 4.2).\n- About 40 % damping is the best compromise: see 4.3 for what holds of it.\n", verdict(increasing && msa_b.windows(2).all(|w| w[1] > w[0]))));
     write(&out.join("report.md"), &md)?;
     let summary = json!({
@@ -601,6 +1059,9 @@ fn report(out: &Path, results: &[CaseResult], rows_4_4: &[Value], wall_s: f64, t
         "section_4_4": {"runs": rows_4_4, "summary": s44},
         "report": out.join("report.md").display().to_string(),
     });
-    write(&out.join("study.json"), &serde_json::to_string_pretty(&summary).unwrap_or_default())?;
+    write(
+        &out.join("study.json"),
+        &serde_json::to_string_pretty(&summary).unwrap_or_default(),
+    )?;
     Ok(summary)
 }

@@ -12,18 +12,40 @@ fn design_prints_the_papers_base_case() {
     assert_eq!(d["natural_frequency_hz"].as_f64().unwrap(), 1.0);
     let body = &d["modes"]["body"];
     assert!(body["natural_frequency_hz"].as_f64().unwrap() > 0.99);
-    assert!(d["modes"]["wheel_hop"]["natural_frequency_hz"].as_f64().unwrap() > 9.0);
+    assert!(
+        d["modes"]["wheel_hop"]["natural_frequency_hz"]
+            .as_f64()
+            .unwrap()
+            > 9.0
+    );
     // Human text names the quantities with units.
     let text = String::from_utf8(quarter_car(&["design"]).stdout).unwrap();
-    assert!(text.contains("12182.836590 N/m") && text.contains("751.853455 N s/m"), "{text}");
+    assert!(
+        text.contains("12182.836590 N/m") && text.contains("751.853455 N s/m"),
+        "{text}"
+    );
 }
 
 #[test]
 fn design_from_stiffness_and_damping_or_frequency_and_ratio() {
-    let d = json(&["design", "--suspension-stiffness", "38000", "--suspension-damping", "1000", "--json"]);
+    let d = json(&[
+        "design",
+        "--suspension-stiffness",
+        "38000",
+        "--suspension-damping",
+        "1000",
+        "--json",
+    ]);
     assert!((d["natural_frequency_hz"].as_f64().unwrap() - 1.663115105).abs() < 5e-10);
     assert!((d["stiffness_ratio"].as_f64().unwrap() - 5.0).abs() < 1e-12);
-    let d = json(&["design", "--natural-frequency", "1.5", "--damping-ratio", "0.4", "--json"]);
+    let d = json(&[
+        "design",
+        "--natural-frequency",
+        "1.5",
+        "--damping-ratio",
+        "0.4",
+        "--json",
+    ]);
     assert!((d["suspension_stiffness_n_per_m"].as_f64().unwrap() - 29799.84726).abs() < 5e-6);
     assert!((d["damping_ratio"].as_f64().unwrap() - 0.4).abs() < 1e-12);
     // An integer-looking value is a double like any other.
@@ -46,11 +68,22 @@ fn response_json_and_csv_cover_the_grid_and_peaks() {
     assert_eq!(peaks[1]["kind"], "wheel_hop");
     assert!(r["outputs"]["sprung_acceleration"]["gain_per_s2"].is_array());
 
-    let out = quarter_car(&["response", "--csv", "--from-hz", "1", "--to-hz", "2", "--step-hz", "0.5"]);
+    let out = quarter_car(&[
+        "response",
+        "--csv",
+        "--from-hz",
+        "1",
+        "--to-hz",
+        "2",
+        "--step-hz",
+        "0.5",
+    ]);
     let csv = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 4);
-    assert!(lines[0].starts_with("frequency_hz,sprung_displacement_gain_m_per_m,sprung_displacement_phase_deg"));
+    assert!(lines[0].starts_with(
+        "frequency_hz,sprung_displacement_gain_m_per_m,sprung_displacement_phase_deg"
+    ));
     assert_eq!(lines[0].split(',').count(), 11);
     assert!(lines[3].starts_with("2,"));
 }
@@ -67,7 +100,16 @@ fn simulate_measures_the_analytic_gain() {
             assert!(output["phase_error_deg"].as_f64().unwrap().abs() < 0.05);
         }
     }
-    let out = quarter_car(&["simulate", "--sweep-from-hz", "1", "--sweep-to-hz", "3", "--sweep-step-hz", "1", "--csv"]);
+    let out = quarter_car(&[
+        "simulate",
+        "--sweep-from-hz",
+        "1",
+        "--sweep-to-hz",
+        "3",
+        "--sweep-step-hz",
+        "1",
+        "--csv",
+    ]);
     let csv = String::from_utf8(out.stdout).unwrap();
     assert_eq!(csv.lines().count(), 1 + 3 * 5);
 }
@@ -77,26 +119,61 @@ fn bad_input_names_the_option_and_value() {
     let cases: &[(&[&str], &str)] = &[
         (&["design", "--sprung-mass", "0"], "--sprung-mass = 0"),
         (&["design", "--unsprung-mass", "-3"], "--unsprung-mass = -3"),
-        (&["design", "--tire-stiffness", "nan"], "--tire-stiffness = NaN"),
-        (&["design", "--suspension-stiffness", "inf"], "--suspension-stiffness = inf"),
-        (&["design", "--suspension-damping", "-1"], "--suspension-damping = -1"),
-        (&["design", "--damping-ratio", "-0.2"], "--damping-ratio -0.2"),
-        (&["design", "--natural-frequency", "5"], "--natural-frequency 5 Hz is out of reach"),
-        (&["response", "--from-hz", "10", "--to-hz", "5"], "--to-hz 5"),
+        (
+            &["design", "--tire-stiffness", "nan"],
+            "--tire-stiffness = NaN",
+        ),
+        (
+            &["design", "--suspension-stiffness", "inf"],
+            "--suspension-stiffness = inf",
+        ),
+        (
+            &["design", "--suspension-damping", "-1"],
+            "--suspension-damping = -1",
+        ),
+        (
+            &["design", "--damping-ratio", "-0.2"],
+            "--damping-ratio -0.2",
+        ),
+        (
+            &["design", "--natural-frequency", "5"],
+            "--natural-frequency 5 Hz is out of reach",
+        ),
+        (
+            &["response", "--from-hz", "10", "--to-hz", "5"],
+            "--to-hz 5",
+        ),
         (&["response", "--step-hz", "0"], "--step-hz 0"),
         (&["simulate", "--frequency", "0"], "--frequency 0"),
         (&["simulate", "--frequency", "600"], "--frequency 600"),
         (&["simulate", "--amplitude", "-1"], "--amplitude -1"),
         (&["simulate", "--dt", "0"], "--dt 0"),
-        (&["simulate", "--dt", "0.1", "--integrator", "rk4"], "too large for rk4"),
-        (&["simulate", "--sweep-from-hz", "5", "--sweep-to-hz", "1", "--sweep-step-hz", "1"], "--sweep-to-hz 1"),
+        (
+            &["simulate", "--dt", "0.1", "--integrator", "rk4"],
+            "too large for rk4",
+        ),
+        (
+            &[
+                "simulate",
+                "--sweep-from-hz",
+                "5",
+                "--sweep-to-hz",
+                "1",
+                "--sweep-step-hz",
+                "1",
+            ],
+            "--sweep-to-hz 1",
+        ),
         (&["simulate", "--settle", "soon"], "--settle \"soon\""),
         (&["simulate", "--suspension-damping", "0"], "zero damping"),
         (&["simulate", "--cycles", "0"], "--cycles 0"),
     ];
     for (args, expected) in cases {
         let stderr = fails(args);
-        assert!(stderr.contains(expected), "{args:?}: expected {expected:?} in {stderr:?}");
+        assert!(
+            stderr.contains(expected),
+            "{args:?}: expected {expected:?} in {stderr:?}"
+        );
     }
     // clap's own errors (unknown option, missing value) exit non-zero too.
     fails(&["design", "--mass", "3"]);

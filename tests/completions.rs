@@ -8,8 +8,15 @@ fn bin() -> &'static str {
 }
 
 fn script(shell: &str) -> String {
-    let out = Command::new(bin()).args(["completions", shell]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = Command::new(bin())
+        .args(["completions", shell])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
@@ -26,9 +33,20 @@ fn bash_complete(script_path: &std::path::Path, words: &[&str]) -> Vec<String> {
         words[cword],
         prev
     );
-    let out = Command::new("bash").args(["--norc", "-c", &code]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    String::from_utf8(out.stdout).unwrap().lines().map(str::to_owned).collect()
+    let out = Command::new("bash")
+        .args(["--norc", "-c", &code])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(str::to_owned)
+        .collect()
 }
 
 #[test]
@@ -37,8 +55,14 @@ fn bash_completes_subcommands_options_and_choices() {
     let path = dir.path().join("quarter-car.bash");
     std::fs::write(&path, script("bash")).unwrap();
     assert_eq!(bash_complete(&path, &["quarter-car", "de"]), ["design"]);
-    assert_eq!(bash_complete(&path, &["quarter-car", "design", "--natural-f"]), ["--natural-frequency"]);
-    assert_eq!(bash_complete(&path, &["quarter-car", "run", "--clo"]), ["--clock"]);
+    assert_eq!(
+        bash_complete(&path, &["quarter-car", "design", "--natural-f"]),
+        ["--natural-frequency"]
+    );
+    assert_eq!(
+        bash_complete(&path, &["quarter-car", "run", "--clo"]),
+        ["--clock"]
+    );
     assert_eq!(
         bash_complete(&path, &["quarter-car", "run", "--clock", ""]),
         ["wall", "sim", "lock-step", "fast"]
@@ -61,7 +85,10 @@ fn every_shell_gets_a_script_naming_the_subcommands() {
 
 #[test]
 fn an_unknown_shell_is_refused_with_the_choices() {
-    let out = Command::new(bin()).args(["completions", "tcsh"]).output().unwrap();
+    let out = Command::new(bin())
+        .args(["completions", "tcsh"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("tcsh") && err.contains("bash"), "{err}");

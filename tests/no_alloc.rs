@@ -43,14 +43,26 @@ fn stepping_and_parameter_changes_do_not_allocate() {
         let mut sink = 0.0;
         let n = allocations_during(|| {
             for k in 0..100_000u64 {
-                sink += model.step(road::span(&sine, k, 1e-3)).sprung_acceleration_m_per_s2;
+                sink += model
+                    .step(road::span(&sine, k, 1e-3))
+                    .sprung_acceleration_m_per_s2;
             }
             sink += model.step(RoadSpan::constant(0.0)).tire_deflection_m;
         });
         let n_change = allocations_during(|| model.set_params(stiffer).unwrap());
-        assert_eq!(n_change, 0, "{}: a parameter change allocated {n_change} times", integrator.name());
+        assert_eq!(
+            n_change,
+            0,
+            "{}: a parameter change allocated {n_change} times",
+            integrator.name()
+        );
         assert!(sink.is_finite());
-        assert_eq!(n, 0, "{} allocated {n} times while stepping", integrator.name());
+        assert_eq!(
+            n,
+            0,
+            "{} allocated {n} times while stepping",
+            integrator.name()
+        );
     }
 }
 
@@ -58,8 +70,19 @@ fn stepping_and_parameter_changes_do_not_allocate() {
 fn a_batch_sine_run_allocates_only_before_its_loop() {
     use quarter_car::sim::{run_sine, Settle, SineRun};
     let params = Params::paper_base_case();
-    let short = SineRun { amplitude_m: 0.02, frequency_hz: 5.0, dt_s: 1e-3, integrator: Integrator::Exact, settle: Settle::Seconds(1.0), cycles: 2 };
-    let long = SineRun { settle: Settle::Seconds(100.0), cycles: 200, ..short };
+    let short = SineRun {
+        amplitude_m: 0.02,
+        frequency_hz: 5.0,
+        dt_s: 1e-3,
+        integrator: Integrator::Exact,
+        settle: Settle::Seconds(1.0),
+        cycles: 2,
+    };
+    let long = SineRun {
+        settle: Settle::Seconds(100.0),
+        cycles: 200,
+        ..short
+    };
     // Whatever a run allocates is set-up: a run 100 times longer allocates no more.
     let a = allocations_during(|| {
         run_sine(&params, &short, |_, _, _| {}).unwrap();
@@ -74,22 +97,43 @@ fn a_batch_sine_run_allocates_only_before_its_loop() {
 fn semi_active_stepping_and_mode_switches_do_not_allocate() {
     use quarter_car::model::{DamperBounds, DamperLaw, Suspension, SuspensionMode};
     let p = Params::paper_base_case();
-    let bounds = DamperBounds { min_n_s_per_m: 200.0, max_n_s_per_m: 4000.0 };
-    let sky = SuspensionMode::SemiActive { law: DamperLaw::Skyhook { sky_damping_n_s_per_m: 2500.0 }, bounds };
-    let ground = SuspensionMode::SemiActive { law: DamperLaw::Groundhook { ground_damping_n_s_per_m: 2500.0 }, bounds };
+    let bounds = DamperBounds {
+        min_n_s_per_m: 200.0,
+        max_n_s_per_m: 4000.0,
+    };
+    let sky = SuspensionMode::SemiActive {
+        law: DamperLaw::Skyhook {
+            sky_damping_n_s_per_m: 2500.0,
+        },
+        bounds,
+    };
+    let ground = SuspensionMode::SemiActive {
+        law: DamperLaw::Groundhook {
+            ground_damping_n_s_per_m: 2500.0,
+        },
+        bounds,
+    };
     let mut s = Suspension::new(p, SuspensionMode::Passive, 1e-3, Integrator::Exact).unwrap();
     let sine = Sine::paper_default();
     let mut sink = 0.0;
     let n = allocations_during(|| {
-        for (i, mode) in [sky, ground, SuspensionMode::Passive, sky].into_iter().enumerate() {
+        for (i, mode) in [sky, ground, SuspensionMode::Passive, sky]
+            .into_iter()
+            .enumerate()
+        {
             s.reconfigure(p, mode).unwrap();
             for k in 0..20_000u64 {
-                sink += s.step(road::span(&sine, i as u64 * 20_000 + k, 1e-3)).sprung_acceleration_m_per_s2;
+                sink += s
+                    .step(road::span(&sine, i as u64 * 20_000 + k, 1e-3))
+                    .sprung_acceleration_m_per_s2;
             }
         }
         s.set_params(p.with("sprung_mass", 300.0).unwrap()).unwrap();
         sink += s.step(RoadSpan::constant(0.0)).tire_deflection_m;
     });
     assert!(sink.is_finite());
-    assert_eq!(n, 0, "semi-active stepping or a mode switch allocated {n} times");
+    assert_eq!(
+        n, 0,
+        "semi-active stepping or a mode switch allocated {n} times"
+    );
 }

@@ -86,7 +86,11 @@ fn positive(name: &'static str, value: f64) -> Result<f64, ComfortError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(ComfortError::InvalidValue { name, value, rule: "must be finite and greater than 0" })
+        Err(ComfortError::InvalidValue {
+            name,
+            value,
+            rule: "must be finite and greater than 0",
+        })
     }
 }
 
@@ -101,23 +105,47 @@ struct AnalogSection {
 
 impl AnalogSection {
     fn at(&self, s: Complex64) -> Complex64 {
-        (s * s * self.b[2] + s * self.b[1] + self.b[0]) / (s * s * self.a[2] + s * self.a[1] + self.a[0])
+        (s * s * self.b[2] + s * self.b[1] + self.b[0])
+            / (s * s * self.a[2] + s * self.a[1] + self.a[0])
     }
 }
 
 /// The four sections of Wk (band limiting high and low pass, transition, upward step).
 fn wk_sections() -> [AnalogSection; 4] {
     let w = |f: f64| 2.0 * PI * f;
-    let (w1, w2, w3, w4, w5, w6) = (w(WK_F1_HZ), w(WK_F2_HZ), w(WK_F3_HZ), w(WK_F4_HZ), w(WK_F5_HZ), w(WK_F6_HZ));
+    let (w1, w2, w3, w4, w5, w6) = (
+        w(WK_F1_HZ),
+        w(WK_F2_HZ),
+        w(WK_F3_HZ),
+        w(WK_F4_HZ),
+        w(WK_F5_HZ),
+        w(WK_F6_HZ),
+    );
     [
         // s^2 / (s^2 + w1 s / Q + w1^2)
-        AnalogSection { b: [0.0, 0.0, 1.0], a: [w1 * w1, w1 / Q_BUTTERWORTH, 1.0], warp_hz: WK_F1_HZ },
+        AnalogSection {
+            b: [0.0, 0.0, 1.0],
+            a: [w1 * w1, w1 / Q_BUTTERWORTH, 1.0],
+            warp_hz: WK_F1_HZ,
+        },
         // w2^2 / (s^2 + w2 s / Q + w2^2)
-        AnalogSection { b: [w2 * w2, 0.0, 0.0], a: [w2 * w2, w2 / Q_BUTTERWORTH, 1.0], warp_hz: WK_F2_HZ },
+        AnalogSection {
+            b: [w2 * w2, 0.0, 0.0],
+            a: [w2 * w2, w2 / Q_BUTTERWORTH, 1.0],
+            warp_hz: WK_F2_HZ,
+        },
         // (1 + s / w3) / (1 + s / (Q4 w4) + s^2 / w4^2)
-        AnalogSection { b: [1.0, 1.0 / w3, 0.0], a: [1.0, 1.0 / (WK_Q4 * w4), 1.0 / (w4 * w4)], warp_hz: WK_F4_HZ },
+        AnalogSection {
+            b: [1.0, 1.0 / w3, 0.0],
+            a: [1.0, 1.0 / (WK_Q4 * w4), 1.0 / (w4 * w4)],
+            warp_hz: WK_F4_HZ,
+        },
         // (s^2 + w5 s / Q5 + w5^2) / (s^2 + w6 s / Q6 + w6^2)
-        AnalogSection { b: [w5 * w5, w5 / WK_Q5, 1.0], a: [w6 * w6, w6 / WK_Q6, 1.0], warp_hz: WK_F6_HZ },
+        AnalogSection {
+            b: [w5 * w5, w5 / WK_Q5, 1.0],
+            a: [w6 * w6, w6 / WK_Q6, 1.0],
+            warp_hz: WK_F6_HZ,
+        },
     ]
 }
 
@@ -148,9 +176,21 @@ impl Biquad {
         let k2 = k * k;
         let [b0, b1, b2] = sec.b;
         let [a0, a1, a2] = sec.a;
-        let nb = [b2 * k2 + b1 * k + b0, 2.0 * (b0 - b2 * k2), b2 * k2 - b1 * k + b0];
-        let na = [a2 * k2 + a1 * k + a0, 2.0 * (a0 - a2 * k2), a2 * k2 - a1 * k + a0];
-        Self { b: [nb[0] / na[0], nb[1] / na[0], nb[2] / na[0]], a: [na[1] / na[0], na[2] / na[0]], z: [0.0; 2] }
+        let nb = [
+            b2 * k2 + b1 * k + b0,
+            2.0 * (b0 - b2 * k2),
+            b2 * k2 - b1 * k + b0,
+        ];
+        let na = [
+            a2 * k2 + a1 * k + a0,
+            2.0 * (a0 - a2 * k2),
+            a2 * k2 - a1 * k + a0,
+        ];
+        Self {
+            b: [nb[0] / na[0], nb[1] / na[0], nb[2] / na[0]],
+            a: [na[1] / na[0], na[2] / na[0]],
+            z: [0.0; 2],
+        }
     }
 
     #[inline]
@@ -200,7 +240,10 @@ impl WkFilter {
 
     /// The discrete filter's response at `frequency_hz`.
     pub fn response(&self, frequency_hz: f64) -> Complex64 {
-        self.sections.iter().map(|s| s.response(frequency_hz, self.dt_s)).product()
+        self.sections
+            .iter()
+            .map(|s| s.response(frequency_hz, self.dt_s))
+            .product()
     }
 }
 
@@ -259,7 +302,10 @@ impl ComfortReaction {
 /// The comfort rating as one phrase, e.g. "a little uncomfortable / fairly uncomfortable" where
 /// the standard's ranges overlap.
 pub fn comfort_rating(wk_rms_m_per_s2: f64) -> String {
-    let labels: Vec<&str> = ComfortReaction::of(wk_rms_m_per_s2).iter().map(|r| r.label()).collect();
+    let labels: Vec<&str> = ComfortReaction::of(wk_rms_m_per_s2)
+        .iter()
+        .map(|r| r.label())
+        .collect();
     if labels.is_empty() {
         "undefined".to_string()
     } else {
@@ -337,7 +383,10 @@ impl RoadSpectrum {
     /// [`crate::road::Iso8608`] realises (0.011 .. 2.816 cycles/m), in
     /// [`SPECTRUM_BINS_PER_OCTAVE`] log-spaced bins, each bin's exact power at its geometric
     /// centre.
-    pub fn iso8608(class: RoughnessClass, vehicle_speed_m_per_s: f64) -> Result<Self, ComfortError> {
+    pub fn iso8608(
+        class: RoughnessClass,
+        vehicle_speed_m_per_s: f64,
+    ) -> Result<Self, ComfortError> {
         Self::iso8608_band(
             class,
             vehicle_speed_m_per_s,
@@ -359,18 +408,32 @@ impl RoadSpectrum {
         let lo = positive("min_spatial_frequency", lo_cycles_per_m)?;
         let hi = positive("max_spatial_frequency", hi_cycles_per_m)?;
         if hi <= lo {
-            return Err(ComfortError::InvalidValue { name: "max_spatial_frequency", value: hi, rule: "must be above the lower band edge" });
+            return Err(ComfortError::InvalidValue {
+                name: "max_spatial_frequency",
+                value: hi,
+                rule: "must be above the lower band edge",
+            });
         }
         let bins = (((hi / lo).log2() * bins_per_octave.max(1) as f64).ceil() as usize).max(1);
         let ratio = (hi / lo).powf(1.0 / bins as f64);
         let lines = (0..bins)
             .map(|k| {
                 let a = lo * ratio.powi(k as i32);
-                let b = if k + 1 == bins { hi } else { lo * ratio.powi(k as i32 + 1) };
+                let b = if k + 1 == bins {
+                    hi
+                } else {
+                    lo * ratio.powi(k as i32 + 1)
+                };
                 SpectralLine::new((a * b).sqrt() * v, class.band_power_m2(a, b))
             })
             .collect();
-        Ok(Self { kind: SpectrumKind::Iso8608 { class, vehicle_speed_m_per_s: v }, lines })
+        Ok(Self {
+            kind: SpectrumKind::Iso8608 {
+                class,
+                vehicle_speed_m_per_s: v,
+            },
+            lines,
+        })
     }
 
     /// The paper's roads: sines of `amplitude_m` [m] at each of `frequencies_hz` [Hz], each run
@@ -383,9 +446,17 @@ impl RoadSpectrum {
         let n = frequencies_hz.len() as f64;
         let lines = frequencies_hz
             .iter()
-            .map(|&f| Ok(SpectralLine::new(positive("frequency", f)?, 0.5 * a * a / n)))
+            .map(|&f| {
+                Ok(SpectralLine::new(
+                    positive("frequency", f)?,
+                    0.5 * a * a / n,
+                ))
+            })
             .collect::<Result<_, ComfortError>>()?;
-        Ok(Self { kind: SpectrumKind::Sines { amplitude_m: a }, lines })
+        Ok(Self {
+            kind: SpectrumKind::Sines { amplitude_m: a },
+            lines,
+        })
     }
 
     /// What the spectrum describes.
@@ -406,7 +477,11 @@ impl RoadSpectrum {
 
 impl SpectralLine {
     fn new(frequency_hz: f64, power_m2: f64) -> Self {
-        Self { frequency_hz, power_m2, wk_gain_squared: wk_gain_squared(frequency_hz) }
+        Self {
+            frequency_hz,
+            power_m2,
+            wk_gain_squared: wk_gain_squared(frequency_hz),
+        }
     }
 }
 
@@ -425,13 +500,18 @@ pub fn analytic_metrics(params: &Params, spectrum: &RoadSpectrum) -> Metrics {
     for line in &spectrum.lines {
         let s = Complex64::new(0.0, 2.0 * PI * line.frequency_hz);
         let s2 = s * s;
-        let d = s2 * s2 * (m1 * m2) + s2 * s * (c * (m1 + m2)) + s2 * (ks * (m1 + m2) + kw * m2) + s * (c * kw) + ks * kw;
+        let d = s2 * s2 * (m1 * m2)
+            + s2 * s * (c * (m1 + m2))
+            + s2 * (ks * (m1 + m2) + kw * m2)
+            + s * (c * kw)
+            + ks * kw;
         let inv_d2 = 1.0 / d.norm_sqr();
         // y2'' / r = s^2 Kw (C s + Ks) / D; (y2 - y1) / r = -Kw m2 s^2 / D;
         // (y1 - r) / r = (Kw (m2 s^2 + C s + Ks) - D) / D.
         let acc_g2 = (s2 * kw * (s * c + ks)).norm_sqr() * inv_d2;
         let travel_g2 = (kw * m2) * (kw * m2) * s2.norm_sqr() * inv_d2;
-        let tire_g2 = (kw * (s2 * m2 + s * c + ks) - d).norm_sqr() * inv_d2 * (kw / static_n).powi(2);
+        let tire_g2 =
+            (kw * (s2 * m2 + s * c + ks) - d).norm_sqr() * inv_d2 * (kw / static_n).powi(2);
         acc += acc_g2 * line.power_m2;
         acc_wk += acc_g2 * line.wk_gain_squared * line.power_m2;
         travel += travel_g2 * line.power_m2;
@@ -441,9 +521,11 @@ pub fn analytic_metrics(params: &Params, spectrum: &RoadSpectrum) -> Metrics {
         peak_tire = peak_tire.max(tire_g2);
     }
     let peaks = match spectrum.kind {
-        SpectrumKind::Sines { amplitude_m } => {
-            Some([peak_acc.sqrt() * amplitude_m, peak_tire.sqrt() * amplitude_m, peak_travel.sqrt() * amplitude_m])
-        }
+        SpectrumKind::Sines { amplitude_m } => Some([
+            peak_acc.sqrt() * amplitude_m,
+            peak_tire.sqrt() * amplitude_m,
+            peak_travel.sqrt() * amplitude_m,
+        ]),
         SpectrumKind::Iso8608 { .. } => None,
     };
     Metrics {
@@ -481,7 +563,11 @@ impl MetricsAccumulator {
     /// load), counting samples from `settle_s` [s] on.
     pub fn new(params: &Params, dt_s: f64, settle_s: f64) -> Result<Self, ComfortError> {
         if !(settle_s.is_finite() && settle_s >= 0.0) {
-            return Err(ComfortError::InvalidValue { name: "settle", value: settle_s, rule: "must be finite and at least 0" });
+            return Err(ComfortError::InvalidValue {
+                name: "settle",
+                value: settle_s,
+                rule: "must be finite and at least 0",
+            });
         }
         Ok(Self {
             filter: WkFilter::new(dt_s)?,
@@ -522,7 +608,9 @@ impl MetricsAccumulator {
     /// The metrics of the samples counted so far.
     pub fn finish(&self) -> Result<Metrics, ComfortError> {
         if self.count == 0 {
-            return Err(ComfortError::NoSamples { settle_s: self.settle_s });
+            return Err(ComfortError::NoSamples {
+                settle_s: self.settle_s,
+            });
         }
         let n = self.count as f64;
         Ok(Metrics {
@@ -559,10 +647,29 @@ mod tests {
 
     /// ISO 2631-1:1997 Table 3, Wk weighting factors (x 1000), 0.5 .. 80 Hz (third octaves).
     const WK_TABLE: [(f64, f64); 23] = [
-        (0.5, 418.0), (0.63, 459.0), (0.8, 477.0), (1.0, 482.0), (1.25, 484.0), (1.6, 494.0),
-        (2.0, 531.0), (2.5, 631.0), (3.15, 804.0), (4.0, 967.0), (5.0, 1039.0), (6.3, 1054.0),
-        (8.0, 1036.0), (10.0, 988.0), (12.5, 902.0), (16.0, 768.0), (20.0, 636.0), (25.0, 513.0),
-        (31.5, 405.0), (40.0, 314.0), (50.0, 246.0), (63.0, 186.0), (80.0, 132.0),
+        (0.5, 418.0),
+        (0.63, 459.0),
+        (0.8, 477.0),
+        (1.0, 482.0),
+        (1.25, 484.0),
+        (1.6, 494.0),
+        (2.0, 531.0),
+        (2.5, 631.0),
+        (3.15, 804.0),
+        (4.0, 967.0),
+        (5.0, 1039.0),
+        (6.3, 1054.0),
+        (8.0, 1036.0),
+        (10.0, 988.0),
+        (12.5, 902.0),
+        (16.0, 768.0),
+        (20.0, 636.0),
+        (25.0, 513.0),
+        (31.5, 405.0),
+        (40.0, 314.0),
+        (50.0, 246.0),
+        (63.0, 186.0),
+        (80.0, 132.0),
     ];
 
     #[test]
@@ -571,7 +678,10 @@ mod tests {
         // the filter with the nominal constants lands within 2 % of it everywhere.
         for (f, w) in WK_TABLE {
             let got = wk_response(f).norm() * 1000.0;
-            assert!((got / w - 1.0).abs() < 0.02, "Wk({f} Hz) = {got:.1}, table {w}");
+            assert!(
+                (got / w - 1.0).abs() < 0.02,
+                "Wk({f} Hz) = {got:.1}, table {w}"
+            );
         }
     }
 
@@ -582,7 +692,10 @@ mod tests {
             for (f, _) in WK_TABLE.iter().filter(|(f, _)| *f <= 0.05 / dt_s) {
                 let analog = wk_response(*f).norm();
                 let discrete = filter.response(*f).norm();
-                assert!((discrete / analog - 1.0).abs() < 0.01, "dt {dt_s}: {f} Hz {discrete} vs {analog}");
+                assert!(
+                    (discrete / analog - 1.0).abs() < 0.01,
+                    "dt {dt_s}: {f} Hz {discrete} vs {analog}"
+                );
             }
         }
         // A sine through the time-domain filter comes out with the filter's gain.
@@ -607,7 +720,10 @@ mod tests {
     fn comfort_reactions_follow_annex_c() {
         assert_eq!(comfort_rating(0.2), "not uncomfortable");
         assert_eq!(comfort_rating(0.4), "a little uncomfortable");
-        assert_eq!(comfort_rating(0.55), "a little uncomfortable / fairly uncomfortable");
+        assert_eq!(
+            comfort_rating(0.55),
+            "a little uncomfortable / fairly uncomfortable"
+        );
         assert_eq!(comfort_rating(0.9), "fairly uncomfortable / uncomfortable");
         assert_eq!(comfort_rating(3.0), "extremely uncomfortable");
     }
@@ -615,14 +731,20 @@ mod tests {
     #[test]
     fn iso_spectrum_carries_the_class_power() {
         let s = RoadSpectrum::iso8608(RoughnessClass::C, 20.0).unwrap();
-        let expected = RoughnessClass::C.band_power_m2(ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M, ISO8608_MAX_SPATIAL_FREQUENCY_CYCLES_PER_M);
+        let expected = RoughnessClass::C.band_power_m2(
+            ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M,
+            ISO8608_MAX_SPATIAL_FREQUENCY_CYCLES_PER_M,
+        );
         assert!((s.mean_square_m2() / expected - 1.0).abs() < 1e-9);
         assert_eq!(s.lines().len(), 8 * SPECTRUM_BINS_PER_OCTAVE);
         let road = Iso8608::new(RoughnessClass::C, 20.0, 1).unwrap();
         assert!((road.rms_m().powi(2) / s.mean_square_m2() - 1.0).abs() < 1e-9);
         assert!(RoadSpectrum::iso8608(RoughnessClass::C, 0.0).is_err());
         assert!(RoadSpectrum::iso8608(RoughnessClass::C, -3.0).is_err());
-        assert_eq!(RoadSpectrum::sines(0.02, &[]), Err(ComfortError::NoFrequencies));
+        assert_eq!(
+            RoadSpectrum::sines(0.02, &[]),
+            Err(ComfortError::NoFrequencies)
+        );
     }
 
     #[test]
@@ -630,14 +752,28 @@ mod tests {
         let p = Params::paper_base_case();
         let s = RoadSpectrum::sines(0.02, &[1.0]).unwrap();
         let m = analytic_metrics(&p, &s);
-        let acc = crate::model::frequency_response(&p, crate::model::Output::SprungAcceleration, 1.0).norm() * 0.02;
+        let acc =
+            crate::model::frequency_response(&p, crate::model::Output::SprungAcceleration, 1.0)
+                .norm()
+                * 0.02;
         assert!((m.rms_sprung_acceleration_m_per_s2 - acc / 2f64.sqrt()).abs() < 1e-12);
         assert!((m.peak_sprung_acceleration_m_per_s2.unwrap() - acc).abs() < 1e-12);
-        assert!((m.wk_rms_sprung_acceleration_m_per_s2 / m.rms_sprung_acceleration_m_per_s2 - wk_response(1.0).norm()).abs() < 1e-12);
+        assert!(
+            (m.wk_rms_sprung_acceleration_m_per_s2 / m.rms_sprung_acceleration_m_per_s2
+                - wk_response(1.0).norm())
+            .abs()
+                < 1e-12
+        );
     }
 
     /// Simulates `params` over an ISO 8608 road and returns the simulated and analytic metrics.
-    fn simulated_and_analytic(params: &Params, class: RoughnessClass, v: f64, seed: u64, duration_s: f64) -> (Metrics, Metrics) {
+    fn simulated_and_analytic(
+        params: &Params,
+        class: RoughnessClass,
+        v: f64,
+        seed: u64,
+        duration_s: f64,
+    ) -> (Metrics, Metrics) {
         let dt_s = 2e-3;
         let road = Iso8608::new(class, v, seed).unwrap();
         let mut model = Model::new(*params, dt_s, Integrator::Exact).unwrap();
@@ -648,7 +784,10 @@ mod tests {
             acc.add((k + 1) as f64 * dt_s, &out);
         }
         let _ = road.displacement_m(0.0);
-        (acc.finish().unwrap(), analytic_metrics(params, &RoadSpectrum::iso8608(class, v).unwrap()))
+        (
+            acc.finish().unwrap(),
+            analytic_metrics(params, &RoadSpectrum::iso8608(class, v).unwrap()),
+        )
     }
 
     /// Requirement: analytic and simulated metrics agree within a few percent on long runs.
@@ -658,16 +797,39 @@ mod tests {
     fn simulated_metrics_agree_with_the_analytic_ones() {
         let base = Params::paper_base_case();
         let recommended = Params::from_design(290.0, 59.0, 190_000.0, 1.0, 0.4).unwrap();
-        for (params, class, v, seed) in [(base, RoughnessClass::C, 20.0, 3), (recommended, RoughnessClass::D, 10.0, 11)] {
+        for (params, class, v, seed) in [
+            (base, RoughnessClass::C, 20.0, 3),
+            (recommended, RoughnessClass::D, 10.0, 11),
+        ] {
             let (sim, theory) = simulated_and_analytic(&params, class, v, seed, 600.0);
             for (name, s, t) in [
-                ("wk_rms_acceleration", sim.wk_rms_sprung_acceleration_m_per_s2, theory.wk_rms_sprung_acceleration_m_per_s2),
-                ("rms_acceleration", sim.rms_sprung_acceleration_m_per_s2, theory.rms_sprung_acceleration_m_per_s2),
-                ("rms_tire_load", sim.rms_dynamic_tire_load_ratio, theory.rms_dynamic_tire_load_ratio),
-                ("rms_working_space", sim.rms_working_space_m, theory.rms_working_space_m),
+                (
+                    "wk_rms_acceleration",
+                    sim.wk_rms_sprung_acceleration_m_per_s2,
+                    theory.wk_rms_sprung_acceleration_m_per_s2,
+                ),
+                (
+                    "rms_acceleration",
+                    sim.rms_sprung_acceleration_m_per_s2,
+                    theory.rms_sprung_acceleration_m_per_s2,
+                ),
+                (
+                    "rms_tire_load",
+                    sim.rms_dynamic_tire_load_ratio,
+                    theory.rms_dynamic_tire_load_ratio,
+                ),
+                (
+                    "rms_working_space",
+                    sim.rms_working_space_m,
+                    theory.rms_working_space_m,
+                ),
             ] {
                 let error = s / t - 1.0;
-                eprintln!("class {} {v} m/s {name}: simulated {s:.6} analytic {t:.6} ({:+.2} %)", class.letter(), error * 100.0);
+                eprintln!(
+                    "class {} {v} m/s {name}: simulated {s:.6} analytic {t:.6} ({:+.2} %)",
+                    class.letter(),
+                    error * 100.0
+                );
                 assert!(error.abs() < 0.02, "{name}: simulated {s} vs analytic {t}");
             }
             // Peaks of a Gaussian-like series sit at 3 to 5 standard deviations.

@@ -144,7 +144,13 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Self { method: None, segment_s: None, max_points: 200, min_frequency_hz: None, max_frequency_hz: None }
+        Self {
+            method: None,
+            segment_s: None,
+            max_points: 200,
+            min_frequency_hz: None,
+            max_frequency_hz: None,
+        }
     }
 }
 
@@ -288,7 +294,11 @@ impl Analysis {
             .segments
             .iter()
             .map(|s| s.estimates[index])
-            .chain(self.spectra.iter().flat_map(|s| s.estimates.iter().map(move |e| e[index])))
+            .chain(
+                self.spectra
+                    .iter()
+                    .flat_map(|s| s.estimates.iter().map(move |e| e[index])),
+            )
             .collect();
         all.sort_by(|a, b| a.frequency_hz.total_cmp(&b.frequency_hz));
         all
@@ -316,7 +326,11 @@ pub enum GainError {
 }
 
 fn summarize(excluded: &[Exclusion]) -> String {
-    excluded.iter().map(|e| format!("steps {}..{}: {}", e.steps.0, e.steps.1, e.reason)).collect::<Vec<_>>().join("; ")
+    excluded
+        .iter()
+        .map(|e| format!("steps {}..{}: {}", e.steps.0, e.steps.1, e.reason))
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// Columns of one piece of constant parameters and contiguous steps.
@@ -358,14 +372,24 @@ fn stride(step: &[u64]) -> u64 {
             *counts.entry(w[1] - w[0]).or_default() += 1;
         }
     }
-    counts.into_iter().max_by_key(|(_, c)| *c).map(|(d, _)| d).unwrap_or(1)
+    counts
+        .into_iter()
+        .max_by_key(|(_, c)| *c)
+        .map(|(d, _)| d)
+        .unwrap_or(1)
 }
 
 fn wrap_deg(angle_deg: f64) -> f64 {
     crate::sim::wrap_deg(angle_deg)
 }
 
-fn estimate(params: &Params, output: Output, frequency_hz: f64, h: Complex64, coherence: Option<f64>) -> Estimate {
+fn estimate(
+    params: &Params,
+    output: Output,
+    frequency_hz: f64,
+    h: Complex64,
+    coherence: Option<f64>,
+) -> Estimate {
     let a = frequency_response(params, output, frequency_hz);
     Estimate {
         output,
@@ -386,8 +410,10 @@ fn settle_time_s(params: &Params) -> Option<f64> {
 fn describe_change(a: &Params, b: &Params) -> String {
     let names = crate::model::PARAM_NAMES;
     let (va, vb) = (a.to_array(), b.to_array());
-    let changed: Vec<String> =
-        (0..5).filter(|&i| va[i] != vb[i]).map(|i| format!("{} {} -> {}", names[i], va[i], vb[i])).collect();
+    let changed: Vec<String> = (0..5)
+        .filter(|&i| va[i] != vb[i])
+        .map(|i| format!("{} {} -> {}", names[i], va[i], vb[i]))
+        .collect();
     changed.join(", ")
 }
 
@@ -407,15 +433,24 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     // The sample interval from the stamps over the whole run, on the step grid (a live node's
     // stamps jitter; its steps do not).
     let span_steps = (s.step[n - 1].saturating_sub(s.step[0])) as f64;
-    let dt_step_s = if span_steps > 0.0 { (s.stamp_s[n - 1] - s.stamp_s[0]) / span_steps } else { 0.0 };
+    let dt_step_s = if span_steps > 0.0 {
+        (s.stamp_s[n - 1] - s.stamp_s[0]) / span_steps
+    } else {
+        0.0
+    };
     if !(dt_step_s > 0.0 && dt_step_s.is_finite()) {
         return Err(GainError::NothingUsable {
-            excluded: vec![Exclusion { steps: (s.step[0], s.step[n - 1]), reason: "the stamps do not advance: no time base".into() }],
+            excluded: vec![Exclusion {
+                steps: (s.step[0], s.step[n - 1]),
+                reason: "the stamps do not advance: no time base".into(),
+            }],
         });
     }
     let dt_s = dt_step_s * stride as f64;
     if stride > 1 {
-        notes.push(format!("states are recorded every {stride} steps (sample interval {dt_s} s)"));
+        notes.push(format!(
+            "states are recorded every {stride} steps (sample interval {dt_s} s)"
+        ));
     }
     // Cut at gaps and parameter changes.
     let mut cuts: Vec<(usize, bool)> = vec![(0, true)];
@@ -474,8 +509,19 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
         if lo < skip_before || hi <= lo {
             continue;
         }
-        let params = param_at.iter().rev().find(|(i, _)| *i <= lo).map(|x| x.1).unwrap_or(param_at[0].1);
-        pieces.push(Piece { s, lo, hi, params, restart: restart || lo == 0 });
+        let params = param_at
+            .iter()
+            .rev()
+            .find(|(i, _)| *i <= lo)
+            .map(|x| x.1)
+            .unwrap_or(param_at[0].1);
+        pieces.push(Piece {
+            s,
+            lo,
+            hi,
+            params,
+            restart: restart || lo == 0,
+        });
     }
     // Zero roads.
     pieces.retain(|p| {
@@ -491,11 +537,26 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     let hinted = input.hints.method();
     let (method, method_reason) = match (options.method, hinted) {
         (Some(m), _) => (m, "chosen on the command line".to_string()),
-        (None, Some(m)) => (m, format!("the recorded road source is {}", input.hints.road_source.as_deref().unwrap_or("?"))),
+        (None, Some(m)) => (
+            m,
+            format!(
+                "the recorded road source is {}",
+                input.hints.road_source.as_deref().unwrap_or("?")
+            ),
+        ),
         (None, None) => {
-            let share = pieces.iter().map(|p| steady_share(p, dt_s)).fold(0.0, f64::max);
+            let share = pieces
+                .iter()
+                .map(|p| steady_share(p, dt_s))
+                .fold(0.0, f64::max);
             if share >= 0.5 {
-                (Method::SteppedSine, format!("{:.0} % of the road's cycles lie in runs of equal period", 100.0 * share))
+                (
+                    Method::SteppedSine,
+                    format!(
+                        "{:.0} % of the road's cycles lie in runs of equal period",
+                        100.0 * share
+                    ),
+                )
             } else {
                 (Method::H1, format!("only {:.0} % of the road's cycles lie in runs of equal period: a broadband road", 100.0 * share))
             }
@@ -503,17 +564,32 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     };
     if let (Some(h), Some(m)) = (hinted, options.method) {
         if h != m {
-            notes.push(format!("the recorded road source ({}) suggests {}, but {} was asked for", input.hints.road_source.as_deref().unwrap_or("?"), h.name(), m.name()));
+            notes.push(format!(
+                "the recorded road source ({}) suggests {}, but {} was asked for",
+                input.hints.road_source.as_deref().unwrap_or("?"),
+                h.name(),
+                m.name()
+            ));
         }
     }
     let mut segments = Vec::new();
     let mut spectra = Vec::new();
     for piece in &pieces {
         match method {
-            Method::SteppedSine => stepped_sine(piece, dt_s, &input.hints, &mut segments, &mut excluded, &mut notes),
+            Method::SteppedSine => stepped_sine(
+                piece,
+                dt_s,
+                &input.hints,
+                &mut segments,
+                &mut excluded,
+                &mut notes,
+            ),
             Method::H1 => match h1(piece, dt_s, options, &input.hints) {
                 Ok(spectrum) => spectra.push(spectrum),
-                Err(reason) => excluded.push(Exclusion { steps: piece.steps(), reason }),
+                Err(reason) => excluded.push(Exclusion {
+                    steps: piece.steps(),
+                    reason,
+                }),
             },
         }
     }
@@ -521,7 +597,15 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     if segments.is_empty() && spectra.is_empty() {
         return Err(GainError::NothingUsable { excluded });
     }
-    Ok(Analysis { method, method_reason, dt_s, segments, spectra, excluded, notes })
+    Ok(Analysis {
+        method,
+        method_reason,
+        dt_s,
+        segments,
+        spectra,
+        excluded,
+        notes,
+    })
 }
 
 /// Upward zero crossings of the road (mean removed) as fractional sample indices.
@@ -568,7 +652,11 @@ fn steady_share(piece: &Piece, _dt_s: f64) -> f64 {
         return 0.0;
     }
     let total = (c.len() - 1) as f64;
-    let steady: usize = equal_period_runs(&c).iter().filter(|(a, b)| b - a >= 4).map(|(a, b)| b - a).sum();
+    let steady: usize = equal_period_runs(&c)
+        .iter()
+        .filter(|(a, b)| b - a >= 4)
+        .map(|(a, b)| b - a)
+        .sum();
     steady as f64 / total
 }
 
@@ -577,12 +665,22 @@ fn snap(frequency_hz: f64, known: &[f64]) -> f64 {
         .iter()
         .copied()
         .filter(|k| (k - frequency_hz).abs() <= 1e-3 * k)
-        .min_by(|a, b| (a - frequency_hz).abs().total_cmp(&(b - frequency_hz).abs()))
+        .min_by(|a, b| {
+            (a - frequency_hz)
+                .abs()
+                .total_cmp(&(b - frequency_hz).abs())
+        })
         .unwrap_or(frequency_hz)
 }
 
 /// Complex phasors (output / road) of one window of samples [lo, hi) at `frequency_hz`.
-fn fit_window(s: &StateSeries, lo: usize, hi: usize, dt_s: f64, frequency_hz: f64) -> Option<[Complex64; 5]> {
+fn fit_window(
+    s: &StateSeries,
+    lo: usize,
+    hi: usize,
+    dt_s: f64,
+    frequency_hz: f64,
+) -> Option<[Complex64; 5]> {
     let ch = channels(s);
     let mut acc = SineFitAccumulator::<6>::new(frequency_hz);
     let omega = 2.0 * PI * frequency_hz;
@@ -594,7 +692,11 @@ fn fit_window(s: &StateSeries, lo: usize, hi: usize, dt_s: f64, frequency_hz: f6
         if k.is_multiple_of(1024) {
             (sn, cs) = (omega * dt_s * k as f64).sin_cos();
         }
-        acc.add_with_basis(sn, cs, &[ch[0][i], ch[1][i], ch[2][i], ch[3][i], ch[4][i], ch[5][i]]);
+        acc.add_with_basis(
+            sn,
+            cs,
+            &[ch[0][i], ch[1][i], ch[2][i], ch[3][i], ch[4][i], ch[5][i]],
+        );
         (sn, cs) = (sn * step_cos + cs * step_sin, cs * step_cos - sn * step_sin);
     }
     let fits = acc.finish().ok()?;
@@ -607,7 +709,10 @@ fn fit_window(s: &StateSeries, lo: usize, hi: usize, dt_s: f64, frequency_hz: f6
 }
 
 fn max_relative_difference(a: &[Complex64; 5], b: &[Complex64; 5]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).norm() / y.norm().max(1e-300)).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).norm() / y.norm().max(1e-300))
+        .fold(0.0, f64::max)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -621,7 +726,10 @@ fn stepped_sine(
 ) {
     let s = piece.s;
     let road = &s.road_displacement_m[piece.lo..piece.hi];
-    let c: Vec<f64> = crossings(road).into_iter().map(|x| x + piece.lo as f64).collect();
+    let c: Vec<f64> = crossings(road)
+        .into_iter()
+        .map(|x| x + piece.lo as f64)
+        .collect();
     // Candidate segments: (first crossing, last crossing, where the transient starts [index]).
     let mut candidates: Vec<(f64, f64, usize, Option<&SegmentHint>)> = Vec::new();
     let hinted: Vec<&SegmentHint> = hints
@@ -635,7 +743,11 @@ fn stepped_sine(
         for h in &hinted {
             let lo = piece.lo + s.step[piece.lo..piece.hi].partition_point(|&x| x < h.first_step);
             let hi = piece.lo + s.step[piece.lo..piece.hi].partition_point(|&x| x <= h.last_step);
-            let inside: Vec<f64> = c.iter().copied().filter(|&x| x >= lo as f64 && x <= (hi - 1) as f64).collect();
+            let inside: Vec<f64> = c
+                .iter()
+                .copied()
+                .filter(|&x| x >= lo as f64 && x <= (hi - 1) as f64)
+                .collect();
             if inside.len() < 2 {
                 excluded.push(Exclusion {
                     steps: (h.first_step, h.last_step),
@@ -643,7 +755,8 @@ fn stepped_sine(
                 });
                 continue;
             }
-            let f_data = (inside.len() - 1) as f64 / ((inside[inside.len() - 1] - inside[0]) * dt_s);
+            let f_data =
+                (inside.len() - 1) as f64 / ((inside[inside.len() - 1] - inside[0]) * dt_s);
             if (f_data - h.frequency_hz).abs() > 0.01 * h.frequency_hz {
                 notes.push(format!(
                     "segment at steps {}..{} is recorded as {} Hz but its road crosses zero at {:.6} Hz: analysed at the measured frequency",
@@ -658,7 +771,8 @@ fn stepped_sine(
         if s.step[piece.lo] < covered_lo || s.step[piece.hi - 1] > covered_hi {
             notes.push(format!(
                 "steps {}..{} lie outside the recorded segment list: detected from the road",
-                s.step[piece.lo], s.step[piece.hi - 1]
+                s.step[piece.lo],
+                s.step[piece.hi - 1]
             ));
             used_hints = false;
             candidates.clear();
@@ -677,14 +791,22 @@ fn stepped_sine(
             // The transient starts at the piece's start (from rest, after a gap or a parameter
             // change), later runs at their first crossing: at most a period after the frequency
             // changed, so the settle wait errs on the long side.
-            let start = if k == 0 { piece.lo } else { (c[a].floor() as usize).max(piece.lo) };
+            let start = if k == 0 {
+                piece.lo
+            } else {
+                (c[a].floor() as usize).max(piece.lo)
+            };
             candidates.push((c[a], c[b], start, None));
         }
     }
     let settle_s = settle_time_s(&piece.params);
     for (first_c, last_c, start_index, hint) in candidates {
         let cycles_total = {
-            let inside: Vec<f64> = c.iter().copied().filter(|&x| x >= first_c - 1e-9 && x <= last_c + 1e-9).collect();
+            let inside: Vec<f64> = c
+                .iter()
+                .copied()
+                .filter(|&x| x >= first_c - 1e-9 && x <= last_c + 1e-9)
+                .collect();
             inside
         };
         let n_cycles = cycles_total.len() - 1;
@@ -694,16 +816,22 @@ fn stepped_sine(
             known.push(h.frequency_hz);
         }
         let f = snap(measured_f, &known);
-        let seg_steps = (s.step[start_index], s.step[(last_c.ceil() as usize).min(piece.hi - 1)]);
+        let seg_steps = (
+            s.step[start_index],
+            s.step[(last_c.ceil() as usize).min(piece.hi - 1)],
+        );
         let t_start = s.stamp_s[piece.lo] + (start_index - piece.lo) as f64 * dt_s;
         let index_time = |x: f64| s.stamp_s[piece.lo] + (x - piece.lo as f64) * dt_s;
         // Model settle: the first crossing at least settle_s after the segment's start.
         let mut fit_from: Option<(usize, SettleBy)> = None;
         if let Some(ts) = settle_s {
-            let mut ready = cycles_total.iter().position(|&x| index_time(x) - t_start >= ts);
+            let mut ready = cycles_total
+                .iter()
+                .position(|&x| index_time(x) - t_start >= ts);
             if let Some(h) = hint {
                 // The batch run's own fit window, if later.
-                let hinted_index = piece.lo as f64 + s.step[piece.lo..piece.hi].partition_point(|&x| x < h.fit_first_step) as f64;
+                let hinted_index = piece.lo as f64
+                    + s.step[piece.lo..piece.hi].partition_point(|&x| x < h.fit_first_step) as f64;
                 if let Some(r) = ready {
                     if cycles_total[r] < hinted_index - 1.0 {
                         ready = cycles_total.iter().position(|&x| x >= hinted_index - 1.0);
@@ -721,7 +849,15 @@ fn stepped_sine(
         let mut tolerance = 0.0;
         if fit_from.is_none() {
             let per_cycle: Vec<Option<[Complex64; 5]>> = (0..n_cycles)
-                .map(|k| fit_window(s, cycles_total[k].ceil() as usize, cycles_total[k + 1].ceil() as usize, dt_s, f))
+                .map(|k| {
+                    fit_window(
+                        s,
+                        cycles_total[k].ceil() as usize,
+                        cycles_total[k + 1].ceil() as usize,
+                        dt_s,
+                        f,
+                    )
+                })
                 .collect();
             let mut changes = vec![f64::INFINITY; n_cycles];
             for k in 1..n_cycles {
@@ -731,7 +867,11 @@ fn stepped_sine(
             }
             let decay = Modes::of(&piece.params).slowest_decay_rate_per_s();
             let q = (-decay / f).exp();
-            tolerance = if q < 1.0 { DATA_SETTLE_TOLERANCE * (1.0 - q) / q.max(1e-12) } else { 0.0 };
+            tolerance = if q < 1.0 {
+                DATA_SETTLE_TOLERANCE * (1.0 - q) / q.max(1e-12)
+            } else {
+                0.0
+            };
             // Earliest j such that every change from j+1 on is within tolerance.
             let mut j = n_cycles;
             while j > 1 && changes[j - 1] <= tolerance {
@@ -741,7 +881,12 @@ fn stepped_sine(
             if j < n_cycles && changes[j] <= tolerance {
                 let worst = changes[j..].iter().copied().fold(0.0, f64::max);
                 data_change = worst;
-                fit_from = Some((j, SettleBy::Data { change_per_cycle: worst }));
+                fit_from = Some((
+                    j,
+                    SettleBy::Data {
+                        change_per_cycle: worst,
+                    },
+                ));
             } else if n_cycles >= 2 {
                 // The last cycle still changes this much from the one before.
                 data_change = changes[n_cycles - 1];
@@ -753,7 +898,11 @@ fn stepped_sine(
                 Some(ts) => format!("the transient needs {ts:.3} s (slowest mode decayed by {SETTLE_RESIDUAL:e}) plus one cycle ({:.4} s)", 1.0 / f),
                 None => "the system is undamped, so the transient never dies out".to_string(),
             };
-            let changing = if data_change.is_nan() { String::new() } else { format!(", and its last whole cycle still differs from the one before by {:.2e} (at most {tolerance:.2e} is taken as settled: a transient under {DATA_SETTLE_TOLERANCE:e})", data_change) };
+            let changing = if data_change.is_nan() {
+                String::new()
+            } else {
+                format!(", and its last whole cycle still differs from the one before by {:.2e} (at most {tolerance:.2e} is taken as settled: a transient under {DATA_SETTLE_TOLERANCE:e})", data_change)
+            };
             excluded.push(Exclusion {
                 steps: seg_steps,
                 reason: format!("at {f:.6} Hz: too short for one settled cycle: {need}, the segment has {have_s:.3} s{changing}"),
@@ -763,14 +912,24 @@ fn stepped_sine(
         let lo = cycles_total[r].ceil() as usize;
         let hi = (cycles_total[n_cycles].ceil() as usize).min(piece.hi);
         let Some(h) = fit_window(s, lo, hi, dt_s, f) else {
-            excluded.push(Exclusion { steps: seg_steps, reason: format!("at {f:.6} Hz: the fit is singular") });
+            excluded.push(Exclusion {
+                steps: seg_steps,
+                reason: format!("at {f:.6} Hz: the fit is singular"),
+            });
             continue;
         };
         let cycles = n_cycles - r;
         let half_window_spread = if cycles >= 2 {
             let mid = cycles_total[r + cycles / 2].ceil() as usize;
-            match (fit_window(s, lo, mid, dt_s, f), fit_window(s, mid, hi, dt_s, f)) {
-                (Some(a), Some(b)) => a.iter().zip(&b).map(|(x, y)| (x.norm() - y.norm()).abs() / y.norm().max(1e-300)).fold(0.0, f64::max),
+            match (
+                fit_window(s, lo, mid, dt_s, f),
+                fit_window(s, mid, hi, dt_s, f),
+            ) {
+                (Some(a), Some(b)) => a
+                    .iter()
+                    .zip(&b)
+                    .map(|(x, y)| (x.norm() - y.norm()).abs() / y.norm().max(1e-300))
+                    .fold(0.0, f64::max),
                 _ => f64::NAN,
             }
         } else {
@@ -787,14 +946,18 @@ fn stepped_sine(
             settled_by,
             half_window_spread,
             params: piece.params,
-            estimates: std::array::from_fn(|k| estimate(&piece.params, Output::ALL[k], f, h[k], None)),
+            estimates: std::array::from_fn(|k| {
+                estimate(&piece.params, Output::ALL[k], f, h[k], None)
+            }),
         });
     }
 }
 
 fn hann(n: usize) -> Vec<f64> {
     // Periodic Hann, as scipy.signal.get_window('hann', n) (the Welch default).
-    (0..n).map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos()).collect()
+    (0..n)
+        .map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos())
+        .collect()
 }
 
 fn h1(piece: &Piece, dt_s: f64, options: &Options, hints: &Hints) -> Result<Spectrum, String> {
@@ -806,7 +969,9 @@ fn h1(piece: &Piece, dt_s: f64, options: &Options, hints: &Hints) -> Result<Spec
     let mut nperseg = match options.segment_s {
         Some(seg) => {
             if !(seg.is_finite() && seg > 0.0) {
-                return Err(format!("--segment-s {seg} is invalid: it must be finite and greater than 0"));
+                return Err(format!(
+                    "--segment-s {seg} is invalid: it must be finite and greater than 0"
+                ));
             }
             (seg / dt_s).round() as usize
         }
@@ -831,7 +996,11 @@ fn h1(piece: &Piece, dt_s: f64, options: &Options, hints: &Hints) -> Result<Spec
     // whole response to a causal road: nothing to skip, and the rest before it is known exactly,
     // so half a window of zeros goes before it (the first window is centred on the start).
     // Anywhere else the state at the start is arbitrary: its transient is skipped.
-    let stride = if piece.len() > 1 { s.step[piece.lo + 1].saturating_sub(s.step[piece.lo]).max(1) } else { 1 };
+    let stride = if piece.len() > 1 {
+        s.step[piece.lo + 1].saturating_sub(s.step[piece.lo]).max(1)
+    } else {
+        1
+    };
     let from_rest = piece.restart && piece.lo == 0 && s.step[0] <= stride;
     let (skip, skipped_note) = if from_rest {
         (0, 0.0)
@@ -917,23 +1086,38 @@ fn h1(piece: &Piece, dt_s: f64, options: &Options, hints: &Hints) -> Result<Spec
     // A road of discrete lines (the ISO 8608 generator is a sum of cosines) leaves bins between
     // its lines holding only leakage from a neighbouring line: coherent, but the gain of
     // another frequency. Keep the bins that hold at least half the local peak power.
-    let local_peak = |k: usize| grr[k.saturating_sub(3)..(k + 4).min(bins)].iter().copied().fold(0.0, f64::max);
+    let local_peak = |k: usize| {
+        grr[k.saturating_sub(3)..(k + 4).min(bins)]
+            .iter()
+            .copied()
+            .fold(0.0, f64::max)
+    };
     let before = usable.len();
-    let usable: Vec<usize> = usable.into_iter().filter(|&k| grr[k] >= 0.5 * local_peak(k)).collect();
+    let usable: Vec<usize> = usable
+        .into_iter()
+        .filter(|&k| grr[k] >= 0.5 * local_peak(k))
+        .collect();
     let between_lines = before - usable.len();
     if usable.is_empty() {
-        return Err(format!("the road has no power between {f_min:.3} and {f_max:.3} Hz"));
+        return Err(format!(
+            "the road has no power between {f_min:.3} and {f_max:.3} Hz"
+        ));
     }
     // Log-spaced picks of at most max_points bins.
     let picks: Vec<usize> = if usable.len() <= options.max_points.max(2) {
         usable
     } else {
-        let (fa, fb) = (usable[0] as f64, *usable.last().unwrap_or(&usable[0]) as f64);
+        let (fa, fb) = (
+            usable[0] as f64,
+            *usable.last().unwrap_or(&usable[0]) as f64,
+        );
         let m = options.max_points.max(2);
         let mut out: Vec<usize> = (0..m)
             .map(|i| {
                 let target = fa * (fb / fa).powf(i as f64 / (m - 1) as f64);
-                let j = usable.partition_point(|&k| (k as f64) < target).min(usable.len() - 1);
+                let j = usable
+                    .partition_point(|&k| (k as f64) < target)
+                    .min(usable.len() - 1);
                 usable[j]
             })
             .collect();
@@ -946,7 +1130,11 @@ fn h1(piece: &Piece, dt_s: f64, options: &Options, hints: &Hints) -> Result<Spec
             let f = k as f64 * df;
             std::array::from_fn(|o| {
                 let h = gry[k][o] / grr[k];
-                let coherence = if gyy[k][o] > 0.0 { gry[k][o].norm_sqr() / (grr[k] * gyy[k][o]) } else { 0.0 };
+                let coherence = if gyy[k][o] > 0.0 {
+                    gry[k][o].norm_sqr() / (grr[k] * gyy[k][o])
+                } else {
+                    0.0
+                };
                 estimate(&piece.params, Output::ALL[o], f, h, Some(coherence))
             })
         })
@@ -968,7 +1156,12 @@ fn h1(piece: &Piece, dt_s: f64, options: &Options, hints: &Hints) -> Result<Spec
 /// Parameters from a `parameters` metadata JSON: a batch run's (`sprung_mass_kg`, ...) or the
 /// node's ROS parameters (`sprung_mass`, ...).
 pub fn params_from_json(value: &Value) -> Option<Params> {
-    let get = |a: &str, b: &str| value.get(a).or_else(|| value.get(b)).and_then(Value::as_f64);
+    let get = |a: &str, b: &str| {
+        value
+            .get(a)
+            .or_else(|| value.get(b))
+            .and_then(Value::as_f64)
+    };
     Params::new(
         get("sprung_mass_kg", "sprung_mass")?,
         get("unsprung_mass_kg", "unsprung_mass")?,
@@ -990,50 +1183,89 @@ fn f64_list(value: Option<&Value>) -> Vec<f64> {
 /// Gathers the analysis input from a recording: the states of `topic` (the first
 /// QuarterCarState topic when None), the parameter sets (the SuspensionParams topic, else the
 /// metadata), and the metadata's hints.
-pub fn load(recording: &Recording, topic: Option<&str>) -> Result<Input, crate::record::RecordError> {
+pub fn load(
+    recording: &Recording,
+    topic: Option<&str>,
+) -> Result<Input, crate::record::RecordError> {
     let (channel, series) = recording.states(topic)?;
     if series.is_empty() {
         return Err(crate::record::RecordError::Invalid {
             path: recording.path().to_path_buf(),
-            reason: format!("topic {} ({}) holds no states: nothing to analyse", channel.topic, channel.schema_name),
+            reason: format!(
+                "topic {} ({}) holds no states: nothing to analyse",
+                channel.topic, channel.schema_name
+            ),
         });
     }
     let mut notes = Vec::new();
     let metadata = recording.metadata()?;
     let qc = metadata.get("quarter_car");
-    let json = |key: &str| qc.and_then(|m| m.get(key)).and_then(|v| serde_json::from_str::<Value>(v).ok());
+    let json = |key: &str| {
+        qc.and_then(|m| m.get(key))
+            .and_then(|v| serde_json::from_str::<Value>(v).ok())
+    };
     let meta_params = json("parameters");
     let mut hints = Hints::default();
     if let Some(road) = json("road") {
         hints.road_source = road.get("source").and_then(Value::as_str).map(String::from);
         hints.frequencies_hz = f64_list(road.get("frequencies_hz"));
         let g = |k: &str| road.get(k).and_then(Value::as_f64);
-        if let (Some(f0), Some(f1), Some(d)) = (g("start_frequency_hz"), g("end_frequency_hz"), g("duration_s")) {
-            let sweep = if road.get("sweep").and_then(Value::as_str) == Some("linear") { crate::road::Sweep::Linear } else { crate::road::Sweep::Logarithmic };
-            hints.chirp = crate::road::Chirp::new(f0, f1, d, g("amplitude_m").unwrap_or(1.0), sweep).ok();
+        if let (Some(f0), Some(f1), Some(d)) = (
+            g("start_frequency_hz"),
+            g("end_frequency_hz"),
+            g("duration_s"),
+        ) {
+            let sweep = if road.get("sweep").and_then(Value::as_str) == Some("linear") {
+                crate::road::Sweep::Linear
+            } else {
+                crate::road::Sweep::Logarithmic
+            };
+            hints.chirp =
+                crate::road::Chirp::new(f0, f1, d, g("amplitude_m").unwrap_or(1.0), sweep).ok();
         }
         if let Some(Value::Array(b)) = road.get("band_hz") {
-            if let (Some(a), Some(c)) = (b.first().and_then(Value::as_f64), b.get(1).and_then(Value::as_f64)) {
+            if let (Some(a), Some(c)) = (
+                b.first().and_then(Value::as_f64),
+                b.get(1).and_then(Value::as_f64),
+            ) {
                 hints.band_hz = Some((a, c));
             }
         }
     }
     if let Some(p) = &meta_params {
         if hints.road_source.is_none() {
-            hints.road_source = p.get("road_source").and_then(Value::as_str).map(String::from);
+            hints.road_source = p
+                .get("road_source")
+                .and_then(Value::as_str)
+                .map(String::from);
         }
-        hints.frequencies_hz.extend(f64_list(p.get("road_sweep_frequencies")));
-        hints.frequencies_hz.extend(f64_list(p.get("road_frequency")));
+        hints
+            .frequencies_hz
+            .extend(f64_list(p.get("road_sweep_frequencies")));
+        hints
+            .frequencies_hz
+            .extend(f64_list(p.get("road_frequency")));
         let g = |k: &str| p.get(k).and_then(Value::as_f64);
         if hints.road_source.as_deref() == Some("chirp") && hints.chirp.is_none() {
-            if let (Some(f0), Some(f1), Some(d)) = (g("road_chirp_start_frequency"), g("road_chirp_end_frequency"), g("road_chirp_duration")) {
-                let sweep = if p.get("road_chirp_sweep").and_then(Value::as_str) == Some("linear") { crate::road::Sweep::Linear } else { crate::road::Sweep::Logarithmic };
+            if let (Some(f0), Some(f1), Some(d)) = (
+                g("road_chirp_start_frequency"),
+                g("road_chirp_end_frequency"),
+                g("road_chirp_duration"),
+            ) {
+                let sweep = if p.get("road_chirp_sweep").and_then(Value::as_str) == Some("linear") {
+                    crate::road::Sweep::Linear
+                } else {
+                    crate::road::Sweep::Logarithmic
+                };
                 hints.chirp = crate::road::Chirp::new(f0, f1, d, 1.0, sweep).ok();
             }
         }
         if hints.road_source.as_deref() == Some("iso8608") && hints.band_hz.is_none() {
             if let Some(v) = g("road_vehicle_speed") {
-                hints.band_hz = Some((crate::road::ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M * v, crate::road::ISO8608_MAX_SPATIAL_FREQUENCY_CYCLES_PER_M * v));
+                hints.band_hz = Some((
+                    crate::road::ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M * v,
+                    crate::road::ISO8608_MAX_SPATIAL_FREQUENCY_CYCLES_PER_M * v,
+                ));
             }
         }
     }
@@ -1041,15 +1273,33 @@ pub fn load(recording: &Recording, topic: Option<&str>) -> Result<Input, crate::
         for seg in segments {
             let g = |k: &str| seg.get(k).and_then(Value::as_f64);
             let gu = |k: &str| seg.get(k).and_then(Value::as_u64);
-            if let (Some(f), Some(a), Some(b), Some(c)) = (g("frequency_hz"), gu("first_step"), gu("fit_first_step"), gu("last_step")) {
-                hints.segments.push(SegmentHint { frequency_hz: f, first_step: a, fit_first_step: b, last_step: c });
+            if let (Some(f), Some(a), Some(b), Some(c)) = (
+                g("frequency_hz"),
+                gu("first_step"),
+                gu("fit_first_step"),
+                gu("last_step"),
+            ) {
+                hints.segments.push(SegmentHint {
+                    frequency_hz: f,
+                    first_step: a,
+                    fit_first_step: b,
+                    last_step: c,
+                });
             }
         }
     }
     // Parameter sets: from the topic next to the states (same node prefix), else any.
-    let prefix = channel.topic.rsplit_once('/').map(|(p, _)| p.to_string()).unwrap_or_default();
+    let prefix = channel
+        .topic
+        .rsplit_once('/')
+        .map(|(p, _)| p.to_string())
+        .unwrap_or_default();
     let params_topic = format!("{prefix}/suspension_params");
-    let sets = crate::record::optional(recording.parameter_sets(Some(&params_topic)).or_else(|_| recording.parameter_sets(None)))?;
+    let sets = crate::record::optional(
+        recording
+            .parameter_sets(Some(&params_topic))
+            .or_else(|_| recording.parameter_sets(None)),
+    )?;
     let mut params = Vec::new();
     match sets {
         Some((_, sets)) if !sets.is_empty() => {
@@ -1060,13 +1310,22 @@ pub fn load(recording: &Recording, topic: Option<&str>) -> Result<Input, crate::
                         let t_s = timed.log_time_ns as f64 * 1e-9;
                         let index = series.stamp_s.partition_point(|&x| x < t_s - 1e-12);
                         let step = series.step.get(index).copied().unwrap_or(u64::MAX);
-                        let step = if params.is_empty() && index == 0 { 0 } else { step };
+                        let step = if params.is_empty() && index == 0 {
+                            0
+                        } else {
+                            step
+                        };
                         params.push((step, p));
                     }
-                    Err(e) => notes.push(format!("a recorded parameter set is invalid and was ignored: {e}")),
+                    Err(e) => notes.push(format!(
+                        "a recorded parameter set is invalid and was ignored: {e}"
+                    )),
                 }
             }
-            if let (Some(first), Some(meta)) = (params.first(), meta_params.as_ref().and_then(params_from_json)) {
+            if let (Some(first), Some(meta)) = (
+                params.first(),
+                meta_params.as_ref().and_then(params_from_json),
+            ) {
                 if first.0 > 0 {
                     // States before the first set: the metadata's parameters.
                     params.insert(0, (0, meta));
@@ -1075,17 +1334,28 @@ pub fn load(recording: &Recording, topic: Option<&str>) -> Result<Input, crate::
         }
         _ => {
             if let Some(p) = meta_params.as_ref().and_then(params_from_json) {
-                notes.push("no SuspensionParams topic: the parameters come from the recording's metadata".into());
+                notes.push(
+                    "no SuspensionParams topic: the parameters come from the recording's metadata"
+                        .into(),
+                );
                 params.push((0, p));
             }
         }
     }
     if let Some(road_source) = &hints.road_source {
-        if road_source == "topic" && crate::record::optional(recording.road_samples(None))?.is_none_or(|(_, r)| r.is_empty()) {
+        if road_source == "topic"
+            && crate::record::optional(recording.road_samples(None))?
+                .is_none_or(|(_, r)| r.is_empty())
+        {
             notes.push("the road came from the road_profile topic, which is not in the recording: the road is taken from the states' road_displacement".into());
         }
     }
-    Ok(Input { series, params, hints, notes })
+    Ok(Input {
+        series,
+        params,
+        hints,
+        notes,
+    })
 }
 
 #[cfg(test)]
@@ -1101,9 +1371,12 @@ mod tests {
         s.sprung_displacement_m.push(o.sprung_displacement_m);
         s.unsprung_displacement_m.push(o.unsprung_displacement_m);
         s.sprung_velocity_m_per_s.push(o.sprung_velocity_m_per_s);
-        s.unsprung_velocity_m_per_s.push(o.unsprung_velocity_m_per_s);
-        s.sprung_acceleration_m_per_s2.push(o.sprung_acceleration_m_per_s2);
-        s.unsprung_acceleration_m_per_s2.push(o.unsprung_acceleration_m_per_s2);
+        s.unsprung_velocity_m_per_s
+            .push(o.unsprung_velocity_m_per_s);
+        s.sprung_acceleration_m_per_s2
+            .push(o.sprung_acceleration_m_per_s2);
+        s.unsprung_acceleration_m_per_s2
+            .push(o.unsprung_acceleration_m_per_s2);
         s.suspension_travel_m.push(o.suspension_travel_m);
         s.tire_deflection_m.push(o.tire_deflection_m);
     }
@@ -1122,12 +1395,29 @@ mod tests {
     fn stepped_sine_from_the_data_alone() {
         let p = Params::paper_base_case();
         let freqs = [1.0, 3.0, 9.0];
-        let input = Input { series: stepped(&p, &freqs, 25.0), params: vec![(0, p)], ..Default::default() };
+        let input = Input {
+            series: stepped(&p, &freqs, 25.0),
+            params: vec![(0, p)],
+            ..Default::default()
+        };
         let a = analyze(&input, &Options::default()).unwrap();
         assert_eq!(a.method, Method::SteppedSine, "{}", a.method_reason);
-        assert_eq!(a.segments.len(), 3, "{:?} {:?}", a.segments.iter().map(|s| s.frequency_hz).collect::<Vec<_>>(), a.excluded);
+        assert_eq!(
+            a.segments.len(),
+            3,
+            "{:?} {:?}",
+            a.segments
+                .iter()
+                .map(|s| s.frequency_hz)
+                .collect::<Vec<_>>(),
+            a.excluded
+        );
         for (seg, f) in a.segments.iter().zip(freqs) {
-            assert!((seg.frequency_hz - f).abs() < 1e-5 * f, "{} vs {f}", seg.frequency_hz);
+            assert!(
+                (seg.frequency_hz - f).abs() < 1e-5 * f,
+                "{} vs {f}",
+                seg.frequency_hz
+            );
             for e in &seg.estimates {
                 assert!(e.relative_gain_error().abs() < 1e-3, "{:?}", e);
             }
@@ -1139,8 +1429,18 @@ mod tests {
         let p = Params::paper_base_case();
         // 3 s at 2 Hz: six cycles, nowhere near settled (the model needs 15 s).
         let s = stepped(&p, &[2.0], 3.0);
-        let input = Input { series: s, params: vec![(0, p)], ..Default::default() };
-        match analyze(&input, &Options { method: Some(Method::SteppedSine), ..Default::default() }) {
+        let input = Input {
+            series: s,
+            params: vec![(0, p)],
+            ..Default::default()
+        };
+        match analyze(
+            &input,
+            &Options {
+                method: Some(Method::SteppedSine),
+                ..Default::default()
+            },
+        ) {
             Err(GainError::NothingUsable { excluded }) => {
                 let text = summarize(&excluded);
                 assert!(text.contains("too short for one settled cycle"), "{text}");
@@ -1170,18 +1470,34 @@ mod tests {
             col.drain(cut..cut + 100);
         }
         s.step.drain(cut..cut + 100);
-        let input = Input { series: s, params: vec![(0, p)], ..Default::default() };
+        let input = Input {
+            series: s,
+            params: vec![(0, p)],
+            ..Default::default()
+        };
         let a = analyze(&input, &Options::default()).unwrap();
-        assert!(a.notes.iter().any(|n| n.contains("gap in step after step 20000")), "{:?}", a.notes);
+        assert!(
+            a.notes
+                .iter()
+                .any(|n| n.contains("gap in step after step 20000")),
+            "{:?}",
+            a.notes
+        );
         // The part after the gap restarts its settle count; both parts give a segment.
         assert!(!a.segments.is_empty());
         for seg in &a.segments {
-            assert!(seg.steps.0 > 20_000 || seg.steps.1 <= 20_000, "{seg:?} spans the gap");
+            assert!(
+                seg.steps.0 > 20_000 || seg.steps.1 <= 20_000,
+                "{seg:?} spans the gap"
+            );
         }
         // A parameter change mid-run.
         let stiff = Params::from_design(290.0, 59.0, 190_000.0, 1.5, 0.2).unwrap();
         let mut s = StateSeries::default();
-        let road = road::Sine { amplitude_m: 0.02, frequency_hz: 2.0 };
+        let road = road::Sine {
+            amplitude_m: 0.02,
+            frequency_hz: 2.0,
+        };
         let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
         for k in 0..60_000u64 {
             if k == 30_000 {
@@ -1190,9 +1506,19 @@ mod tests {
             let o = model.step(road::span(&road, k, 1e-3));
             push(&mut s, k + 1, (k + 1) as f64 * 1e-3, &o);
         }
-        let input = Input { series: s, params: vec![(0, p), (30_001, stiff)], ..Default::default() };
+        let input = Input {
+            series: s,
+            params: vec![(0, p), (30_001, stiff)],
+            ..Default::default()
+        };
         let a = analyze(&input, &Options::default()).unwrap();
-        assert!(a.notes.iter().any(|n| n.contains("parameters changed at step 30001")), "{:?}", a.notes);
+        assert!(
+            a.notes
+                .iter()
+                .any(|n| n.contains("parameters changed at step 30001")),
+            "{:?}",
+            a.notes
+        );
         assert_eq!(a.segments.len(), 2, "{:?}", a.excluded);
         assert_eq!(a.segments[1].params, stiff);
         for seg in &a.segments {
@@ -1212,11 +1538,24 @@ mod tests {
         for k in 1..100 {
             push(&mut s, k, k as f64 * 1e-3, &o);
         }
-        let input = Input { series: s, params: vec![(0, p)], ..Default::default() };
-        let err = analyze(&input, &Options::default()).unwrap_err().to_string();
+        let input = Input {
+            series: s,
+            params: vec![(0, p)],
+            ..Default::default()
+        };
+        let err = analyze(&input, &Options::default())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("road displacement is 0 throughout"), "{err}");
-        let input = Input { series: StateSeries::default(), params: vec![(0, p)], ..Default::default() };
-        assert!(matches!(analyze(&input, &Options::default()), Err(GainError::TooFewStates { count: 0 })));
+        let input = Input {
+            series: StateSeries::default(),
+            params: vec![(0, p)],
+            ..Default::default()
+        };
+        assert!(matches!(
+            analyze(&input, &Options::default()),
+            Err(GainError::TooFewStates { count: 0 })
+        ));
     }
 
     #[test]
@@ -1226,8 +1565,17 @@ mod tests {
         let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
         let mut s = StateSeries::default();
         crate::sim::run_road(&mut model, &road, 400_000, |n, t, o| push(&mut s, n, t, o));
-        let hints = Hints { road_source: Some("chirp".into()), chirp: Some(road), ..Default::default() };
-        let input = Input { series: s, params: vec![(0, p)], hints, ..Default::default() };
+        let hints = Hints {
+            road_source: Some("chirp".into()),
+            chirp: Some(road),
+            ..Default::default()
+        };
+        let input = Input {
+            series: s,
+            params: vec![(0, p)],
+            hints,
+            ..Default::default()
+        };
         let a = analyze(&input, &Options::default()).unwrap();
         assert_eq!(a.method, Method::H1, "{}", a.method_reason);
         let mut checked = 0;
@@ -1249,20 +1597,60 @@ mod experiment {
     #[ignore]
     fn iso_grid() {
         let p = Params::paper_base_case();
-        for (dur, v, seg) in [(400.0, 20.0, None), (400.0, 20.0, Some(8.192)), (1200.0, 20.0, None), (400.0, 10.0, None)] {
-            let iso = road::Iso8608::new(road::RoughnessClass::from_letter("C").unwrap(), v, 7).unwrap();
+        for (dur, v, seg) in [
+            (400.0, 20.0, None),
+            (400.0, 20.0, Some(8.192)),
+            (1200.0, 20.0, None),
+            (400.0, 10.0, None),
+        ] {
+            let iso =
+                road::Iso8608::new(road::RoughnessClass::from_letter("C").unwrap(), v, 7).unwrap();
             let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
             let mut s = StateSeries::default();
-            crate::sim::run_road(&mut model, &iso, (dur * 1000.0) as u64, |n, t, o| super::tests::push(&mut s, n, t, o));
-            let hints = Hints { road_source: Some("iso8608".into()), band_hz: Some(iso.frequency_band_hz()), ..Default::default() };
-            let input = Input { series: s, params: vec![(0, p)], hints, ..Default::default() };
-            let a = analyze(&input, &Options { segment_s: seg, ..Default::default() }).unwrap();
+            crate::sim::run_road(&mut model, &iso, (dur * 1000.0) as u64, |n, t, o| {
+                super::tests::push(&mut s, n, t, o)
+            });
+            let hints = Hints {
+                road_source: Some("iso8608".into()),
+                band_hz: Some(iso.frequency_band_hz()),
+                ..Default::default()
+            };
+            let input = Input {
+                series: s,
+                params: vec![(0, p)],
+                hints,
+                ..Default::default()
+            };
+            let a = analyze(
+                &input,
+                &Options {
+                    segment_s: seg,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
             for o in Output::ALL {
                 let es = a.estimates(o);
                 let coh: Vec<_> = es.iter().filter(|e| e.coherence.unwrap() > 0.99).collect();
-                let worst = coh.iter().map(|e| e.relative_gain_error().abs()).fold(0.0, f64::max);
-                let wf = coh.iter().max_by(|a, b| a.relative_gain_error().abs().total_cmp(&b.relative_gain_error().abs())).map(|e| e.frequency_hz).unwrap_or(0.0);
-                println!("iso {dur} {v} {seg:?} {}: {} of {} coherent, worst {worst:.4} at {wf:.3}", o.name(), coh.len(), es.len());
+                let worst = coh
+                    .iter()
+                    .map(|e| e.relative_gain_error().abs())
+                    .fold(0.0, f64::max);
+                let wf = coh
+                    .iter()
+                    .max_by(|a, b| {
+                        a.relative_gain_error()
+                            .abs()
+                            .total_cmp(&b.relative_gain_error().abs())
+                    })
+                    .map(|e| e.frequency_hz)
+                    .unwrap_or(0.0);
+                println!(
+                    "iso {dur} {v} {seg:?} {}: {} of {} coherent, worst {worst:.4} at {wf:.3}",
+                    o.name(),
+                    coh.len(),
+                    es.len()
+                );
             }
         }
     }
@@ -1270,20 +1658,61 @@ mod experiment {
     #[ignore]
     fn chirp_grid() {
         let p = Params::paper_base_case();
-        for (dur, sweep, seg) in [(400.0, road::Sweep::Logarithmic, Some(65.536)), (400.0, road::Sweep::Logarithmic, Some(131.072)), (400.0, road::Sweep::Linear, Some(65.536)), (400.0, road::Sweep::Linear, Some(131.072)), (800.0, road::Sweep::Logarithmic, Some(131.072)), (800.0, road::Sweep::Logarithmic, Some(262.144))] {
+        for (dur, sweep, seg) in [
+            (400.0, road::Sweep::Logarithmic, Some(65.536)),
+            (400.0, road::Sweep::Logarithmic, Some(131.072)),
+            (400.0, road::Sweep::Linear, Some(65.536)),
+            (400.0, road::Sweep::Linear, Some(131.072)),
+            (800.0, road::Sweep::Logarithmic, Some(131.072)),
+            (800.0, road::Sweep::Logarithmic, Some(262.144)),
+        ] {
             let chirp = road::Chirp::new(0.2, 30.0, dur, 0.02, sweep).unwrap();
             let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
             let mut s = StateSeries::default();
-            crate::sim::run_road(&mut model, &chirp, (dur * 1000.0) as u64, |n, t, o| super::tests::push(&mut s, n, t, o));
-            let hints = Hints { road_source: Some("chirp".into()), chirp: Some(chirp), ..Default::default() };
-            let input = Input { series: s, params: vec![(0, p)], hints, ..Default::default() };
-            let a = analyze(&input, &Options { segment_s: seg, ..Default::default() }).unwrap();
+            crate::sim::run_road(&mut model, &chirp, (dur * 1000.0) as u64, |n, t, o| {
+                super::tests::push(&mut s, n, t, o)
+            });
+            let hints = Hints {
+                road_source: Some("chirp".into()),
+                chirp: Some(chirp),
+                ..Default::default()
+            };
+            let input = Input {
+                series: s,
+                params: vec![(0, p)],
+                hints,
+                ..Default::default()
+            };
+            let a = analyze(
+                &input,
+                &Options {
+                    segment_s: seg,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
             for o in Output::ALL {
                 let es = a.estimates(o);
                 let coh: Vec<_> = es.iter().filter(|e| e.coherence.unwrap() > 0.99).collect();
-                let worst = coh.iter().map(|e| e.relative_gain_error().abs()).fold(0.0, f64::max);
-                let wf = coh.iter().max_by(|a, b| a.relative_gain_error().abs().total_cmp(&b.relative_gain_error().abs())).map(|e| e.frequency_hz).unwrap_or(0.0);
-                println!("{dur} {sweep:?} {seg:?} {}: {} of {} coherent, worst {worst:.4} at {wf:.3}", o.name(), coh.len(), es.len());
+                let worst = coh
+                    .iter()
+                    .map(|e| e.relative_gain_error().abs())
+                    .fold(0.0, f64::max);
+                let wf = coh
+                    .iter()
+                    .max_by(|a, b| {
+                        a.relative_gain_error()
+                            .abs()
+                            .total_cmp(&b.relative_gain_error().abs())
+                    })
+                    .map(|e| e.frequency_hz)
+                    .unwrap_or(0.0);
+                println!(
+                    "{dur} {sweep:?} {seg:?} {}: {} of {} coherent, worst {worst:.4} at {wf:.3}",
+                    o.name(),
+                    coh.len(),
+                    es.len()
+                );
             }
         }
     }
@@ -1311,20 +1740,54 @@ mod node_like {
                 push(&mut s, n, t, o)
             }
         });
-        let input = Input { series: s, params: vec![(0, p)], ..Default::default() };
+        let input = Input {
+            series: s,
+            params: vec![(0, p)],
+            ..Default::default()
+        };
         let a = analyze(&input, &Options::default()).unwrap();
         assert_eq!(a.method, Method::SteppedSine);
-        assert!(a.notes.iter().any(|n| n.contains("every 2 steps")), "{:?}", a.notes);
+        assert!(
+            a.notes.iter().any(|n| n.contains("every 2 steps")),
+            "{:?}",
+            a.notes
+        );
         for seg in &a.segments {
-            assert!(freqs.iter().any(|f| (f - seg.frequency_hz).abs() < 1e-4 * f), "{}", seg.frequency_hz);
+            assert!(
+                freqs
+                    .iter()
+                    .any(|f| (f - seg.frequency_hz).abs() < 1e-4 * f),
+                "{}",
+                seg.frequency_hz
+            );
             for e in &seg.estimates {
-                assert!(e.relative_gain_error().abs() < 1e-3, "{} Hz {}: {e:?} ({:?})", seg.frequency_hz, e.output.name(), seg.settled_by);
+                assert!(
+                    e.relative_gain_error().abs() < 1e-3,
+                    "{} Hz {}: {e:?} ({:?})",
+                    seg.frequency_hz,
+                    e.output.name(),
+                    seg.settled_by
+                );
             }
         }
-        eprintln!("{} segments fitted, {} left out: {:?}", a.segments.len(), a.excluded.len(), a.excluded.iter().map(|e| &e.reason).collect::<Vec<_>>());
-        assert_eq!(a.segments.len() + a.excluded.len(), freqs.len(), "{:?}", a.excluded);
+        eprintln!(
+            "{} segments fitted, {} left out: {:?}",
+            a.segments.len(),
+            a.excluded.len(),
+            a.excluded.iter().map(|e| &e.reason).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            a.segments.len() + a.excluded.len(),
+            freqs.len(),
+            "{:?}",
+            a.excluded
+        );
         for e in &a.excluded {
-            assert!(e.reason.contains("too short for one settled cycle"), "{}", e.reason);
+            assert!(
+                e.reason.contains("too short for one settled cycle"),
+                "{}",
+                e.reason
+            );
         }
     }
 }

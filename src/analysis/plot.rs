@@ -84,15 +84,33 @@ pub struct Curve {
 impl Curve {
     /// A solid line.
     pub fn line(label: &str, points: Vec<(f64, f64)>, color: usize) -> Self {
-        Self { label: label.into(), points, color, markers: false, thin: false }
+        Self {
+            label: label.into(),
+            points,
+            color,
+            markers: false,
+            thin: false,
+        }
     }
     /// Markers only.
     pub fn markers(label: &str, points: Vec<(f64, f64)>, color: usize) -> Self {
-        Self { label: label.into(), points, color, markers: true, thin: false }
+        Self {
+            label: label.into(),
+            points,
+            color,
+            markers: true,
+            thin: false,
+        }
     }
     /// A thin line.
     pub fn thin(label: &str, points: Vec<(f64, f64)>, color: usize) -> Self {
-        Self { label: label.into(), points, color, markers: false, thin: true }
+        Self {
+            label: label.into(),
+            points,
+            color,
+            markers: false,
+            thin: true,
+        }
     }
 }
 
@@ -175,11 +193,26 @@ fn range(values: impl Iterator<Item = f64>, scale: Scale) -> Option<(f64, f64)> 
     }
     Some(match scale {
         Scale::Linear => {
-            let pad = if hi > lo { 0.04 * (hi - lo) } else { lo.abs().max(1.0) * 0.1 };
-            (if lo >= 0.0 && lo - pad < 0.0 { 0.0 } else { lo - pad }, hi + pad)
+            let pad = if hi > lo {
+                0.04 * (hi - lo)
+            } else {
+                lo.abs().max(1.0) * 0.1
+            };
+            (
+                if lo >= 0.0 && lo - pad < 0.0 {
+                    0.0
+                } else {
+                    lo - pad
+                },
+                hi + pad,
+            )
         }
         Scale::Log => {
-            let (a, b) = if hi > lo { (lo, hi) } else { (lo / 2.0, hi * 2.0) };
+            let (a, b) = if hi > lo {
+                (lo, hi)
+            } else {
+                (lo / 2.0, hi * 2.0)
+            };
             (a / 1.15, b * 1.15)
         }
     })
@@ -189,7 +222,10 @@ impl Plot {
     /// Writes the figure to `path` (`.png`, 900x600 pixels, or `.svg`).
     pub fn write(&self, path: &Path) -> Result<(), PlotError> {
         ensure_font()?;
-        let draw_err = |e: String| PlotError::Draw { path: path.to_path_buf(), reason: e };
+        let draw_err = |e: String| PlotError::Draw {
+            path: path.to_path_buf(),
+            reason: e,
+        };
         let size = (900u32, 600u32);
         match path.extension().and_then(|e| e.to_str()) {
             Some("png") => {
@@ -202,7 +238,9 @@ impl Plot {
                 self.draw(&root, path)?;
                 root.present().map_err(|e| draw_err(e.to_string()))
             }
-            _ => Err(PlotError::UnknownFormat { path: path.to_path_buf() }),
+            _ => Err(PlotError::UnknownFormat {
+                path: path.to_path_buf(),
+            }),
         }
     }
 
@@ -215,14 +253,34 @@ impl Plot {
         Ok([png, svg])
     }
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, path: &Path) -> Result<(), PlotError> {
-        let err = |e: String| PlotError::Draw { path: path.to_path_buf(), reason: e };
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        path: &Path,
+    ) -> Result<(), PlotError> {
+        let err = |e: String| PlotError::Draw {
+            path: path.to_path_buf(),
+            reason: e,
+        };
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-        let all = || self.curves.iter().flat_map(|c| c.points.iter()).chain(self.markers.iter().map(|m| &m.at));
-        let xr = range(all().map(|p| p.0), self.x_scale).ok_or_else(|| PlotError::Empty { path: path.to_path_buf() })?;
-        let yr = range(all().map(|p| p.1), self.y_scale).ok_or_else(|| PlotError::Empty { path: path.to_path_buf() })?;
+        let all = || {
+            self.curves
+                .iter()
+                .flat_map(|c| c.points.iter())
+                .chain(self.markers.iter().map(|m| &m.at))
+        };
+        let xr = range(all().map(|p| p.0), self.x_scale).ok_or_else(|| PlotError::Empty {
+            path: path.to_path_buf(),
+        })?;
+        let yr = range(all().map(|p| p.1), self.y_scale).ok_or_else(|| PlotError::Empty {
+            path: path.to_path_buf(),
+        })?;
         let mut builder = ChartBuilder::on(root);
-        builder.caption(&self.title, ("sans-serif", 20)).margin(12).x_label_area_size(45).y_label_area_size(70);
+        builder
+            .caption(&self.title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70);
         macro_rules! finish {
             ($chart:expr) => {{
                 let mut chart = $chart.map_err(|e| err(e.to_string()))?;
@@ -236,7 +294,10 @@ impl Plot {
                     .draw()
                     .map_err(|e| err(e.to_string()))?;
                 let keep = |p: &&(f64, f64)| {
-                    p.0.is_finite() && p.1.is_finite() && (self.x_scale == Scale::Linear || p.0 > 0.0) && (self.y_scale == Scale::Linear || p.1 > 0.0)
+                    p.0.is_finite()
+                        && p.1.is_finite()
+                        && (self.x_scale == Scale::Linear || p.0 > 0.0)
+                        && (self.y_scale == Scale::Linear || p.1 > 0.0)
                 };
                 for curve in &self.curves {
                     let c = color(curve.color);
@@ -253,7 +314,9 @@ impl Plot {
                             .draw_series(LineSeries::new(pts, c.stroke_width(width)))
                             .map_err(|e| err(e.to_string()))?
                             .label(curve.label.as_str())
-                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(width)));
+                            .legend(move |(x, y)| {
+                                PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(width))
+                            });
                     }
                 }
                 for m in &self.markers {
@@ -265,7 +328,11 @@ impl Plot {
                         .draw_series(std::iter::once(Cross::new(m.at, 7, c.stroke_width(2))))
                         .map_err(|e| err(e.to_string()))?;
                     chart
-                        .draw_series(std::iter::once(Text::new(m.label.clone(), m.at, ("sans-serif", 12).into_font().color(&c))))
+                        .draw_series(std::iter::once(Text::new(
+                            m.label.clone(),
+                            m.at,
+                            ("sans-serif", 12).into_font().color(&c),
+                        )))
                         .map_err(|e| err(e.to_string()))?;
                 }
                 chart
@@ -279,10 +346,18 @@ impl Plot {
             }};
         }
         match (self.x_scale, self.y_scale) {
-            (Scale::Linear, Scale::Linear) => finish!(builder.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)),
-            (Scale::Log, Scale::Linear) => finish!(builder.build_cartesian_2d((xr.0..xr.1).log_scale(), yr.0..yr.1)),
-            (Scale::Linear, Scale::Log) => finish!(builder.build_cartesian_2d(xr.0..xr.1, (yr.0..yr.1).log_scale())),
-            (Scale::Log, Scale::Log) => finish!(builder.build_cartesian_2d((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale())),
+            (Scale::Linear, Scale::Linear) => {
+                finish!(builder.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1))
+            }
+            (Scale::Log, Scale::Linear) => {
+                finish!(builder.build_cartesian_2d((xr.0..xr.1).log_scale(), yr.0..yr.1))
+            }
+            (Scale::Linear, Scale::Log) => {
+                finish!(builder.build_cartesian_2d(xr.0..xr.1, (yr.0..yr.1).log_scale()))
+            }
+            (Scale::Log, Scale::Log) => finish!(
+                builder.build_cartesian_2d((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale())
+            ),
         }
         Ok(())
     }
@@ -295,16 +370,28 @@ mod tests {
     #[test]
     fn writes_png_and_svg_on_both_scales() {
         let dir = tempfile::tempdir().unwrap();
-        let pts: Vec<(f64, f64)> = (1..200).map(|i| (i as f64 * 0.1, 1.0 / (1.0 + (i as f64 * 0.1 - 1.0).powi(2)))).collect();
-        for (k, (xs, ys)) in [(Scale::Linear, Scale::Linear), (Scale::Log, Scale::Log)].into_iter().enumerate() {
+        let pts: Vec<(f64, f64)> = (1..200)
+            .map(|i| (i as f64 * 0.1, 1.0 / (1.0 + (i as f64 * 0.1 - 1.0).powi(2))))
+            .collect();
+        for (k, (xs, ys)) in [(Scale::Linear, Scale::Linear), (Scale::Log, Scale::Log)]
+            .into_iter()
+            .enumerate()
+        {
             let plot = Plot {
                 title: "test".into(),
                 x_label: "f [Hz]".into(),
                 y_label: "gain [m/m]".into(),
                 x_scale: xs,
                 y_scale: ys,
-                curves: vec![Curve::line("analytic", pts.clone(), 0), Curve::markers("measured", pts.iter().step_by(10).copied().collect(), 1)],
-                markers: vec![Marker { at: (1.0, 1.0), label: "peak".into(), color: 1 }],
+                curves: vec![
+                    Curve::line("analytic", pts.clone(), 0),
+                    Curve::markers("measured", pts.iter().step_by(10).copied().collect(), 1),
+                ],
+                markers: vec![Marker {
+                    at: (1.0, 1.0),
+                    label: "peak".into(),
+                    color: 1,
+                }],
             };
             let [png, svg] = plot.write_both(dir.path(), &format!("p{k}")).unwrap();
             let png_bytes = std::fs::read(&png).unwrap();
@@ -312,8 +399,22 @@ mod tests {
             let svg_text = std::fs::read_to_string(&svg).unwrap();
             assert!(svg_text.contains("<svg") && svg_text.contains("analytic"));
         }
-        let bad = Plot { title: String::new(), x_label: String::new(), y_label: String::new(), x_scale: Scale::Log, y_scale: Scale::Log, curves: vec![], markers: vec![] };
-        assert!(matches!(bad.write(&dir.path().join("x.svg")), Err(PlotError::Empty { .. })));
-        assert!(matches!(bad.write(&dir.path().join("x.pdf")), Err(PlotError::UnknownFormat { .. })));
+        let bad = Plot {
+            title: String::new(),
+            x_label: String::new(),
+            y_label: String::new(),
+            x_scale: Scale::Log,
+            y_scale: Scale::Log,
+            curves: vec![],
+            markers: vec![],
+        };
+        assert!(matches!(
+            bad.write(&dir.path().join("x.svg")),
+            Err(PlotError::Empty { .. })
+        ));
+        assert!(matches!(
+            bad.write(&dir.path().join("x.pdf")),
+            Err(PlotError::UnknownFormat { .. })
+        ));
     }
 }

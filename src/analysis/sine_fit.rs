@@ -100,7 +100,10 @@ impl<const N: usize> SineFitAccumulator<N> {
     pub fn finish(&self) -> Result<[SineFit; N], SineFitError> {
         let frequency_hz = self.omega_rad_per_s / (2.0 * PI);
         if self.count < 3 {
-            return Err(SineFitError::TooFewSamples { times: self.count, values: self.count });
+            return Err(SineFitError::TooFewSamples {
+                times: self.count,
+                values: self.count,
+            });
         }
         let [ss, sc, cc, s1, c1] = self.sums;
         let n = self.count as f64;
@@ -111,10 +114,17 @@ impl<const N: usize> SineFitAccumulator<N> {
             s1, c1, n,
         );
         let lu = gram.lu();
-        let mut fits = [SineFit { amplitude: 0.0, phase_rad: 0.0, offset: 0.0, residual_rms: 0.0 }; N];
+        let mut fits = [SineFit {
+            amplitude: 0.0,
+            phase_rad: 0.0,
+            offset: 0.0,
+            residual_rms: 0.0,
+        }; N];
         for (fit, (rhs, &sum_sq)) in fits.iter_mut().zip(self.rhs.iter().zip(&self.sum_sq)) {
             let rhs = Vector3::new(rhs[0], rhs[1], rhs[2]);
-            let coef = lu.solve(&rhs).ok_or(SineFitError::Singular { frequency_hz })?;
+            let coef = lu
+                .solve(&rhs)
+                .ok_or(SineFitError::Singular { frequency_hz })?;
             // Residual sum of squares of a least-squares fit: y.y - coef.(B^T y).
             let residual_sq = (sum_sq - coef.dot(&rhs)).max(0.0);
             *fit = SineFit {
@@ -129,9 +139,16 @@ impl<const N: usize> SineFitAccumulator<N> {
 }
 
 /// Fits a sine of `frequency_hz` to `values` sampled at `times_s`.
-pub fn fit_sine(times_s: &[f64], values: &[f64], frequency_hz: f64) -> Result<SineFit, SineFitError> {
+pub fn fit_sine(
+    times_s: &[f64],
+    values: &[f64],
+    frequency_hz: f64,
+) -> Result<SineFit, SineFitError> {
     if times_s.len() != values.len() || values.len() < 3 {
-        return Err(SineFitError::TooFewSamples { times: times_s.len(), values: values.len() });
+        return Err(SineFitError::TooFewSamples {
+            times: times_s.len(),
+            values: values.len(),
+        });
     }
     // Remove the mean first so a large offset cannot swamp the oscillation in the sums.
     let mean = values.iter().sum::<f64>() / values.len() as f64;
@@ -152,8 +169,10 @@ mod tests {
     fn recovers_a_known_sine_with_offset() {
         let f = 3.7;
         let times: Vec<f64> = (0..2000).map(|i| i as f64 * 1e-3).collect();
-        let values: Vec<f64> =
-            times.iter().map(|t| 0.5 * (2.0 * PI * f * t + 0.3).sin() + 2.0).collect();
+        let values: Vec<f64> = times
+            .iter()
+            .map(|t| 0.5 * (2.0 * PI * f * t + 0.3).sin() + 2.0)
+            .collect();
         let fit = fit_sine(&times, &values, f).unwrap();
         assert!((fit.amplitude - 0.5).abs() < 1e-12);
         assert!((fit.phase_rad - 0.3).abs() < 1e-12);
@@ -178,6 +197,9 @@ mod tests {
 
     #[test]
     fn rejects_too_few_samples() {
-        assert!(matches!(fit_sine(&[0.0], &[1.0], 1.0), Err(SineFitError::TooFewSamples { .. })));
+        assert!(matches!(
+            fit_sine(&[0.0], &[1.0], 1.0),
+            Err(SineFitError::TooFewSamples { .. })
+        ));
     }
 }

@@ -64,13 +64,21 @@ impl Modes {
         let mut pairs: Vec<(Complex64, Complex64)> =
             complex.chunks(2).map(|p| (p[0], p[1])).collect();
         pairs.extend(real.chunks(2).map(|p| (p[0], p[1])));
-        let mut modes: Vec<Mode> = pairs.into_iter().map(|(a, b)| mode_from_pair(a, b)).collect();
+        let mut modes: Vec<Mode> = pairs
+            .into_iter()
+            .map(|(a, b)| mode_from_pair(a, b))
+            .collect();
         modes.sort_by(|a, b| a.natural_frequency_hz.total_cmp(&b.natural_frequency_hz));
-        Self { body: modes[0], wheel_hop: modes[1] }
+        Self {
+            body: modes[0],
+            wheel_hop: modes[1],
+        }
     }
 
     /// The slowest decay rate of any mode [1/s]: how long a transient takes to die out.
     pub fn slowest_decay_rate_per_s(&self) -> f64 {
-        self.body.decay_rate_per_s.min(self.wheel_hop.decay_rate_per_s)
+        self.body
+            .decay_rate_per_s
+            .min(self.wheel_hop.decay_rate_per_s)
     }
 }

@@ -41,7 +41,11 @@ fn check_positive(name: &'static str, value: f64) -> Result<f64, ModelError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(ModelError::InvalidParameter { name, value, rule: "must be finite and greater than 0" })
+        Err(ModelError::InvalidParameter {
+            name,
+            value,
+            rule: "must be finite and greater than 0",
+        })
     }
 }
 
@@ -49,7 +53,11 @@ fn check_non_negative(name: &'static str, value: f64) -> Result<f64, ModelError>
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(ModelError::InvalidParameter { name, value, rule: "must be finite and at least 0" })
+        Err(ModelError::InvalidParameter {
+            name,
+            value,
+            rule: "must be finite and at least 0",
+        })
     }
 }
 
@@ -104,8 +112,8 @@ impl Params {
                 max_hz: (tire_stiffness_n_per_m / sprung_mass_kg).sqrt() / (2.0 * PI),
             });
         }
-        let suspension_stiffness_n_per_m =
-            ride_rate_n_per_m * tire_stiffness_n_per_m / (tire_stiffness_n_per_m - ride_rate_n_per_m);
+        let suspension_stiffness_n_per_m = ride_rate_n_per_m * tire_stiffness_n_per_m
+            / (tire_stiffness_n_per_m - ride_rate_n_per_m);
         let suspension_damping_n_s_per_m =
             damping_ratio * (4.0 * suspension_stiffness_n_per_m * sprung_mass_kg).sqrt();
         Self::new(
@@ -151,7 +159,9 @@ impl Params {
         let index = PARAM_NAMES
             .iter()
             .position(|known| *known == name)
-            .ok_or_else(|| ModelError::UnknownParameter { name: name.to_string() })?;
+            .ok_or_else(|| ModelError::UnknownParameter {
+                name: name.to_string(),
+            })?;
         let mut values = self.to_array();
         values[index] = value;
         Self::from_array(values)
@@ -180,7 +190,10 @@ impl Params {
 
     /// Ride rate RR = Ks Kw / (Ks + Kw) [N/m]: the suspension spring and the tyre in series.
     pub fn ride_rate_n_per_m(&self) -> f64 {
-        let (ks, kw) = (self.suspension_stiffness_n_per_m, self.tire_stiffness_n_per_m);
+        let (ks, kw) = (
+            self.suspension_stiffness_n_per_m,
+            self.tire_stiffness_n_per_m,
+        );
         ks * kw / (ks + kw)
     }
 
@@ -240,7 +253,10 @@ mod tests {
 
     /// Decimal places of a printed number.
     fn decimals(printed: &str) -> i32 {
-        printed.split('.').nth(1).map_or(0, |frac| frac.len() as i32)
+        printed
+            .split('.')
+            .nth(1)
+            .map_or(0, |frac| frac.len() as i32)
     }
 
     /// `value` rounded to the printed number of decimals is the printed number.
@@ -257,7 +273,10 @@ mod tests {
     fn assert_truncates_to(what: &str, value: f64, printed: &str) {
         let p: f64 = printed.parse().unwrap();
         let ulp = 10f64.powi(-decimals(printed));
-        assert!(value >= p - 1e-12 && value < p + ulp, "{what}: computed {value}, the paper prints {printed} (truncated)");
+        assert!(
+            value >= p - 1e-12 && value < p + ulp,
+            "{what}: computed {value}, the paper prints {printed} (truncated)"
+        );
     }
 
     fn paper(natural_frequency_hz: f64, damping_ratio: f64) -> Params {
@@ -283,10 +302,34 @@ mod tests {
         // (fn, wn, RR, Ks, C) as printed.
         let rows = [
             ("1", "6.283185307", "11448.74", "12182.83659", "751.853453"),
-            ("1.16", "7.288494956", "15405.43", "16764.73031", "881.9770328"),
-            ("1.25", "7.853981634", "17888.66", "19747.94325", "957.2379887"),
-            ("1.5", "9.424777961", "25759.67", "29799.84726", "1175.888138"),
-            ("1.75", "10.99557429", "35061.77", "42996.07795", "1412.451067"),
+            (
+                "1.16",
+                "7.288494956",
+                "15405.43",
+                "16764.73031",
+                "881.9770328",
+            ),
+            (
+                "1.25",
+                "7.853981634",
+                "17888.66",
+                "19747.94325",
+                "957.2379887",
+            ),
+            (
+                "1.5",
+                "9.424777961",
+                "25759.67",
+                "29799.84726",
+                "1175.888138",
+            ),
+            (
+                "1.75",
+                "10.99557429",
+                "35061.77",
+                "42996.07795",
+                "1412.451067",
+            ),
             ("2", "12.56637061", "45794.96", "60337.99864", "1673.225365"),
         ];
         for (f, wn, rr, ks, c) in rows {
@@ -304,7 +347,11 @@ mod tests {
                 "1" | "2" => {
                     let printed: f64 = c.parse().unwrap();
                     let rel = (p.suspension_damping_n_s_per_m() - printed).abs() / printed;
-                    assert!(rel < 3e-9, "row {f}: C = {} vs {c}", p.suspension_damping_n_s_per_m());
+                    assert!(
+                        rel < 3e-9,
+                        "row {f}: C = {} vs {c}",
+                        p.suspension_damping_n_s_per_m()
+                    );
                 }
                 _ => assert_rounds_to("C", p.suspension_damping_n_s_per_m(), c),
             }
@@ -317,7 +364,13 @@ mod tests {
         // decimals, computed from the exact Ks: 375.9267 prints as 375.92, 1503.7069 as 1503.70,
         // 3759.2673 as 3759.26. (With Ks = 12183 itself C would be 375.9292, 751.8585, ...:
         // 751.85 would not fit.)
-        let rows = [(0.1, "375.92"), (0.2, "751.85"), (0.4, "1503.70"), (1.0, "3759.26"), (2.0, "7518.5")];
+        let rows = [
+            (0.1, "375.92"),
+            (0.2, "751.85"),
+            (0.4, "1503.70"),
+            (1.0, "3759.26"),
+            (2.0, "7518.5"),
+        ];
         for (zeta, c) in rows {
             let p = paper(1.0, zeta);
             assert_rounds_to("Ks", p.suspension_stiffness_n_per_m(), "12183");

@@ -138,14 +138,24 @@ pub fn find_peaks(params: &Params, output: Output, max_frequency_hz: f64) -> Vec
         if values[i] > values[i - 1] && values[i] >= values[i + 1] {
             let frequency_hz = golden_section_max(&gain, grid[i - 1], grid[i + 1]);
             // A flat top can satisfy the scan's test at two neighbouring points: one peak.
-            if peaks.last().is_some_and(|p: &Peak| (p.frequency_hz - frequency_hz).abs() <= 1e-9 * frequency_hz) {
+            if peaks.last().is_some_and(|p: &Peak| {
+                (p.frequency_hz - frequency_hz).abs() <= 1e-9 * frequency_hz
+            }) {
                 continue;
             }
             let log_f = frequency_hz.ln();
             let to_body = (log_f - modes.body.natural_frequency_hz.ln()).abs();
             let to_wheel = (log_f - modes.wheel_hop.natural_frequency_hz.ln()).abs();
-            let kind = if to_body <= to_wheel { PeakKind::Body } else { PeakKind::WheelHop };
-            peaks.push(Peak { kind, frequency_hz, gain: gain(frequency_hz) });
+            let kind = if to_body <= to_wheel {
+                PeakKind::Body
+            } else {
+                PeakKind::WheelHop
+            };
+            peaks.push(Peak {
+                kind,
+                frequency_hz,
+                gain: gain(frequency_hz),
+            });
         }
     }
     peaks
@@ -201,7 +211,11 @@ mod tests {
             let expected = [x[0], x[1], x[0] - x[1], x[1] - 1.0, x[2] * s];
             for (output, e) in Output::ALL.iter().zip(expected) {
                 let h = frequency_response(&p, *output, f);
-                assert!((h - e).norm() <= 1e-9 * e.norm().max(1e-12), "{} at {f}: {h} vs {e}", output.name());
+                assert!(
+                    (h - e).norm() <= 1e-9 * e.norm().max(1e-12),
+                    "{} at {f}: {h} vs {e}",
+                    output.name()
+                );
             }
         }
     }
@@ -209,10 +223,20 @@ mod tests {
     #[test]
     fn static_gain_is_one_and_travel_vanishes() {
         let p = Params::paper_base_case();
-        assert!((frequency_response(&p, Output::SprungDisplacement, 0.0).norm() - 1.0).abs() < 1e-15);
-        assert!((frequency_response(&p, Output::UnsprungDisplacement, 0.0).norm() - 1.0).abs() < 1e-15);
-        assert_eq!(frequency_response(&p, Output::SuspensionTravel, 0.0).norm(), 0.0);
-        assert_eq!(frequency_response(&p, Output::TireDeflection, 0.0).norm(), 0.0);
+        assert!(
+            (frequency_response(&p, Output::SprungDisplacement, 0.0).norm() - 1.0).abs() < 1e-15
+        );
+        assert!(
+            (frequency_response(&p, Output::UnsprungDisplacement, 0.0).norm() - 1.0).abs() < 1e-15
+        );
+        assert_eq!(
+            frequency_response(&p, Output::SuspensionTravel, 0.0).norm(),
+            0.0
+        );
+        assert_eq!(
+            frequency_response(&p, Output::TireDeflection, 0.0).norm(),
+            0.0
+        );
     }
 
     #[test]
@@ -225,7 +249,10 @@ mod tests {
         let peaks = find_peaks(&p, Output::SprungDisplacement, 25.0);
         let body = peaks[0];
         assert_eq!(body.kind, PeakKind::Body);
-        assert!(body.frequency_hz > 0.8 && body.frequency_hz < 1.1, "{body:?}");
+        assert!(
+            body.frequency_hz > 0.8 && body.frequency_hz < 1.1,
+            "{body:?}"
+        );
         assert_eq!(peaks[1].kind, PeakKind::WheelHop);
         for peak in peaks {
             let g = |f: f64| frequency_response(&p, Output::SprungDisplacement, f).norm();

@@ -53,10 +53,18 @@ impl DamperBounds {
     /// Checks the bounds; the error names the bound and the value.
     pub fn check(&self) -> Result<(), ModelError> {
         if !(self.min_n_s_per_m.is_finite() && self.min_n_s_per_m >= 0.0) {
-            return Err(ModelError::InvalidParameter { name: "min_damping", value: self.min_n_s_per_m, rule: "must be finite and at least 0" });
+            return Err(ModelError::InvalidParameter {
+                name: "min_damping",
+                value: self.min_n_s_per_m,
+                rule: "must be finite and at least 0",
+            });
         }
         if !(self.max_n_s_per_m.is_finite() && self.max_n_s_per_m >= self.min_n_s_per_m) {
-            return Err(ModelError::InvalidParameter { name: "max_damping", value: self.max_n_s_per_m, rule: "must be finite and at least min_damping" });
+            return Err(ModelError::InvalidParameter {
+                name: "max_damping",
+                value: self.max_n_s_per_m,
+                rule: "must be finite and at least min_damping",
+            });
         }
         Ok(())
     }
@@ -108,13 +116,25 @@ impl DamperLaw {
     /// Checks the law's gain; the error names it (`sky_damping`, `ground_damping`) and the value.
     pub fn check(&self) -> Result<(), ModelError> {
         let (name, v) = match *self {
-            DamperLaw::Skyhook { sky_damping_n_s_per_m: v }
-            | DamperLaw::ActiveSkyhook { sky_damping_n_s_per_m: v }
-            | DamperLaw::IdealSkyhook { sky_damping_n_s_per_m: v } => ("sky_damping", v),
-            DamperLaw::Groundhook { ground_damping_n_s_per_m: v } => ("ground_damping", v),
+            DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: v,
+            }
+            | DamperLaw::ActiveSkyhook {
+                sky_damping_n_s_per_m: v,
+            }
+            | DamperLaw::IdealSkyhook {
+                sky_damping_n_s_per_m: v,
+            } => ("sky_damping", v),
+            DamperLaw::Groundhook {
+                ground_damping_n_s_per_m: v,
+            } => ("ground_damping", v),
         };
         if !(v.is_finite() && v >= 0.0) {
-            return Err(ModelError::InvalidParameter { name, value: v, rule: "must be finite and at least 0" });
+            return Err(ModelError::InvalidParameter {
+                name,
+                value: v,
+                rule: "must be finite and at least 0",
+            });
         }
         Ok(())
     }
@@ -127,11 +147,15 @@ impl DamperLaw {
     pub fn forces_n(&self, bounds: &DamperBounds, v2_m_per_s: f64, v1_m_per_s: f64) -> (f64, f64) {
         let v_rel = v2_m_per_s - v1_m_per_s;
         match *self {
-            DamperLaw::ActiveSkyhook { sky_damping_n_s_per_m } => {
+            DamperLaw::ActiveSkyhook {
+                sky_damping_n_s_per_m,
+            } => {
                 let f = -sky_damping_n_s_per_m * v2_m_per_s - bounds.min_n_s_per_m * v_rel;
                 (f, -f)
             }
-            DamperLaw::IdealSkyhook { sky_damping_n_s_per_m } => {
+            DamperLaw::IdealSkyhook {
+                sky_damping_n_s_per_m,
+            } => {
                 let between = -bounds.min_n_s_per_m * v_rel;
                 (between - sky_damping_n_s_per_m * v2_m_per_s, -between)
             }
@@ -145,24 +169,35 @@ impl DamperLaw {
     /// The damping [N s/m] the law commands at these velocities (for the references, their
     /// passive part c_min).
     #[inline]
-    pub fn damping_n_s_per_m(&self, bounds: &DamperBounds, v2_m_per_s: f64, v1_m_per_s: f64) -> f64 {
+    pub fn damping_n_s_per_m(
+        &self,
+        bounds: &DamperBounds,
+        v2_m_per_s: f64,
+        v1_m_per_s: f64,
+    ) -> f64 {
         let v_rel = v2_m_per_s - v1_m_per_s;
         match *self {
-            DamperLaw::Skyhook { sky_damping_n_s_per_m } => {
+            DamperLaw::Skyhook {
+                sky_damping_n_s_per_m,
+            } => {
                 if v2_m_per_s * v_rel > 0.0 {
                     bounds.clamp(sky_damping_n_s_per_m * v2_m_per_s / v_rel)
                 } else {
                     bounds.min_n_s_per_m
                 }
             }
-            DamperLaw::Groundhook { ground_damping_n_s_per_m } => {
+            DamperLaw::Groundhook {
+                ground_damping_n_s_per_m,
+            } => {
                 if -v1_m_per_s * v_rel > 0.0 {
                     bounds.clamp(-ground_damping_n_s_per_m * v1_m_per_s / v_rel)
                 } else {
                     bounds.min_n_s_per_m
                 }
             }
-            DamperLaw::ActiveSkyhook { .. } | DamperLaw::IdealSkyhook { .. } => bounds.min_n_s_per_m,
+            DamperLaw::ActiveSkyhook { .. } | DamperLaw::IdealSkyhook { .. } => {
+                bounds.min_n_s_per_m
+            }
         }
     }
 }
@@ -181,23 +216,45 @@ pub struct SemiActiveModel {
 impl SemiActiveModel {
     /// A model at rest. Fails when the law or the bounds are invalid, or the step is not
     /// positive or too large for RK4 with either bound's damping.
-    pub fn new(params: Params, law: DamperLaw, bounds: DamperBounds, dt_s: f64) -> Result<Self, ModelError> {
+    pub fn new(
+        params: Params,
+        law: DamperLaw,
+        bounds: DamperBounds,
+        dt_s: f64,
+    ) -> Result<Self, ModelError> {
         bounds.check()?;
         law.check()?;
         let with = |c: f64| params.with("suspension_damping", c);
         let c_top = match law {
             // The references act like up to c_min + c_sky on the body.
-            DamperLaw::ActiveSkyhook { sky_damping_n_s_per_m } | DamperLaw::IdealSkyhook { sky_damping_n_s_per_m } => {
-                bounds.min_n_s_per_m + sky_damping_n_s_per_m
+            DamperLaw::ActiveSkyhook {
+                sky_damping_n_s_per_m,
             }
+            | DamperLaw::IdealSkyhook {
+                sky_damping_n_s_per_m,
+            } => bounds.min_n_s_per_m + sky_damping_n_s_per_m,
             _ => bounds.max_n_s_per_m,
         };
         Model::new(with(bounds.min_n_s_per_m)?, dt_s, Integrator::Rk4)?;
         Model::new(with(c_top)?, dt_s, Integrator::Rk4).map_err(|e| match e {
-            ModelError::UnstableStep { dt_s, max_stable_dt_s, .. } => ModelError::UnstableDamper { damping_n_s_per_m: c_top, dt_s, max_stable_dt_s },
+            ModelError::UnstableStep {
+                dt_s,
+                max_stable_dt_s,
+                ..
+            } => ModelError::UnstableDamper {
+                damping_n_s_per_m: c_top,
+                dt_s,
+                max_stable_dt_s,
+            },
             e => e,
         })?;
-        Ok(Self { params, law, bounds, dt_s, x: Vector4::zeros() })
+        Ok(Self {
+            params,
+            law,
+            bounds,
+            dt_s,
+            x: Vector4::zeros(),
+        })
     }
 
     #[inline]
@@ -234,7 +291,8 @@ impl SemiActiveModel {
 
     /// The damping [N s/m] the law commands in the current state.
     pub fn damping_n_s_per_m(&self) -> f64 {
-        self.law.damping_n_s_per_m(&self.bounds, self.x[2], self.x[3])
+        self.law
+            .damping_n_s_per_m(&self.bounds, self.x[2], self.x[3])
     }
 
     /// The current state.
@@ -249,7 +307,12 @@ impl SemiActiveModel {
 
     /// Puts the model at a given state.
     pub fn set_state(&mut self, state: State) {
-        self.x = Vector4::new(state.sprung_displacement_m, state.unsprung_displacement_m, state.sprung_velocity_m_per_s, state.unsprung_velocity_m_per_s);
+        self.x = Vector4::new(
+            state.sprung_displacement_m,
+            state.unsprung_displacement_m,
+            state.sprung_velocity_m_per_s,
+            state.unsprung_velocity_m_per_s,
+        );
     }
 
     /// The parameters (their damping unused).
@@ -300,7 +363,12 @@ impl SuspensionMode {
     /// Checks that a suspension of this mode with `params` steps stably at `dt_s` (the passive
     /// one with `passive_integrator`; a semi-active one always steps by RK4), without building
     /// anything to keep. The error names the value and the limit.
-    pub fn check(&self, params: &Params, dt_s: f64, passive_integrator: Integrator) -> Result<(), ModelError> {
+    pub fn check(
+        &self,
+        params: &Params,
+        dt_s: f64,
+        passive_integrator: Integrator,
+    ) -> Result<(), ModelError> {
         Suspension::new(*params, *self, dt_s, passive_integrator).map(|_| ())
     }
 }
@@ -326,12 +394,24 @@ pub struct Suspension {
 
 impl Suspension {
     /// A suspension at rest. Fails as [`Model::new`] or [`SemiActiveModel::new`] do.
-    pub fn new(params: Params, mode: SuspensionMode, dt_s: f64, passive_integrator: Integrator) -> Result<Self, ModelError> {
+    pub fn new(
+        params: Params,
+        mode: SuspensionMode,
+        dt_s: f64,
+        passive_integrator: Integrator,
+    ) -> Result<Self, ModelError> {
         let stepper = match mode {
-            SuspensionMode::Passive => Stepper::Passive(Model::new(params, dt_s, passive_integrator)?),
-            SuspensionMode::SemiActive { law, bounds } => Stepper::SemiActive(SemiActiveModel::new(params, law, bounds, dt_s)?),
+            SuspensionMode::Passive => {
+                Stepper::Passive(Model::new(params, dt_s, passive_integrator)?)
+            }
+            SuspensionMode::SemiActive { law, bounds } => {
+                Stepper::SemiActive(SemiActiveModel::new(params, law, bounds, dt_s)?)
+            }
         };
-        Ok(Self { stepper, passive_integrator })
+        Ok(Self {
+            stepper,
+            passive_integrator,
+        })
     }
 
     /// Advances one step.
@@ -367,7 +447,10 @@ impl Suspension {
     pub fn mode(&self) -> SuspensionMode {
         match &self.stepper {
             Stepper::Passive(_) => SuspensionMode::Passive,
-            Stepper::SemiActive(m) => SuspensionMode::SemiActive { law: m.law(), bounds: m.bounds() },
+            Stepper::SemiActive(m) => SuspensionMode::SemiActive {
+                law: m.law(),
+                bounds: m.bounds(),
+            },
         }
     }
 
@@ -426,7 +509,12 @@ mod tests {
     use crate::analysis::comfort::{Metrics, MetricsAccumulator};
     use crate::road::{self, Iso8608, RoughnessClass};
 
-    fn run(step: &mut dyn FnMut(RoadSpan) -> Outputs, params: &Params, dt_s: f64, duration_s: f64) -> Metrics {
+    fn run(
+        step: &mut dyn FnMut(RoadSpan) -> Outputs,
+        params: &Params,
+        dt_s: f64,
+        duration_s: f64,
+    ) -> Metrics {
         let road = Iso8608::new(RoughnessClass::C, 20.0, 9).unwrap();
         let mut acc = MetricsAccumulator::new(params, dt_s, 10.0).unwrap();
         for k in 0..(duration_s / dt_s) as u64 {
@@ -440,19 +528,36 @@ mod tests {
     fn equal_bounds_are_the_passive_damper() {
         let p = Params::paper_base_case();
         let c = p.suspension_damping_n_s_per_m();
-        let bounds = DamperBounds { min_n_s_per_m: c, max_n_s_per_m: c };
+        let bounds = DamperBounds {
+            min_n_s_per_m: c,
+            max_n_s_per_m: c,
+        };
         let dt_s = 1e-3;
-        for law in [DamperLaw::Skyhook { sky_damping_n_s_per_m: 3000.0 }, DamperLaw::Groundhook { ground_damping_n_s_per_m: 3000.0 }] {
+        for law in [
+            DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: 3000.0,
+            },
+            DamperLaw::Groundhook {
+                ground_damping_n_s_per_m: 3000.0,
+            },
+        ] {
             let mut semi = SemiActiveModel::new(p, law, bounds, dt_s).unwrap();
             let mut exact = Model::new(p, dt_s, Integrator::Exact).unwrap();
             let a = run(&mut |s| semi.step(s), &p, dt_s, 60.0);
             let b = run(&mut |s| exact.step(s), &p, dt_s, 60.0);
             for (x, y) in [
-                (a.wk_rms_sprung_acceleration_m_per_s2, b.wk_rms_sprung_acceleration_m_per_s2),
+                (
+                    a.wk_rms_sprung_acceleration_m_per_s2,
+                    b.wk_rms_sprung_acceleration_m_per_s2,
+                ),
                 (a.rms_dynamic_tire_load_ratio, b.rms_dynamic_tire_load_ratio),
                 (a.rms_working_space_m, b.rms_working_space_m),
             ] {
-                eprintln!("{}: equal bounds vs exact passive {:e}", law.name(), x / y - 1.0);
+                eprintln!(
+                    "{}: equal bounds vs exact passive {:e}",
+                    law.name(),
+                    x / y - 1.0
+                );
                 assert!((x / y - 1.0).abs() < 1e-6, "{}: {x} vs {y}", law.name());
             }
         }
@@ -463,57 +568,103 @@ mod tests {
         let p = Params::paper_base_case();
         let dt_s = 1e-3;
         let sky = SuspensionMode::SemiActive {
-            law: DamperLaw::Skyhook { sky_damping_n_s_per_m: 2500.0 },
-            bounds: DamperBounds { min_n_s_per_m: 200.0, max_n_s_per_m: 4000.0 },
+            law: DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: 2500.0,
+            },
+            bounds: DamperBounds {
+                min_n_s_per_m: 200.0,
+                max_n_s_per_m: 4000.0,
+            },
         };
         let road = road::Sine::paper_default();
         let mut s = Suspension::new(p, SuspensionMode::Passive, dt_s, Integrator::Exact).unwrap();
         let mut exact = Model::new(p, dt_s, Integrator::Exact).unwrap();
-        let mut semi = SemiActiveModel::new(p, DamperLaw::Skyhook { sky_damping_n_s_per_m: 2500.0 }, DamperBounds { min_n_s_per_m: 200.0, max_n_s_per_m: 4000.0 }, dt_s).unwrap();
+        let mut semi = SemiActiveModel::new(
+            p,
+            DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: 2500.0,
+            },
+            DamperBounds {
+                min_n_s_per_m: 200.0,
+                max_n_s_per_m: 4000.0,
+            },
+            dt_s,
+        )
+        .unwrap();
         for k in 0..700 {
             // Passive: the exact model, bit for bit.
-            assert_eq!(s.step(road::span(&road, k, dt_s)), exact.step(road::span(&road, k, dt_s)));
+            assert_eq!(
+                s.step(road::span(&road, k, dt_s)),
+                exact.step(road::span(&road, k, dt_s))
+            );
         }
         let before = s.state();
         s.reconfigure(p, sky).unwrap();
-        assert_eq!((s.state(), s.mode(), s.integrator()), (before, sky, Integrator::Rk4));
+        assert_eq!(
+            (s.state(), s.mode(), s.integrator()),
+            (before, sky, Integrator::Rk4)
+        );
         // From the switch on, the semi-active model from the same state, bit for bit.
         semi.set_state(before);
         for k in 700..1400 {
-            assert_eq!(s.step(road::span(&road, k, dt_s)), semi.step(road::span(&road, k, dt_s)));
+            assert_eq!(
+                s.step(road::span(&road, k, dt_s)),
+                semi.step(road::span(&road, k, dt_s))
+            );
         }
         // A refused change (RK4 unstable at c_max) changes nothing and says which value.
         let at = s.state();
-        let wild = SuspensionMode::SemiActive { law: DamperLaw::Skyhook { sky_damping_n_s_per_m: 2500.0 }, bounds: DamperBounds { min_n_s_per_m: 200.0, max_n_s_per_m: 1e7 } };
+        let wild = SuspensionMode::SemiActive {
+            law: DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: 2500.0,
+            },
+            bounds: DamperBounds {
+                min_n_s_per_m: 200.0,
+                max_n_s_per_m: 1e7,
+            },
+        };
         let err = s.reconfigure(p, wild).unwrap_err();
         assert!(err.to_string().contains("max_damping = 10000000"), "{err}");
         assert_eq!((s.state(), s.mode()), (at, sky));
         s.reconfigure(p, SuspensionMode::Passive).unwrap();
-        assert_eq!((s.state(), s.mode(), s.integrator()), (at, SuspensionMode::Passive, Integrator::Exact));
+        assert_eq!(
+            (s.state(), s.mode(), s.integrator()),
+            (at, SuspensionMode::Passive, Integrator::Exact)
+        );
     }
 
     #[test]
     fn laws_follow_their_definitions() {
-        let b = DamperBounds { min_n_s_per_m: 300.0, max_n_s_per_m: 4000.0 };
-        let sky = DamperLaw::Skyhook { sky_damping_n_s_per_m: 2000.0 };
+        let b = DamperBounds {
+            min_n_s_per_m: 300.0,
+            max_n_s_per_m: 4000.0,
+        };
+        let sky = DamperLaw::Skyhook {
+            sky_damping_n_s_per_m: 2000.0,
+        };
         // Realisable: body moving up faster than the wheel -> c = 2000 * 0.5 / 0.25 = 4000.
         assert_eq!(sky.damping_n_s_per_m(&b, 0.5, 0.25), 4000.0);
         assert_eq!(sky.damping_n_s_per_m(&b, 0.5, 0.0), 2000.0);
         assert_eq!(sky.damping_n_s_per_m(&b, 0.5, 0.49), 4000.0); // clipped at the maximum
         assert_eq!(sky.damping_n_s_per_m(&b, 0.5, 0.7), 300.0); // not realisable: minimum
         assert_eq!(sky.damping_n_s_per_m(&b, 0.01, 0.0), 2000.0);
-        let gnd = DamperLaw::Groundhook { ground_damping_n_s_per_m: 2000.0 };
+        let gnd = DamperLaw::Groundhook {
+            ground_damping_n_s_per_m: 2000.0,
+        };
         assert_eq!(gnd.damping_n_s_per_m(&b, 0.0, -0.5), 2000.0);
         assert_eq!(gnd.damping_n_s_per_m(&b, 0.0, 0.5), 2000.0);
         assert_eq!(gnd.damping_n_s_per_m(&b, 1.0, 0.5), 300.0); // wheel and v_rel same sign: minimum
-        // The force is never active: it always opposes the relative velocity.
+                                                                // The force is never active: it always opposes the relative velocity.
         for (v2, v1) in [(0.3, -0.2), (-0.4, 0.1), (0.2, 0.5), (-0.1, -0.6)] {
             for law in [sky, gnd] {
                 let (on_body, on_wheel) = law.forces_n(&b, v2, v1);
                 assert!(on_body * (v2 - v1) <= 0.0 && on_wheel == -on_body);
             }
         }
-        let bad = DamperBounds { min_n_s_per_m: 500.0, max_n_s_per_m: 100.0 };
+        let bad = DamperBounds {
+            min_n_s_per_m: 500.0,
+            max_n_s_per_m: 100.0,
+        };
         let err = SemiActiveModel::new(Params::paper_base_case(), sky, bad, 1e-3).unwrap_err();
         assert!(err.to_string().contains("max_damping = 100"), "{err}");
         let err = SemiActiveModel::new(Params::paper_base_case(), sky, b, 0.05).unwrap_err();
@@ -523,14 +674,21 @@ mod tests {
     #[test]
     fn skyhook_converges_with_the_step() {
         let p = Params::paper_base_case();
-        let b = DamperBounds { min_n_s_per_m: 200.0, max_n_s_per_m: 4000.0 };
-        let law = DamperLaw::Skyhook { sky_damping_n_s_per_m: 2500.0 };
+        let b = DamperBounds {
+            min_n_s_per_m: 200.0,
+            max_n_s_per_m: 4000.0,
+        };
+        let law = DamperLaw::Skyhook {
+            sky_damping_n_s_per_m: 2500.0,
+        };
         let metrics = |dt_s: f64| {
             let mut m = SemiActiveModel::new(p, law, b, dt_s).unwrap();
             run(&mut |s| m.step(s), &p, dt_s, 60.0)
         };
         let (coarse, fine) = (metrics(1e-3), metrics(2.5e-4));
-        let e = coarse.wk_rms_sprung_acceleration_m_per_s2 / fine.wk_rms_sprung_acceleration_m_per_s2 - 1.0;
+        let e = coarse.wk_rms_sprung_acceleration_m_per_s2
+            / fine.wk_rms_sprung_acceleration_m_per_s2
+            - 1.0;
         eprintln!("skyhook Wk RMS, dt 1 ms vs 0.25 ms: {e:e}");
         assert!(e.abs() < 1e-3, "dt 1 ms vs 0.25 ms: {e:e}");
     }
@@ -551,7 +709,12 @@ mod tests {
     fn active_skyhook_matches_its_closed_form_transmissibility() {
         use num_complex::Complex64;
         let p = Params::paper_base_case();
-        let (m2, m1, ks, kw) = (p.sprung_mass_kg(), p.unsprung_mass_kg(), p.suspension_stiffness_n_per_m(), p.tire_stiffness_n_per_m());
+        let (m2, m1, ks, kw) = (
+            p.sprung_mass_kg(),
+            p.unsprung_mass_kg(),
+            p.suspension_stiffness_n_per_m(),
+            p.tire_stiffness_n_per_m(),
+        );
         let (c_min, c_sky) = (300.0, 2500.0);
         let closed_form = |f_hz: f64| {
             let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f_hz);
@@ -563,22 +726,50 @@ mod tests {
             // Cramer's rule with right-hand side (0, Kw R), R = 1.
             (-(a12 * kw)) / (a11 * a22 - a12 * a21)
         };
-        let law = DamperLaw::ActiveSkyhook { sky_damping_n_s_per_m: c_sky };
-        let bounds = DamperBounds { min_n_s_per_m: c_min, max_n_s_per_m: c_min };
+        let law = DamperLaw::ActiveSkyhook {
+            sky_damping_n_s_per_m: c_sky,
+        };
+        let bounds = DamperBounds {
+            min_n_s_per_m: c_min,
+            max_n_s_per_m: c_min,
+        };
         let mut worst: f64 = 0.0;
         for f_hz in [0.5, 1.0, 1.5, 3.0, 8.0, 10.0, 15.0] {
-            let run = crate::sim::SineRun { amplitude_m: 0.02, frequency_hz: f_hz, dt_s: 1e-3, integrator: Integrator::Rk4, settle: crate::sim::Settle::Seconds(60.0), cycles: 10 };
+            let run = crate::sim::SineRun {
+                amplitude_m: 0.02,
+                frequency_hz: f_hz,
+                dt_s: 1e-3,
+                integrator: Integrator::Rk4,
+                settle: crate::sim::Settle::Seconds(60.0),
+                cycles: 10,
+            };
             let mut m = SemiActiveModel::new(p, law, bounds, 1e-3).unwrap();
             let r = crate::sim::run_sine_stepping(&p, &run, |s| m.step(s), |_, _, _| {}).unwrap();
-            let measured = r.gains.iter().find(|g| g.output == crate::model::Output::SprungDisplacement).unwrap().measured_gain;
+            let measured = r
+                .gains
+                .iter()
+                .find(|g| g.output == crate::model::Output::SprungDisplacement)
+                .unwrap()
+                .measured_gain;
             let e = measured / closed_form(f_hz).norm() - 1.0;
             worst = worst.max(e.abs());
-            assert!(e.abs() < 1e-4, "{f_hz} Hz: measured {measured} vs closed form {}", closed_form(f_hz).norm());
+            assert!(
+                e.abs() < 1e-4,
+                "{f_hz} Hz: measured {measured} vs closed form {}",
+                closed_form(f_hz).norm()
+            );
         }
-        let passive_peak = crate::model::frequency_response(&p, crate::model::Output::SprungDisplacement, 1.0).norm();
-        let sky_peak = (1..=300).map(|i| closed_form(i as f64 * 0.01).norm()).fold(0.0, f64::max);
+        let passive_peak =
+            crate::model::frequency_response(&p, crate::model::Output::SprungDisplacement, 1.0)
+                .norm();
+        let sky_peak = (1..=300)
+            .map(|i| closed_form(i as f64 * 0.01).norm())
+            .fold(0.0, f64::max);
         eprintln!("active skyhook vs its closed form: worst {worst:.1e}; body peak passive {passive_peak:.3}, skyhook {sky_peak:.3}");
-        assert!(sky_peak < 0.4 * passive_peak, "skyhook peak {sky_peak} vs passive {passive_peak}");
+        assert!(
+            sky_peak < 0.4 * passive_peak,
+            "skyhook peak {sky_peak} vs passive {passive_peak}"
+        );
     }
 
     /// A published skyhook figure with its whole setup: the "Passive vs Skyhook" results of the
@@ -618,7 +809,13 @@ mod tests {
                 -ks / m2, ks / m2, -(c_s + c_sky) / m2, c_s / m2,
                 ks / m1, -(ks + kw) / m1, c_s / m1, -c_s / m1,
             );
-            let body = a.complex_eigenvalues().iter().filter(|l| l.im > 0.0).min_by(|x, y| x.norm().total_cmp(&y.norm())).copied().unwrap();
+            let body = a
+                .complex_eigenvalues()
+                .iter()
+                .filter(|l| l.im > 0.0)
+                .min_by(|x, y| x.norm().total_cmp(&y.norm()))
+                .copied()
+                .unwrap();
             -body.re / body.norm()
         };
         let (zeta_passive, zeta_sky) = (body_damping_ratio(0.0), body_damping_ratio(c_sky));
@@ -637,19 +834,46 @@ mod tests {
         };
         let mut passive = Model::new(p, dt_s, Integrator::Exact).unwrap();
         let (acc_passive, travel_passive) = peaks(&mut |s| passive.step(s));
-        let bounds = DamperBounds { min_n_s_per_m: c_s, max_n_s_per_m: c_s };
-        let mut sky = SemiActiveModel::new(p, DamperLaw::IdealSkyhook { sky_damping_n_s_per_m: c_sky }, bounds, dt_s).unwrap();
+        let bounds = DamperBounds {
+            min_n_s_per_m: c_s,
+            max_n_s_per_m: c_s,
+        };
+        let mut sky = SemiActiveModel::new(
+            p,
+            DamperLaw::IdealSkyhook {
+                sky_damping_n_s_per_m: c_sky,
+            },
+            bounds,
+            dt_s,
+        )
+        .unwrap();
         let (acc_sky, travel_sky) = peaks(&mut |s| sky.step(s));
         let gain = 1.0 - acc_sky / acc_passive;
         eprintln!(
             "published step response: body damping {zeta_passive:.3} -> {zeta_sky:.3}, peak acceleration {acc_passive:.3} -> {acc_sky:.3} m/s^2 (gain {:.1} %), travel {travel_passive:.4} -> {travel_sky:.4} m",
             gain * 100.0
         );
-        assert!((zeta_passive - 0.21).abs() < 0.005 && (zeta_sky - 0.70).abs() < 0.01, "damping {zeta_passive} -> {zeta_sky}");
-        assert!((acc_passive / 2.061 - 1.0).abs() < 0.02, "passive peak {acc_passive}");
-        assert!((acc_sky / 1.882 - 1.0).abs() < 0.02, "skyhook peak {acc_sky}");
-        assert!((gain - (1.0 - 1.882 / 2.061)).abs() < 0.01, "comfort gain {gain}");
-        assert!((travel_passive / 0.0134 - 1.0).abs() < 0.04 && (travel_sky / 0.0135 - 1.0).abs() < 0.04, "travel {travel_passive} -> {travel_sky}");
+        assert!(
+            (zeta_passive - 0.21).abs() < 0.005 && (zeta_sky - 0.70).abs() < 0.01,
+            "damping {zeta_passive} -> {zeta_sky}"
+        );
+        assert!(
+            (acc_passive / 2.061 - 1.0).abs() < 0.02,
+            "passive peak {acc_passive}"
+        );
+        assert!(
+            (acc_sky / 1.882 - 1.0).abs() < 0.02,
+            "skyhook peak {acc_sky}"
+        );
+        assert!(
+            (gain - (1.0 - 1.882 / 2.061)).abs() < 0.01,
+            "comfort gain {gain}"
+        );
+        assert!(
+            (travel_passive / 0.0134 - 1.0).abs() < 0.04
+                && (travel_sky / 0.0135 - 1.0).abs() < 0.04,
+            "travel {travel_passive} -> {travel_sky}"
+        );
     }
 
     /// A published skyhook figure: Karnopp, Crosby & Harwood, "Vibration Control Using
@@ -668,15 +892,42 @@ mod tests {
         let p = Params::paper_base_case();
         let road = Iso8608::new(RoughnessClass::C, 20.0, 9).unwrap();
         let sim = crate::optimize::SimulatedRoad::new(&road, dt_s, 150.0, 10.0).unwrap();
-        let passive = sim.passive_metrics(&p).unwrap().wk_rms_sprung_acceleration_m_per_s2;
+        let passive = sim
+            .passive_metrics(&p)
+            .unwrap()
+            .wk_rms_sprung_acceleration_m_per_s2;
         let wk = |law: DamperLaw, bounds: DamperBounds| {
             let mut m = SemiActiveModel::new(p, law, bounds, dt_s).unwrap();
-            sim.run(&p, |s| m.step(s)).unwrap().wk_rms_sprung_acceleration_m_per_s2
+            sim.run(&p, |s| m.step(s))
+                .unwrap()
+                .wk_rms_sprung_acceleration_m_per_s2
         };
-        let semi = wk(DamperLaw::Skyhook { sky_damping_n_s_per_m: 2500.0 }, DamperBounds { min_n_s_per_m: 0.0, max_n_s_per_m: 20_000.0 });
-        let active = wk(DamperLaw::ActiveSkyhook { sky_damping_n_s_per_m: 2500.0 }, DamperBounds { min_n_s_per_m: 0.0, max_n_s_per_m: 0.0 });
+        let semi = wk(
+            DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: 2500.0,
+            },
+            DamperBounds {
+                min_n_s_per_m: 0.0,
+                max_n_s_per_m: 20_000.0,
+            },
+        );
+        let active = wk(
+            DamperLaw::ActiveSkyhook {
+                sky_damping_n_s_per_m: 2500.0,
+            },
+            DamperBounds {
+                min_n_s_per_m: 0.0,
+                max_n_s_per_m: 0.0,
+            },
+        );
         eprintln!("Wk RMS: passive {passive:.4}, semi-active skyhook {semi:.4}, active skyhook {active:.4} m/s^2");
-        assert!((semi / active - 1.0).abs() < 0.05, "semi-active {semi} vs active {active}");
-        assert!(semi < 0.8 * passive && active < 0.8 * passive, "passive {passive}");
+        assert!(
+            (semi / active - 1.0).abs() < 0.05,
+            "semi-active {semi} vs active {active}"
+        );
+        assert!(
+            semi < 0.8 * passive && active < 0.8 * passive,
+            "passive {passive}"
+        );
     }
 }

@@ -50,7 +50,11 @@ pub struct RoadSpan {
 impl RoadSpan {
     /// A road that stays at `r_m` over the step.
     pub fn constant(r_m: f64) -> Self {
-        Self { start_m: r_m, mid_m: r_m, end_m: r_m }
+        Self {
+            start_m: r_m,
+            mid_m: r_m,
+            end_m: r_m,
+        }
     }
 
     /// Whether all three values are finite.
@@ -175,7 +179,13 @@ impl Model {
     /// when the step is not positive and finite, or too large for the integrator to be stable.
     pub fn new(params: Params, dt_s: f64, integrator: Integrator) -> Result<Self, ModelError> {
         let disc = discretise(&params, dt_s, integrator)?;
-        Ok(Self { params, dt_s, integrator, disc, x: Vector4::zeros() })
+        Ok(Self {
+            params,
+            dt_s,
+            integrator,
+            disc,
+            x: Vector4::zeros(),
+        })
     }
 
     /// Advances one step over the given road and returns the outputs at the step's end.
@@ -202,7 +212,8 @@ impl Model {
     /// The outputs of the current state with the road at `road_m`.
     pub fn outputs(&self, road_m: f64) -> Outputs {
         // Only the acceleration rows of x' = A x + B r are new (the others are the velocities).
-        let accel = self.disc.a.fixed_rows::<2>(2) * self.x + self.disc.b.fixed_rows::<2>(2) * road_m;
+        let accel =
+            self.disc.a.fixed_rows::<2>(2) * self.x + self.disc.b.fixed_rows::<2>(2) * road_m;
         let dx = Vector4::new(self.x[2], self.x[3], accel[0], accel[1]);
         Outputs::from_state(&self.x, &dx, road_m)
     }
@@ -272,7 +283,9 @@ fn rk4_amplification(z: Complex64) -> f64 {
 /// Whether RK4 with step `dt_s` keeps every eigenvalue inside its stability region.
 fn rk4_stable(eigenvalues: &[Complex64; 4], dt_s: f64) -> bool {
     // A hair of tolerance: a purely imaginary eigenvalue (no damping) sits at |R| = 1 - O(z^6).
-    eigenvalues.iter().all(|lambda| rk4_amplification(lambda * dt_s) <= 1.0 + 1e-12)
+    eigenvalues
+        .iter()
+        .all(|lambda| rk4_amplification(lambda * dt_s) <= 1.0 + 1e-12)
 }
 
 fn check_stability(params: &Params, dt_s: f64, integrator: Integrator) -> Result<(), ModelError> {
@@ -306,7 +319,11 @@ fn rk4_max_stable_dt_s(eigenvalues: &[Complex64; 4], unstable_dt_s: f64) -> f64 
     lo
 }
 
-fn discretise(params: &Params, dt_s: f64, integrator: Integrator) -> Result<Discretisation, ModelError> {
+fn discretise(
+    params: &Params,
+    dt_s: f64,
+    integrator: Integrator,
+) -> Result<Discretisation, ModelError> {
     check_stability(params, dt_s, integrator)?;
     let (a, b) = state_space(params);
     let h = dt_s;
@@ -365,9 +382,15 @@ mod tests {
                 .map(|k| {
                     let t = k as f64 * 1e-3;
                     let r = |t: f64| 0.02 * (7.0 * t).sin() + 0.01 * (31.0 * t).cos();
-                    model.step(RoadSpan { start_m: r(t), mid_m: r(t + 5e-4), end_m: r(t + 1e-3) })
+                    model.step(RoadSpan {
+                        start_m: r(t),
+                        mid_m: r(t + 5e-4),
+                        end_m: r(t + 1e-3),
+                    })
                 })
-                .map(|o| o.sprung_acceleration_m_per_s2.to_bits() ^ o.unsprung_displacement_m.to_bits())
+                .map(|o| {
+                    o.sprung_acceleration_m_per_s2.to_bits() ^ o.unsprung_displacement_m.to_bits()
+                })
                 .collect::<Vec<u64>>()
         };
         assert_eq!(run(), run());
@@ -386,7 +409,9 @@ mod tests {
         let two_pi = 2.0 * std::f64::consts::PI;
         assert!((modes.body.natural_frequency_hz * two_pi - w_body).abs() < 1e-9 * w_body);
         assert!((modes.wheel_hop.natural_frequency_hz * two_pi - w_wheel).abs() < 1e-9 * w_wheel);
-        assert!(modes.body.damping_ratio.abs() < 1e-9 && modes.wheel_hop.damping_ratio.abs() < 1e-9);
+        assert!(
+            modes.body.damping_ratio.abs() < 1e-9 && modes.wheel_hop.damping_ratio.abs() < 1e-9
+        );
         // The paper's single-mass estimate sits close to the true body mode (m1 << m2).
         assert!((p.natural_frequency_hz() - modes.body.natural_frequency_hz).abs() < 0.02);
     }
@@ -396,9 +421,17 @@ mod tests {
         for zeta in [0.01, 0.2, 1.0, 5.0] {
             let p = scaled(1.0, zeta);
             let (m1, m2) = (p.unsprung_mass_kg(), p.sprung_mass_kg());
-            let (ks, c, kw) = (p.suspension_stiffness_n_per_m(), p.suspension_damping_n_s_per_m(), p.tire_stiffness_n_per_m());
+            let (ks, c, kw) = (
+                p.suspension_stiffness_n_per_m(),
+                p.suspension_damping_n_s_per_m(),
+                p.tire_stiffness_n_per_m(),
+            );
             for l in crate::model::modes::eigenvalues(&p) {
-                let d = l.powi(4) * (m1 * m2) + l.powi(3) * (c * (m1 + m2)) + l * l * (ks * (m1 + m2) + kw * m2) + l * (c * kw) + ks * kw;
+                let d = l.powi(4) * (m1 * m2)
+                    + l.powi(3) * (c * (m1 + m2))
+                    + l * l * (ks * (m1 + m2) + kw * m2)
+                    + l * (c * kw)
+                    + ks * kw;
                 assert!(d.norm() < 1e-8 * ks * kw, "zeta {zeta}: D({l}) = {d}");
                 assert!(l.re < 0.0, "zeta {zeta}: every mode decays");
             }
@@ -414,7 +447,9 @@ mod tests {
                         let p = scaled(scale, zeta);
                         let mut model = match Model::new(p, dt_s, integrator) {
                             Ok(m) => m,
-                            Err(ModelError::UnstableStep { max_stable_dt_s, .. }) => {
+                            Err(ModelError::UnstableStep {
+                                max_stable_dt_s, ..
+                            }) => {
                                 // Only RK4 has a limit, and it must really be the limit.
                                 assert_eq!(integrator, Integrator::Rk4);
                                 assert!(max_stable_dt_s < dt_s);
@@ -422,7 +457,11 @@ mod tests {
                             }
                             Err(e) => panic!("{e}"),
                         };
-                        model.set_state(State { sprung_displacement_m: 0.05, unsprung_displacement_m: -0.01, ..State::default() });
+                        model.set_state(State {
+                            sprung_displacement_m: 0.05,
+                            unsprung_displacement_m: -0.01,
+                            ..State::default()
+                        });
                         let e0 = model.energy_j(0.0);
                         let steps = (2.0 / model.dt_s()).ceil() as u64;
                         let mut max_e: f64 = 0.0;
@@ -431,8 +470,12 @@ mod tests {
                             assert!(out.is_finite());
                             max_e = max_e.max(model.energy_j(0.0));
                         }
-                        let label = format!("scale {scale} zeta {zeta} dt {dt_s} {}", integrator.name());
-                        assert!(max_e <= e0 * (1.0 + 1e-9), "{label}: energy grew to {max_e} from {e0}");
+                        let label =
+                            format!("scale {scale} zeta {zeta} dt {dt_s} {}", integrator.name());
+                        assert!(
+                            max_e <= e0 * (1.0 + 1e-9),
+                            "{label}: energy grew to {max_e} from {e0}"
+                        );
                         assert!(model.energy_j(0.0) < e0, "{label}: energy did not decay");
                     }
                 }
@@ -444,10 +487,16 @@ mod tests {
     fn rk4_rejects_an_unstable_step_and_exact_does_not() {
         let p = scaled(1.0, 5.0);
         let err = Model::new(p, 1e-2, Integrator::Rk4).unwrap_err();
-        assert!(err.to_string().contains("step 0.01 s is too large for rk4"), "{err}");
+        assert!(
+            err.to_string().contains("step 0.01 s is too large for rk4"),
+            "{err}"
+        );
         Model::new(p, 1e-2, Integrator::Exact).unwrap();
         for dt_s in [0.0, -1e-3, f64::NAN] {
-            assert!(matches!(Model::new(p, dt_s, Integrator::Exact), Err(ModelError::InvalidStep { .. })));
+            assert!(matches!(
+                Model::new(p, dt_s, Integrator::Exact),
+                Err(ModelError::InvalidStep { .. })
+            ));
         }
     }
 

@@ -80,8 +80,8 @@ use rustdds::mio1;
 
 use crate::model::{Integrator, Model, Params, SuspensionMode};
 use crate::msgs::{
-    Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, QuarterCarState, RoadProfile, RosType,
-    SuspensionParams,
+    Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, QuarterCarState, RoadProfile,
+    RosType, SuspensionParams,
 };
 
 use params::{Change, ParamStore};
@@ -229,13 +229,21 @@ const RECORD_ROS_QUEUE: usize = 256;
 
 /// Where `--record` writes: the path itself, or, for a folder (an existing one, or a path ending
 /// in `/`, created if missing), `<node>_<UTC start time>.mcap` inside it.
-fn record_path(requested: &std::path::Path, node: &str, now: std::time::SystemTime) -> anyhow::Result<std::path::PathBuf> {
+fn record_path(
+    requested: &std::path::Path,
+    node: &str,
+    now: std::time::SystemTime,
+) -> anyhow::Result<std::path::PathBuf> {
     let text = requested.to_string_lossy();
     if !(requested.is_dir() || text.ends_with('/')) {
         return Ok(requested.to_path_buf());
     }
-    std::fs::create_dir_all(requested).with_context(|| format!("--record {}: cannot create the folder", requested.display()))?;
-    let secs = now.duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0) as i64;
+    std::fs::create_dir_all(requested)
+        .with_context(|| format!("--record {}: cannot create the folder", requested.display()))?;
+    let secs = now
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0) as i64;
     let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
     // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
     let z = days + 719_468;
@@ -282,7 +290,10 @@ fn parameters_json(store: &ParamStore) -> serde_json::Value {
 fn domain_id() -> anyhow::Result<u16> {
     match std::env::var("ROS_DOMAIN_ID") {
         Ok(s) if !s.trim().is_empty() => {
-            let d: u16 = s.trim().parse().with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a domain number"))?;
+            let d: u16 = s
+                .trim()
+                .parse()
+                .with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a domain number"))?;
             if d > 232 {
                 bail!("ROS_DOMAIN_ID={d} is out of range (0-232)");
             }
@@ -353,7 +364,10 @@ impl Ros {
     fn report_once(&mut self, kind: &'static str, text: impl FnOnce() -> String) {
         if self.reported.insert(kind) {
             let t = text();
-            self.log(LogLevel::Warn, &format!("{t} (reported once; /diagnostics counts the rest)"));
+            self.log(
+                LogLevel::Warn,
+                &format!("{t} (reported once; /diagnostics counts the rest)"),
+            );
         }
     }
 
@@ -366,7 +380,10 @@ impl Ros {
     fn on_road(&mut self, msg: RoadProfile) {
         if self.replaying {
             self.stats.road_ignored.inc();
-            self.report_once("road_replaying", || "road_profile samples are ignored: the road comes from the replayed recording".into());
+            self.report_once("road_replaying", || {
+                "road_profile samples are ignored: the road comes from the replayed recording"
+                    .into()
+            });
             return;
         }
         let stamp = msg.header.stamp.to_nanos();
@@ -404,7 +421,14 @@ impl Ros {
                 return;
             }
         }
-        if self.inputs.try_push(Input::Road { stamp_ns: stamp, r_m: r }).is_err() {
+        if self
+            .inputs
+            .try_push(Input::Road {
+                stamp_ns: stamp,
+                r_m: r,
+            })
+            .is_err()
+        {
             self.stats.road_dropped_queue_full.inc();
             self.report_once("road_flood", || format!("road_profile samples arrive faster than the loop takes them: input queue of {INPUT_QUEUE} full, sample at {stamp} ns dropped"));
             return;
@@ -419,11 +443,15 @@ impl Ros {
         self.stats.clock_msgs.inc();
         let t = msg.clock.to_nanos();
         if self.last_clock_ns.is_some_and(|last| t < last) {
-            self.report_once("clock_backwards", || format!("/clock went back to {t} ns; ignored"));
+            self.report_once("clock_backwards", || {
+                format!("/clock went back to {t} ns; ignored")
+            });
             return;
         }
         self.last_clock_ns = Some(t);
-        if matches!(self.mode, ClockMode::Sim) && self.inputs.try_push(Input::Clock { t_ns: t }).is_ok() {
+        if matches!(self.mode, ClockMode::Sim)
+            && self.inputs.try_push(Input::Clock { t_ns: t }).is_ok()
+        {
             self.wake_loop();
         }
     }
@@ -431,10 +459,18 @@ impl Ros {
     /// The clock a change of `use_sim_time` switches to (wall or sim), if it switches; refused
     /// under lock-step and fast, whose steps follow road samples or nothing.
     fn clock_switch(&self, change: &Change) -> Result<Option<ClockMode>, String> {
-        let Some((_, value)) = change.changed.iter().find(|(n, _)| n == params::USE_SIM_TIME) else {
+        let Some((_, value)) = change
+            .changed
+            .iter()
+            .find(|(n, _)| n == params::USE_SIM_TIME)
+        else {
             return Ok(None);
         };
-        let want = if matches!(value, ParameterValue::Boolean(true)) { ClockMode::Sim } else { ClockMode::Wall };
+        let want = if matches!(value, ParameterValue::Boolean(true)) {
+            ClockMode::Sim
+        } else {
+            ClockMode::Wall
+        };
         if self.replaying && want != self.mode {
             return Err(format!("parameter use_sim_time = {} is refused: the node replays a recording, whose steps follow it", params::show(value)));
         }
@@ -451,7 +487,9 @@ impl Ros {
     /// Applies an accepted change: to the loop, to the store, and on /parameter_events.
     fn apply(&mut self, change: Change) -> Result<(), String> {
         let clock = self.clock_switch(&change)?;
-        let needed = change.params.is_some() as usize + change.road.is_some() as usize + clock.is_some() as usize;
+        let needed = change.params.is_some() as usize
+            + change.road.is_some() as usize
+            + clock.is_some() as usize;
         if self.commands.capacity() - self.commands.len() < needed {
             return Err("the loop's command queue is full: try again".into());
         }
@@ -486,7 +524,10 @@ impl Ros {
         let changed: Vec<raw::Parameter> = change
             .changed
             .iter()
-            .map(|(n, v)| raw::Parameter { name: n.clone(), value: v.clone().into() })
+            .map(|(n, v)| raw::Parameter {
+                name: n.clone(),
+                value: v.clone().into(),
+            })
             .collect();
         if !changed.is_empty() {
             let ev = raw::ParameterEvent {
@@ -497,44 +538,69 @@ impl Ros {
                 deleted_parameters: vec![],
             };
             if let Some(r) = self.record.as_mut() {
-                let item = crate::record::RecordItem::ParameterEvent { stamp_ns: now_ns().max(0) as u64, event: ev.clone() };
+                let item = crate::record::RecordItem::ParameterEvent {
+                    stamp_ns: now_ns().max(0) as u64,
+                    event: ev.clone(),
+                };
                 if r.try_push(item).is_err() {
                     self.stats.record_drops.inc();
                 }
             }
             if let Err(e) = self.events.publish(ev) {
-                self.report_once("parameter_events", || format!("/parameter_events publish failed: {e:?}"));
+                self.report_once("parameter_events", || {
+                    format!("/parameter_events publish failed: {e:?}")
+                });
             }
         }
     }
 
     /// A replayed parameter set the loop has taken in: into the store, on /parameter_events.
     fn announce_replayed(&mut self, p: Params) {
-        let updates: Vec<(String, ParameterValue)> =
-            crate::model::PARAM_NAMES.iter().zip(p.to_array()).map(|(n, v)| (n.to_string(), ParameterValue::Double(v))).collect();
+        let updates: Vec<(String, ParameterValue)> = crate::model::PARAM_NAMES
+            .iter()
+            .zip(p.to_array())
+            .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
+            .collect();
         match self.store.prepare(&updates, false, &|_, _| Ok(())) {
             Ok(change) => {
                 let _ = self.checker.set_params(p);
                 self.announce(&change);
             }
-            Err(e) => self.report_once("replay_params", || format!("a replayed parameter set is not announced: {e}")),
+            Err(e) => self.report_once("replay_params", || {
+                format!("a replayed parameter set is not announced: {e}")
+            }),
         }
     }
 
     /// Validates and applies `updates` all or nothing. A rejection is logged each time for a
     /// service request (the caller asked and gets the reason back), once for a topic message
     /// (`from_topic`: a publisher in a loop must not flood the log; /diagnostics counts them).
-    fn try_set(&mut self, updates: &[(String, ParameterValue)], from_topic: bool) -> Result<(), String> {
+    fn try_set(
+        &mut self,
+        updates: &[(String, ParameterValue)],
+        from_topic: bool,
+    ) -> Result<(), String> {
         let dt_s = self.checker.dt_s();
-        let check = |p: &Params, m: &SuspensionMode| m.check(p, dt_s, Integrator::Exact).map_err(|e| e.to_string());
-        let result = self.store.prepare(updates, false, &check).and_then(|c| self.apply(c));
+        let check = |p: &Params, m: &SuspensionMode| {
+            m.check(p, dt_s, Integrator::Exact)
+                .map_err(|e| e.to_string())
+        };
+        let result = self
+            .store
+            .prepare(updates, false, &check)
+            .and_then(|c| self.apply(c));
         if let Err(reason) = &result {
             self.stats.params_rejected.inc();
             if from_topic {
                 let reason = reason.clone();
-                self.report_once("suspension_params", || format!("suspension_params message rejected, nothing changed: {reason}"));
+                self.report_once("suspension_params", || {
+                    format!("suspension_params message rejected, nothing changed: {reason}")
+                });
             } else {
-                self.log(LogLevel::Warn, &format!("parameter update rejected: {reason}"));
+                self.log(
+                    LogLevel::Warn,
+                    &format!("parameter update rejected: {reason}"),
+                );
             }
         }
         result
@@ -550,23 +616,37 @@ impl Ros {
     }
 
     fn value(&self, name: &str) -> raw::ParameterValue {
-        self.store.get(name).cloned().unwrap_or(ParameterValue::NotSet).into()
+        self.store
+            .get(name)
+            .cloned()
+            .unwrap_or(ParameterValue::NotSet)
+            .into()
     }
 }
 
 fn result(r: Result<(), String>) -> raw::SetParametersResult {
     match r {
-        Ok(()) => raw::SetParametersResult { successful: true, reason: String::new() },
-        Err(reason) => raw::SetParametersResult { successful: false, reason },
+        Ok(()) => raw::SetParametersResult {
+            successful: true,
+            reason: String::new(),
+        },
+        Err(reason) => raw::SetParametersResult {
+            successful: false,
+            reason,
+        },
     }
 }
 
 impl services::ParamHandler for Ros {
     fn get(&mut self, req: rcl::GetParametersRequest) -> rcl::GetParametersResponse {
-        rcl::GetParametersResponse { values: req.names.iter().map(|n| self.value(n)).collect() }
+        rcl::GetParametersResponse {
+            values: req.names.iter().map(|n| self.value(n)).collect(),
+        }
     }
     fn get_types(&mut self, req: rcl::GetParameterTypesRequest) -> rcl::GetParameterTypesResponse {
-        rcl::GetParameterTypesResponse { values: req.names.iter().map(|n| self.store.type_code(n)).collect() }
+        rcl::GetParameterTypesResponse {
+            values: req.names.iter().map(|n| self.store.type_code(n)).collect(),
+        }
     }
     fn set(&mut self, req: rcl::SetParametersRequest) -> rcl::SetParametersResponse {
         let results = req
@@ -579,10 +659,19 @@ impl services::ParamHandler for Ros {
             .collect();
         rcl::SetParametersResponse { results }
     }
-    fn set_atomically(&mut self, req: rcl::SetParametersRequest) -> rcl::SetParametersAtomicallyResponse {
-        let updates: Vec<(String, ParameterValue)> =
-            req.parameter.into_iter().map(Parameter::from).map(|p| (p.name, p.value)).collect();
-        rcl::SetParametersAtomicallyResponse { result: result(self.try_set(&updates, false)) }
+    fn set_atomically(
+        &mut self,
+        req: rcl::SetParametersRequest,
+    ) -> rcl::SetParametersAtomicallyResponse {
+        let updates: Vec<(String, ParameterValue)> = req
+            .parameter
+            .into_iter()
+            .map(Parameter::from)
+            .map(|p| (p.name, p.value))
+            .collect();
+        rcl::SetParametersAtomicallyResponse {
+            result: result(self.try_set(&updates, false)),
+        }
     }
     fn list(&mut self, req: rcl::ListParametersRequest) -> rcl::ListParametersResponse {
         let names = self
@@ -591,13 +680,24 @@ impl services::ParamHandler for Ros {
             .into_iter()
             .filter(|n| {
                 req.prefixes.is_empty()
-                    || req.prefixes.iter().any(|p| n == p || n.strip_prefix(p.as_str()).is_some_and(|r| r.starts_with('.')))
+                    || req.prefixes.iter().any(|p| {
+                        n == p
+                            || n.strip_prefix(p.as_str())
+                                .is_some_and(|r| r.starts_with('.'))
+                    })
             })
             .collect();
-        rcl::ListParametersResponse { result: rcl::ListParametersResult { names, prefixes: vec![] } }
+        rcl::ListParametersResponse {
+            result: rcl::ListParametersResult {
+                names,
+                prefixes: vec![],
+            },
+        }
     }
     fn describe(&mut self, req: rcl::DescribeParametersRequest) -> rcl::DescribeParametersResponse {
-        rcl::DescribeParametersResponse { values: req.names.iter().map(|n| self.store.describe(n)).collect() }
+        rcl::DescribeParametersResponse {
+            values: req.names.iter().map(|n| self.store.describe(n)).collect(),
+        }
     }
     fn service_error(&mut self, what: String) {
         self.service_errors += 1;
@@ -605,7 +705,10 @@ impl services::ParamHandler for Ros {
     }
 }
 
-fn drain<M: serde::de::DeserializeOwned + 'static>(sub: &Subscription<M>, mut f: impl FnMut(M)) -> usize {
+fn drain<M: serde::de::DeserializeOwned + 'static>(
+    sub: &Subscription<M>,
+    mut f: impl FnMut(M),
+) -> usize {
     let mut n = 0;
     loop {
         match sub.take() {
@@ -641,7 +744,10 @@ fn publisher_loop(
         while let Some(s) = samples.try_pop() {
             any = true;
             let msg = QuarterCarState::from_outputs(
-                Header { stamp: Time::from_nanos(s.stamp_ns), frame_id: frame_id.clone() },
+                Header {
+                    stamp: Time::from_nanos(s.stamp_ns),
+                    frame_id: frame_id.clone(),
+                },
                 s.step,
                 &s.outputs,
             );
@@ -661,7 +767,9 @@ fn publisher_loop(
                     }
                 }
             }
-            stats.publish_latency.record(Instant::now().saturating_duration_since(s.due).as_nanos() as u64);
+            stats
+                .publish_latency
+                .record(Instant::now().saturating_duration_since(s.due).as_nanos() as u64);
         }
         if loop_done.load(Ordering::Acquire) && samples.is_empty() {
             break;
@@ -714,7 +822,14 @@ fn print_report(report: &stats::Report, json: bool, extra: &[(String, serde_json
         println!("{v}");
     } else {
         println!("quarter-car run: statistics");
-        let extra = extra.iter().map(|(k, v)| (k.clone(), v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string())));
+        let extra = extra.iter().map(|(k, v)| {
+            (
+                k.clone(),
+                v.as_str()
+                    .map(str::to_string)
+                    .unwrap_or_else(|| v.to_string()),
+            )
+        });
         for (k, v) in extra.chain(report.pairs()) {
             println!("  {k:<28} {v}");
         }
@@ -729,7 +844,10 @@ fn prepare_startup(
     settings: &std::collections::BTreeMap<String, params_file::Setting>,
     check: &dyn Fn(&Params, &SuspensionMode) -> Result<(), String>,
 ) -> anyhow::Result<Change> {
-    let updates: Vec<(String, ParameterValue)> = settings.iter().map(|(n, s)| (n.clone(), s.value.clone())).collect();
+    let updates: Vec<(String, ParameterValue)> = settings
+        .iter()
+        .map(|(n, s)| (n.clone(), s.value.clone()))
+        .collect();
     let whole_error = match store.prepare(&updates, true, check) {
         Ok(change) => return Ok(change),
         Err(e) => e,
@@ -737,19 +855,37 @@ fn prepare_startup(
     // Every value refused on its own, in the order they were written, so one run shows them all.
     let mut refused: Vec<(&params_file::Origin, String)> = settings
         .iter()
-        .filter_map(|(name, s)| store.prepare(&[(name.clone(), s.value.clone())], true, check).err().map(|e| (&s.origin, e)))
+        .filter_map(|(name, s)| {
+            store
+                .prepare(&[(name.clone(), s.value.clone())], true, check)
+                .err()
+                .map(|e| (&s.origin, e))
+        })
         .collect();
     refused.sort_by(|a, b| a.0.cmp(b.0));
     match refused.as_slice() {
         [] => {}
         [(origin, e)] => bail!("{origin}: {e}"),
         all => {
-            let lines: Vec<String> = all.iter().map(|(origin, e)| format!("  {origin}: {e}")).collect();
-            bail!("{} start-up parameters refused:\n{}", all.len(), lines.join("\n"))
+            let lines: Vec<String> = all
+                .iter()
+                .map(|(origin, e)| format!("  {origin}: {e}"))
+                .collect();
+            bail!(
+                "{} start-up parameters refused:\n{}",
+                all.len(),
+                lines.join("\n")
+            )
         }
     }
-    let origins: Vec<String> = settings.iter().map(|(n, s)| format!("{n} at {}", s.origin)).collect();
-    bail!("the start-up parameters ({}): {whole_error}", origins.join(", "))
+    let origins: Vec<String> = settings
+        .iter()
+        .map(|(n, s)| format!("{n} at {}", s.origin))
+        .collect();
+    bail!(
+        "the start-up parameters ({}): {whole_error}",
+        origins.join(", ")
+    )
 }
 
 /// Runs the node until SIGINT/SIGTERM, `--duration` or `--steps`; prints the statistics at
@@ -762,11 +898,28 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut node = start(&args, plan, endpoints)?;
 
     let diag_period = Duration::from_secs_f64(args.diagnostics_period_s.max(0.01));
-    let end = ros_thread(&mut node.ros, &mut node.polled, node.replay_params, &node.road_stale, &node.loop_done, diag_period, node.loopback)?;
+    let end = ros_thread(
+        &mut node.ros,
+        &mut node.polled,
+        node.replay_params,
+        &node.road_stale,
+        &node.loop_done,
+        diag_period,
+        node.loopback,
+    )?;
     let by_signal = os::stop_requested();
 
-    let record_extra = node.threads.stop(&mut node.ros, &node.stop, args.record.as_deref());
-    print_exit_report(&node.ros, &args, clock, end.started, by_signal, record_extra);
+    let record_extra = node
+        .threads
+        .stop(&mut node.ros, &node.stop, args.record.as_deref());
+    print_exit_report(
+        &node.ros,
+        &args,
+        clock,
+        end.started,
+        by_signal,
+        record_extra,
+    );
     if end.dds_lost {
         bail!("{DDS_LOST}");
     }
@@ -801,7 +954,8 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
     // The recording: its own thread, fed by the loop and by this thread.
     let (recorder, loop_record, ros_record) = match &args.record {
         Some(requested) => {
-            let (recorder, from_loop, from_ros) = spawn_recorder(requested, args, &plan, &ep.resolved)?;
+            let (recorder, from_loop, from_ros) =
+                spawn_recorder(requested, args, &plan, &ep.resolved)?;
             (Some(recorder), Some(from_loop), Some(from_ros))
         }
         None => (None, None, None),
@@ -811,7 +965,11 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
     let road_stale = Arc::new(AtomicBool::new(false));
 
     // Under --replay the feeder owns the input queue; the ROS side gets one nobody reads.
-    let (ros_inputs, mut feed_inputs) = if plan.replay.is_some() { (ring::ring::<Input>(1).0, Some(in_tx)) } else { (in_tx, None) };
+    let (ros_inputs, mut feed_inputs) = if plan.replay.is_some() {
+        (ring::ring::<Input>(1).0, Some(in_tx))
+    } else {
+        (in_tx, None)
+    };
     let mut ros = Ros {
         node: ep.node,
         fqn: ep.resolved.fqn.clone(),
@@ -831,12 +989,25 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         service_errors: 0,
         record: ros_record,
     };
-    log_start(&ros, &plan.ros_args, &ep.resolved, args.rate_hz, plan.publish_every);
+    log_start(
+        &ros,
+        &plan.ros_args,
+        &ep.resolved,
+        args.rate_hz,
+        plan.publish_every,
+    );
     if let Some(wait_s) = args.wait_for_subscriber_s {
         wait_for_subscriber(&ros, &ep.resolved.state_name, wait_s);
     }
 
-    let publisher = spawn_publisher(ep.state_pub, sample_rx, ep.resolved.node_base.clone(), &stats, &loop_done, plan.mode == ClockMode::Fast)?;
+    let publisher = spawn_publisher(
+        ep.state_pub,
+        sample_rx,
+        ep.resolved.node_base.clone(),
+        &stats,
+        &loop_done,
+        plan.mode == ClockMode::Fast,
+    )?;
     let cfg = LoopConfig {
         period_ns: plan.period_ns,
         mode: plan.mode,
@@ -872,7 +1043,14 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
     let (feeder, replay_params) = match (replay, feed_inputs) {
         (Some(plan), Some(queue)) => {
             let paced = args.clock != Some(ClockMode::Fast);
-            let (feeder, params) = spawn_feeder(&ros, plan, queue, loop_thread.handle.thread().clone(), &stop, paced)?;
+            let (feeder, params) = spawn_feeder(
+                &ros,
+                plan,
+                queue,
+                loop_thread.handle.thread().clone(),
+                &stop,
+                paced,
+            )?;
             (Some(feeder), params)
         }
         _ => (None, Default::default()),
@@ -884,7 +1062,12 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
     Ok(Started {
         ros,
         polled: ep.polled,
-        threads: Threads { the_loop: loop_thread.handle, feeder, publisher, recorder },
+        threads: Threads {
+            the_loop: loop_thread.handle,
+            feeder,
+            publisher,
+            recorder,
+        },
         stop,
         loop_done,
         road_stale,
@@ -914,34 +1097,61 @@ struct RunPlan {
 impl RunPlan {
     fn new(args: &RunArgs) -> anyhow::Result<Self> {
         if !(args.rate_hz.is_finite() && args.rate_hz > 0.0 && args.rate_hz <= 1.0e6) {
-            bail!("--rate {} Hz is invalid: it must be in (0, 1e6]", args.rate_hz);
+            bail!(
+                "--rate {} Hz is invalid: it must be in (0, 1e6]",
+                args.rate_hz
+            );
         }
         let period_ns = (1e9 / args.rate_hz).round() as u64;
         // A replay steps at the recorded rate (this program's recordings say theirs).
         let replay = match &args.replay {
-            Some(path) => Some(replay_feed::Plan::read(path, args.replay_topic.as_deref(), args.replay_field.as_deref(), period_ns)?),
+            Some(path) => Some(replay_feed::Plan::read(
+                path,
+                args.replay_topic.as_deref(),
+                args.replay_field.as_deref(),
+                period_ns,
+            )?),
             None => None,
         };
         let period_ns = match &replay {
-            Some(plan) if plan.period_ns != period_ns && args.rate_hz != RunArgs::default().rate_hz => bail!(
-                "--rate {} Hz: {} steps at {} Hz, and a replay runs at the recorded rate",
-                args.rate_hz,
-                args.replay.as_ref().map(|p| p.display().to_string()).unwrap_or_default(),
-                1e9 / plan.period_ns as f64
-            ),
+            Some(plan)
+                if plan.period_ns != period_ns && args.rate_hz != RunArgs::default().rate_hz =>
+            {
+                bail!(
+                    "--rate {} Hz: {} steps at {} Hz, and a replay runs at the recorded rate",
+                    args.rate_hz,
+                    args.replay
+                        .as_ref()
+                        .map(|p| p.display().to_string())
+                        .unwrap_or_default(),
+                    1e9 / plan.period_ns as f64
+                )
+            }
             Some(plan) => plan.period_ns,
             None => period_ns,
         };
         let publish_every = match args.publish_rate_hz {
             None => 1,
-            Some(p) if p.is_finite() && p > 0.0 && p <= args.rate_hz => (args.rate_hz / p).round().max(1.0) as u64,
-            Some(p) => bail!("--publish-rate {p} Hz is invalid: it must be in (0, rate = {} Hz]", args.rate_hz),
+            Some(p) if p.is_finite() && p > 0.0 && p <= args.rate_hz => {
+                (args.rate_hz / p).round().max(1.0) as u64
+            }
+            Some(p) => bail!(
+                "--publish-rate {p} Hz is invalid: it must be in (0, rate = {} Hz]",
+                args.rate_hz
+            ),
         };
         // `--params-file F` is `--ros-args --params-file F`, read before the other ROS arguments so
         // that `-p` given there still wins, as in rcl.
-        let files = args.params_file.iter().flat_map(|f| ["--params-file".to_string(), f.display().to_string()]);
-        let parsed = ros_args::parse_ros_args(std::iter::once("--ros-args".to_string()).chain(files).chain(args.ros_args.iter().cloned()))
-            .map_err(|e| anyhow!("--ros-args: {e}"))?;
+        let files = args
+            .params_file
+            .iter()
+            .flat_map(|f| ["--params-file".to_string(), f.display().to_string()]);
+        let parsed = ros_args::parse_ros_args(
+            std::iter::once("--ros-args".to_string())
+                .chain(files)
+                .chain(args.ros_args.iter().cloned()),
+        )
+        .map_err(|e| anyhow!("--ros-args: {e}"))?;
         if !parsed.other_args.is_empty() {
             bail!(
                 "arguments after --ros-args ... --: {:?}; put quarter-car's own options before --ros-args",
@@ -949,31 +1159,52 @@ impl RunPlan {
             );
         }
         let ros_args = parsed.ros;
-        let identity = ros_args.node_identity("quarter_car", "/").map_err(|e| anyhow!("--ros-args: {e}"))?;
+        let identity = ros_args
+            .node_identity("quarter_car", "/")
+            .map_err(|e| anyhow!("--ros-args: {e}"))?;
         let startup_settings = ros_args.parameters_for(&identity)?;
 
         let mut store = ParamStore::new();
         let dt_s = period_ns as f64 * 1e-9;
         {
-            let check = |p: &Params, m: &SuspensionMode| m.check(p, dt_s, Integrator::Exact).map_err(|e| e.to_string());
+            let check = |p: &Params, m: &SuspensionMode| {
+                m.check(p, dt_s, Integrator::Exact)
+                    .map_err(|e| e.to_string())
+            };
             if let Some(plan) = &replay {
                 // The recorded run's parameters first; the command line's win.
-                let known: Vec<(String, ParameterValue)> = plan.parameters.iter().filter(|(n, _)| store.get(n).is_some()).cloned().collect();
-                let recorded = store.prepare(&known, true, &check).map_err(|e| anyhow!("--replay: the recorded start-up parameters: {e}"))?;
+                let known: Vec<(String, ParameterValue)> = plan
+                    .parameters
+                    .iter()
+                    .filter(|(n, _)| store.get(n).is_some())
+                    .cloned()
+                    .collect();
+                let recorded = store
+                    .prepare(&known, true, &check)
+                    .map_err(|e| anyhow!("--replay: the recorded start-up parameters: {e}"))?;
                 store.commit(&recorded);
             }
             let startup = prepare_startup(&store, &startup_settings, &check)?;
             store.commit(&startup);
         }
-        let checker = Model::new(store.physical(), dt_s, Integrator::Exact).context("start-up parameters")?;
-        let mode = args.clock.unwrap_or(if store.use_sim_time() { ClockMode::Sim } else { ClockMode::Wall });
+        let checker =
+            Model::new(store.physical(), dt_s, Integrator::Exact).context("start-up parameters")?;
+        let mode = args.clock.unwrap_or(if store.use_sim_time() {
+            ClockMode::Sim
+        } else {
+            ClockMode::Wall
+        });
         let mode = match &replay {
             Some(plan) => plan.clock(mode)?,
             None => mode,
         };
         if mode == ClockMode::Sim && !store.use_sim_time() {
             let c = store
-                .prepare(&[(params::USE_SIM_TIME.into(), ParameterValue::Boolean(true))], true, &|_, _| Ok(()))
+                .prepare(
+                    &[(params::USE_SIM_TIME.into(), ParameterValue::Boolean(true))],
+                    true,
+                    &|_, _| Ok(()),
+                )
                 .map_err(|e| anyhow!(e))?;
             store.commit(&c);
         }
@@ -987,7 +1218,17 @@ impl RunPlan {
         if mode == ClockMode::Fast && max_steps.is_none() {
             log::info!("--clock fast without --steps or --duration runs until SIGINT/SIGTERM");
         }
-        Ok(Self { period_ns, publish_every, replay, ros_args, identity, store, checker, mode, max_steps })
+        Ok(Self {
+            period_ns,
+            publish_every,
+            replay,
+            ros_args,
+            identity,
+            store,
+            checker,
+            mode,
+            max_steps,
+        })
     }
 }
 
@@ -1041,16 +1282,26 @@ impl Endpoints {
         if loopback {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
-        let participant = builder.build().map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
-        let context = Context::from_domain_participant(participant.clone()).map_err(|e| anyhow!("ROS context: {e:?}"))?;
+        let participant = builder
+            .build()
+            .map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
+        let context = Context::from_domain_participant(participant.clone())
+            .map_err(|e| anyhow!("ROS context: {e:?}"))?;
         let node_name = NodeName::new(namespace, node_base)
             .map_err(|e| anyhow!("node name {node_base:?} in namespace {namespace:?}: {e:?}"))?;
         let mut node = context
-            .new_node(node_name, NodeOptions::new().enable_rosout(true).start_parameter_services(false))
+            .new_node(
+                node_name,
+                NodeOptions::new()
+                    .enable_rosout(true)
+                    .start_parameter_services(false),
+            )
             .map_err(|e| anyhow!("creating the node: {e}"))?;
         let fqn = node.fully_qualified_name();
         let resolve = |n: &str| -> anyhow::Result<String> {
-            ros_args.resolve_topic_name(n, identity).map_err(|e| anyhow!("topic {n}: {e}"))
+            ros_args
+                .resolve_topic_name(n, identity)
+                .map_err(|e| anyhow!("topic {n}: {e}"))
         };
 
         let qos = topic_qos();
@@ -1059,8 +1310,9 @@ impl Endpoints {
             .create_topic(&name(&state_name)?, QuarterCarState::type_name(), &qos)
             .map_err(|e| anyhow!("topic {state_name}: {e:?}"))?;
         let state_qos = qos.clone().reliability_reliable(WhenFull::Fail);
-        let state_pub: Publisher<QuarterCarState> =
-            node.create_publisher(&state_topic, Some(state_qos)).map_err(|e| anyhow!("publisher {state_name}: {e:?}"))?;
+        let state_pub: Publisher<QuarterCarState> = node
+            .create_publisher(&state_topic, Some(state_qos))
+            .map_err(|e| anyhow!("publisher {state_name}: {e:?}"))?;
         let road_name = resolve("~/road_profile")?;
         let road_topic = node
             .create_topic(&name(&road_name)?, RoadProfile::type_name(), &qos)
@@ -1068,7 +1320,9 @@ impl Endpoints {
         // The topic's QoS is the contract's (reliable, volatile, keep-last 10); the node's own
         // reader keeps more (history depth is local, so every writer still matches): a stall of the
         // ROS thread (tens of ms on a loaded machine) must not lose samples inside DDS, uncounted.
-        let road_reader_qos = qos.clone().history(History::KeepLast { depth: ROAD_READER_DEPTH });
+        let road_reader_qos = qos.clone().history(History::KeepLast {
+            depth: ROAD_READER_DEPTH,
+        });
         let mut road_sub: Subscription<RoadProfile> = node
             .create_subscription(&road_topic, Some(road_reader_qos))
             .map_err(|e| anyhow!("subscription {road_name}: {e:?}"))?;
@@ -1076,28 +1330,36 @@ impl Endpoints {
         let sp_topic = node
             .create_topic(&name(&sp_name)?, SuspensionParams::type_name(), &qos)
             .map_err(|e| anyhow!("topic {sp_name}: {e:?}"))?;
-        let mut sp_sub: Subscription<SuspensionParams> =
-            node.create_subscription(&sp_topic, None).map_err(|e| anyhow!("subscription {sp_name}: {e:?}"))?;
+        let mut sp_sub: Subscription<SuspensionParams> = node
+            .create_subscription(&sp_topic, None)
+            .map_err(|e| anyhow!("subscription {sp_name}: {e:?}"))?;
         let clock_qos = QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
         let clock_topic = node
             .create_topic(&name("/clock")?, Clock::type_name(), &clock_qos)
             .map_err(|e| anyhow!("topic /clock: {e:?}"))?;
-        let mut clock_sub: Subscription<Clock> =
-            node.create_subscription(&clock_topic, None).map_err(|e| anyhow!("subscription /clock: {e:?}"))?;
+        let mut clock_sub: Subscription<Clock> = node
+            .create_subscription(&clock_topic, None)
+            .map_err(|e| anyhow!("subscription /clock: {e:?}"))?;
         let diag_topic = node
             .create_topic(&name("/diagnostics")?, DiagnosticArray::type_name(), &qos)
             .map_err(|e| anyhow!("topic /diagnostics: {e:?}"))?;
-        let diag_pub: Publisher<DiagnosticArray> =
-            node.create_publisher(&diag_topic, None).map_err(|e| anyhow!("publisher /diagnostics: {e:?}"))?;
+        let diag_pub: Publisher<DiagnosticArray> = node
+            .create_publisher(&diag_topic, None)
+            .map_err(|e| anyhow!("publisher /diagnostics: {e:?}"))?;
         let events_topic = context.get_parameter_events_topic();
-        let events: Publisher<raw::ParameterEvent> =
-            node.create_publisher(&events_topic, None).map_err(|e| anyhow!("publisher /parameter_events: {e:?}"))?;
+        let events: Publisher<raw::ParameterEvent> = node
+            .create_publisher(&events_topic, None)
+            .map_err(|e| anyhow!("publisher /parameter_events: {e:?}"))?;
         // The parameter services go with the node's name and namespace and follow service rules.
         let resolve_service = |n: &str| -> anyhow::Result<String> {
-            ros_args.resolve_service_name(&format!("~/{n}"), identity).map_err(|e| anyhow!("service ~/{n}: {e}"))
+            ros_args
+                .resolve_service_name(&format!("~/{n}"), identity)
+                .map_err(|e| anyhow!("service ~/{n}: {e}"))
         };
-        let mut fastrtps = services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Enhanced)?;
-        let mut cyclone = services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Cyclone)?;
+        let mut fastrtps =
+            services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Enhanced)?;
+        let mut cyclone =
+            services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Cyclone)?;
         let get_parameters_name = resolve_service("get_parameters")?;
 
         let poll = mio1::Poll::new().context("mio poll")?;
@@ -1114,8 +1376,26 @@ impl Endpoints {
             node,
             state_pub,
             events,
-            polled: Polled { poll, road_sub, sp_sub, clock_sub, fastrtps, cyclone, diag_pub, participant },
-            resolved: Resolved { fqn, node_base: node_base.clone(), domain, loopback, state_name, road_name, sp_name, get_parameters_name },
+            polled: Polled {
+                poll,
+                road_sub,
+                sp_sub,
+                clock_sub,
+                fastrtps,
+                cyclone,
+                diag_pub,
+                participant,
+            },
+            resolved: Resolved {
+                fqn,
+                node_base: node_base.clone(),
+                domain,
+                loopback,
+                state_name,
+                road_name,
+                sp_name,
+                get_parameters_name,
+            },
         })
     }
 }
@@ -1131,7 +1411,12 @@ type RecordQueue = ring::Producer<crate::record::RecordItem>;
 
 /// Creates the `--record` file, whose metadata says how the run was configured, and spawns its
 /// writer thread; returns it with the producers of the loop and of the ROS thread.
-fn spawn_recorder(requested: &std::path::Path, args: &RunArgs, plan: &RunPlan, ep: &Resolved) -> anyhow::Result<(Recorder, RecordQueue, RecordQueue)> {
+fn spawn_recorder(
+    requested: &std::path::Path,
+    args: &RunArgs,
+    plan: &RunPlan,
+    ep: &Resolved,
+) -> anyhow::Result<(Recorder, RecordQueue, RecordQueue)> {
     let (node_base, fqn, mode) = (&ep.node_base, &ep.fqn, plan.mode);
     let path = &record_path(requested, node_base, std::time::SystemTime::now())?;
     let topics = crate::record::LiveTopics {
@@ -1141,17 +1426,24 @@ fn spawn_recorder(requested: &std::path::Path, args: &RunArgs, plan: &RunPlan, e
         suspension_params: ep.sp_name.clone(),
     };
     let mut meta = std::collections::BTreeMap::new();
-    meta.insert("command_line".to_string(), std::env::args().collect::<Vec<_>>().join(" "));
+    meta.insert(
+        "command_line".to_string(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
     meta.insert("node".to_string(), fqn.clone());
     meta.insert("rate_hz".to_string(), args.rate_hz.to_string());
     meta.insert("clock".to_string(), format!("{mode:?}").to_lowercase());
     meta.insert("period_ns".to_string(), plan.period_ns.to_string());
-    meta.insert("parameters".to_string(), parameters_json(&plan.store).to_string());
+    meta.insert(
+        "parameters".to_string(),
+        parameters_json(&plan.store).to_string(),
+    );
     if let Some(p) = &args.replay {
         meta.insert("replayed_from".to_string(), p.display().to_string());
     }
     log::info!("{fqn}: recording to {}", path.display());
-    let live = crate::record::LiveRecording::create(path, &topics, meta).with_context(|| format!("--record {}", path.display()))?;
+    let live = crate::record::LiveRecording::create(path, &topics, meta)
+        .with_context(|| format!("--record {}", path.display()))?;
     let (ltx, lrx) = ring::ring::<crate::record::RecordItem>(RECORD_QUEUE);
     let (rtx, rrx) = ring::ring::<crate::record::RecordItem>(RECORD_ROS_QUEUE);
     let loop_done = Arc::new(AtomicBool::new(false));
@@ -1168,19 +1460,39 @@ fn spawn_recorder(requested: &std::path::Path, args: &RunArgs, plan: &RunPlan, e
 
 /// Logs what start-up settled: ROS options given but not supported, the names, the
 /// loopback confinement of the sockets, and the node's rate, clock and road.
-fn log_start(ros: &Ros, ros_args: &ros_args::RosArgs, ep: &Resolved, rate_hz: f64, publish_every: u64) {
-    let (fqn, domain, state_name, road_name, sp_name) = (&ep.fqn, ep.domain, &ep.state_name, &ep.road_name, &ep.sp_name);
+fn log_start(
+    ros: &Ros,
+    ros_args: &ros_args::RosArgs,
+    ep: &Resolved,
+    rate_hz: f64,
+    publish_every: u64,
+) {
+    let (fqn, domain, state_name, road_name, sp_name) = (
+        &ep.fqn,
+        ep.domain,
+        &ep.state_name,
+        &ep.road_name,
+        &ep.sp_name,
+    );
     for warning in ros_args.unsupported_options() {
         ros.log(LogLevel::Warn, &warning);
     }
-    log::debug!("{fqn}: topics {state_name}, {road_name}, {sp_name}; parameter services {} and five more", ep.get_parameters_name);
+    log::debug!(
+        "{fqn}: topics {state_name}, {road_name}, {sp_name}; parameter services {} and five more",
+        ep.get_parameters_name
+    );
 
     let loopback_note = if ep.loopback {
         let c = os::confine_udp_to_loopback();
         for f in &c.failed {
             ros.log(LogLevel::Warn, &format!("loopback-only: could not tie UDP socket {f} to lo (SO_BINDTODEVICE needs CAP_NET_RAW); it still listens on every interface: run inside a network namespace holding only lo"));
         }
-        format!("loopback only: {} UDP sockets on 127.0.0.1, {} tied to lo, {} not confined", c.loopback_bound, c.tied_to_lo, c.failed.len())
+        format!(
+            "loopback only: {} UDP sockets on 127.0.0.1, {} tied to lo, {} not confined",
+            c.loopback_bound,
+            c.tied_to_lo,
+            c.failed.len()
+        )
     } else {
         "discovery on all interfaces".to_string()
     };
@@ -1210,7 +1522,10 @@ fn wait_for_subscriber(ros: &Ros, state_name: &str, wait_s: f64) {
         // Discovered is not yet matched: give the writer a moment to match the reader.
         std::thread::sleep(Duration::from_millis(300));
     } else {
-        ros.log(LogLevel::Warn, &format!("no subscriber of {state_name} after {wait_s} s; starting anyway"));
+        ros.log(
+            LogLevel::Warn,
+            &format!("no subscriber of {state_name} after {wait_s} s; starting anyway"),
+        );
     }
 }
 
@@ -1242,7 +1557,11 @@ struct LoopThread {
 /// Spawns the loop thread: it asks for SCHED_FIFO and locked memory (`--realtime`) or only for
 /// the pinning and a tight timer slack, reports what it got, runs the loop, then sets
 /// `loop_done`.
-fn spawn_loop(mut the_loop: rt::Loop, args: &RunArgs, loop_done: &Arc<AtomicBool>) -> anyhow::Result<LoopThread> {
+fn spawn_loop(
+    mut the_loop: rt::Loop,
+    args: &RunArgs,
+    loop_done: &Arc<AtomicBool>,
+) -> anyhow::Result<LoopThread> {
     let (rt_tx, rt_rx) = std::sync::mpsc::channel::<os::RealtimeOutcome>();
     let realtime = args.realtime;
     let (rt_priority, cpu) = (args.rt_priority, args.cpu);
@@ -1257,7 +1576,9 @@ fn spawn_loop(mut the_loop: rt::Loop, args: &RunArgs, loop_done: &Arc<AtomicBool
                 if let Some(core) = cpu {
                     match os::pin_to_core(core) {
                         Ok(()) => o.granted.push(format!("pinned to CPU {core}")),
-                        Err(e) => o.refused.push(format!("pinning to CPU {core} refused: {e}")),
+                        Err(e) => o
+                            .refused
+                            .push(format!("pinning to CPU {core} refused: {e}")),
                     }
                 }
                 if os::tight_timer_slack() {
@@ -1270,7 +1591,10 @@ fn spawn_loop(mut the_loop: rt::Loop, args: &RunArgs, loop_done: &Arc<AtomicBool
             loop_done.store(true, Ordering::Release);
         })
         .context("spawning the loop thread")?;
-    Ok(LoopThread { handle, realtime: rt_rx })
+    Ok(LoopThread {
+        handle,
+        realtime: rt_rx,
+    })
 }
 
 /// The replayed parameter sets, each with the step after which the loop has taken it in.
@@ -1286,7 +1610,10 @@ fn spawn_feeder(
     stop: &Arc<AtomicBool>,
     paced: bool,
 ) -> anyhow::Result<(std::thread::JoinHandle<()>, ReplayedParams)> {
-    ros.log(LogLevel::Info, &format!("replaying {}: {} steps", plan.description, plan.steps));
+    ros.log(
+        LogLevel::Info,
+        &format!("replaying {}: {} steps", plan.description, plan.steps),
+    );
     let mut replay_params = ReplayedParams::new();
     replay_params.extend(plan.param_changes);
     let stop = Arc::clone(stop);
@@ -1300,18 +1627,32 @@ fn spawn_feeder(
 
 /// Logs what the loop thread was granted and refused (waiting up to 5 s for it to say), and
 /// warns of a whole-period spin under SCHED_FIFO.
-fn log_realtime_outcome(ros: &Ros, outcome: &std::sync::mpsc::Receiver<os::RealtimeOutcome>, args: &RunArgs, period_ns: u64) {
+fn log_realtime_outcome(
+    ros: &Ros,
+    outcome: &std::sync::mpsc::Receiver<os::RealtimeOutcome>,
+    args: &RunArgs,
+    period_ns: u64,
+) {
     if let Ok(outcome) = outcome.recv_timeout(Duration::from_secs(5)) {
         if !outcome.granted.is_empty() {
-            ros.log(LogLevel::Info, &format!("loop thread: {}", outcome.granted.join(", ")));
+            ros.log(
+                LogLevel::Info,
+                &format!("loop thread: {}", outcome.granted.join(", ")),
+            );
         }
         for r in &outcome.refused {
             ros.log(LogLevel::Warn, &format!("--realtime: {r}"));
         }
         // A SCHED_FIFO thread that never sleeps is stopped by the kernel's RT throttle for the
         // rest of each RT period once it has used its runtime (50 ms of every second by default).
-        let rt_runtime_us = std::fs::read_to_string("/proc/sys/kernel/sched_rt_runtime_us").ok().and_then(|s| s.trim().parse::<i64>().ok());
-        if args.realtime && outcome.refused.is_empty() && args.spin_us * 1000 >= period_ns && rt_runtime_us.is_some_and(|us| us >= 0) {
+        let rt_runtime_us = std::fs::read_to_string("/proc/sys/kernel/sched_rt_runtime_us")
+            .ok()
+            .and_then(|s| s.trim().parse::<i64>().ok());
+        if args.realtime
+            && outcome.refused.is_empty()
+            && args.spin_us * 1000 >= period_ns
+            && rt_runtime_us.is_some_and(|us| us >= 0)
+        {
             ros.log(
                 LogLevel::Warn,
                 &format!(
@@ -1403,7 +1744,9 @@ fn ros_thread(
                 // rustdds may open sockets later (new peers): keep them on lo too.
                 let c = os::confine_udp_to_loopback();
                 for f in &c.failed {
-                    ros.report_once("confine", || format!("loopback-only: could not tie UDP socket {f} to lo"));
+                    ros.report_once("confine", || {
+                        format!("loopback-only: could not tie UDP socket {f} to lo")
+                    });
                 }
             }
             // (A SIGINT taken by one of those threads ends it too: that is a stop, not a loss.)
@@ -1413,17 +1756,27 @@ fn ros_thread(
                 break;
             }
             if log::log_enabled!(log::Level::Debug) {
-                let now_discovered = (io.participant.discovered_readers().len(), io.participant.discovered_writers().len());
+                let now_discovered = (
+                    io.participant.discovered_readers().len(),
+                    io.participant.discovered_writers().len(),
+                );
                 if now_discovered != discovered {
                     discovered = now_discovered;
                     let fqn = &ros.fqn;
-                    log::debug!("{fqn}: discovery knows {} readers and {} writers of other participants", discovered.0, discovered.1);
+                    log::debug!(
+                        "{fqn}: discovery knows {} readers and {} writers of other participants",
+                        discovered.0,
+                        discovered.1
+                    );
                 }
             }
             let (period, report) = periods.next(&stats);
             let msg = diagnostics_message(&ros.fqn, stale, &period, &report);
             if let Some(r) = ros.record.as_mut() {
-                let item = crate::record::RecordItem::Diagnostics { stamp_ns: now_ns().max(0) as u64, array: msg.clone() };
+                let item = crate::record::RecordItem::Diagnostics {
+                    stamp_ns: now_ns().max(0) as u64,
+                    array: msg.clone(),
+                };
                 if r.try_push(item).is_err() {
                     stats.record_drops.inc();
                 }
@@ -1453,7 +1806,10 @@ impl StaleRoadWarnings {
             if stale {
                 self.episodes += 1;
                 let stale_episodes = self.episodes;
-                if self.last_warning.is_none_or(|t: Instant| t.elapsed() >= Duration::from_secs(10)) {
+                if self
+                    .last_warning
+                    .is_none_or(|t: Instant| t.elapsed() >= Duration::from_secs(10))
+                {
                     self.last_warning = Some(Instant::now());
                     ros.log(
                         LogLevel::Warn,
@@ -1467,9 +1823,18 @@ impl StaleRoadWarnings {
 
 /// One /diagnostics message: the period's statistics beside the totals; WARN while the road is
 /// stale or when the period had overruns or dropped samples.
-fn diagnostics_message(fqn: &str, stale: bool, period: &stats::PeriodReport, report: &stats::Report) -> DiagnosticArray {
+fn diagnostics_message(
+    fqn: &str,
+    stale: bool,
+    period: &stats::PeriodReport,
+    report: &stats::Report,
+) -> DiagnosticArray {
     let worse = period.period_overruns > 0 || period.period_output_drops > 0;
-    let level = if stale || worse { DiagnosticStatus::WARN } else { DiagnosticStatus::OK };
+    let level = if stale || worse {
+        DiagnosticStatus::WARN
+    } else {
+        DiagnosticStatus::OK
+    };
     let message = if stale {
         "road samples stale".to_string()
     } else if worse {
@@ -1478,7 +1843,10 @@ fn diagnostics_message(fqn: &str, stale: bool, period: &stats::PeriodReport, rep
         "running".to_string()
     };
     DiagnosticArray {
-        header: Header { stamp: Time::now(), frame_id: String::new() },
+        header: Header {
+            stamp: Time::now(),
+            frame_id: String::new(),
+        },
         status: vec![DiagnosticStatus {
             level,
             name: format!("{fqn}: loop"),
@@ -1505,7 +1873,12 @@ impl Threads {
     /// Stops and joins them in order: the loop, the replay feeder, the publisher (which drains
     /// the samples), then the recorder (which drains its queues and finishes the file). Returns
     /// the recording's summary, for the report.
-    fn stop(self, ros: &mut Ros, stop: &AtomicBool, record: Option<&std::path::Path>) -> Vec<(String, serde_json::Value)> {
+    fn stop(
+        self,
+        ros: &mut Ros,
+        stop: &AtomicBool,
+        record: Option<&std::path::Path>,
+    ) -> Vec<(String, serde_json::Value)> {
         stop.store(true, Ordering::Release);
         self.the_loop.thread().unpark();
         let _ = self.the_loop.join();
@@ -1520,9 +1893,21 @@ impl Threads {
             recorder.loop_done.store(true, Ordering::Release);
             match recorder.thread.join() {
                 Ok(summary) => {
-                    extra.push(("record_file".to_string(), record.map(|p| p.display().to_string()).unwrap_or_default().into()));
-                    extra.push(("record_states_written".to_string(), summary.states_written.into()));
-                    extra.push(("record_dropped_after_error".to_string(), summary.dropped_after_error.into()));
+                    extra.push((
+                        "record_file".to_string(),
+                        record
+                            .map(|p| p.display().to_string())
+                            .unwrap_or_default()
+                            .into(),
+                    ));
+                    extra.push((
+                        "record_states_written".to_string(),
+                        summary.states_written.into(),
+                    ));
+                    extra.push((
+                        "record_dropped_after_error".to_string(),
+                        summary.dropped_after_error.into(),
+                    ));
                     if let Some(e) = &summary.first_error {
                         ros.log(LogLevel::Error, &format!("recording: {e}"));
                         extra.push(("record_error".to_string(), e.clone().into()));
@@ -1536,7 +1921,14 @@ impl Threads {
 }
 
 /// Logs the stop and prints the statistics (`--json`: as one JSON document).
-fn print_exit_report(ros: &Ros, args: &RunArgs, mode: ClockMode, started: Instant, by_signal: bool, extra: Vec<(String, serde_json::Value)>) {
+fn print_exit_report(
+    ros: &Ros,
+    args: &RunArgs,
+    mode: ClockMode,
+    started: Instant,
+    by_signal: bool,
+    extra: Vec<(String, serde_json::Value)>,
+) {
     let report = ros.stats.report();
     let wall_s = started.elapsed().as_secs_f64();
     ros.log(

@@ -66,7 +66,9 @@ pub fn make_realtime(priority: i32, cpu: Option<usize>) -> RealtimeOutcome {
     let mut out = RealtimeOutcome::default();
     // SAFETY: plain libc calls with valid arguments.
     unsafe {
-        let param = libc::sched_param { sched_priority: priority };
+        let param = libc::sched_param {
+            sched_priority: priority,
+        };
         if libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0 {
             out.granted.push(format!("SCHED_FIFO priority {priority}"));
         } else {
@@ -87,7 +89,9 @@ pub fn make_realtime(priority: i32, cpu: Option<usize>) -> RealtimeOutcome {
     if let Some(core) = cpu {
         match pin_to_core(core) {
             Ok(()) => out.granted.push(format!("pinned to CPU {core}")),
-            Err(e) => out.refused.push(format!("pinning to CPU {core} refused: {e}")),
+            Err(e) => out
+                .refused
+                .push(format!("pinning to CPU {core} refused: {e}")),
         }
     }
     if tight_timer_slack() {
@@ -103,7 +107,10 @@ pub fn pin_to_core(core: usize) -> std::io::Result<()> {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         libc::CPU_ZERO(&mut set);
         if core >= libc::CPU_SETSIZE as usize {
-            return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, "no such CPU"));
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "no such CPU",
+            ));
         }
         libc::CPU_SET(core, &mut set);
         if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
@@ -126,7 +133,10 @@ pub struct Confinement {
 
 fn fds() -> Vec<i32> {
     std::fs::read_dir("/proc/self/fd")
-        .map(|d| d.filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok()).collect())
+        .map(|d| {
+            d.filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
+                .collect()
+        })
         .unwrap_or_default()
 }
 
@@ -136,7 +146,13 @@ fn udp_local_addr(fd: i32) -> Option<std::net::SocketAddr> {
     unsafe {
         let mut ty: libc::c_int = 0;
         let mut len = std::mem::size_of::<libc::c_int>() as libc::socklen_t;
-        if libc::getsockopt(fd, libc::SOL_SOCKET, libc::SO_TYPE, &mut ty as *mut _ as *mut libc::c_void, &mut len) != 0
+        if libc::getsockopt(
+            fd,
+            libc::SOL_SOCKET,
+            libc::SO_TYPE,
+            &mut ty as *mut _ as *mut libc::c_void,
+            &mut len,
+        ) != 0
             || ty != libc::SOCK_DGRAM
         {
             return None;
@@ -150,12 +166,18 @@ fn udp_local_addr(fd: i32) -> Option<std::net::SocketAddr> {
             libc::AF_INET => {
                 let sin = &*(&ss as *const _ as *const libc::sockaddr_in);
                 let ip = std::net::Ipv4Addr::from(u32::from_be(sin.sin_addr.s_addr));
-                Some(std::net::SocketAddr::new(ip.into(), u16::from_be(sin.sin_port)))
+                Some(std::net::SocketAddr::new(
+                    ip.into(),
+                    u16::from_be(sin.sin_port),
+                ))
             }
             libc::AF_INET6 => {
                 let sin6 = &*(&ss as *const _ as *const libc::sockaddr_in6);
                 let ip = std::net::Ipv6Addr::from(sin6.sin6_addr.s6_addr);
-                Some(std::net::SocketAddr::new(ip.into(), u16::from_be(sin6.sin6_port)))
+                Some(std::net::SocketAddr::new(
+                    ip.into(),
+                    u16::from_be(sin6.sin6_port),
+                ))
             }
             _ => None,
         }
@@ -168,12 +190,21 @@ fn bound_device(fd: i32) -> String {
     let mut len = buf.len() as libc::socklen_t;
     // SAFETY: a buffer of the length passed.
     let r = unsafe {
-        libc::getsockopt(fd, libc::SOL_SOCKET, libc::SO_BINDTODEVICE, buf.as_mut_ptr() as *mut libc::c_void, &mut len)
+        libc::getsockopt(
+            fd,
+            libc::SOL_SOCKET,
+            libc::SO_BINDTODEVICE,
+            buf.as_mut_ptr() as *mut libc::c_void,
+            &mut len,
+        )
     };
     if r != 0 {
         return String::new();
     }
-    let end = buf[..len as usize].iter().position(|b| *b == 0).unwrap_or(len as usize);
+    let end = buf[..len as usize]
+        .iter()
+        .position(|b| *b == 0)
+        .unwrap_or(len as usize);
     String::from_utf8_lossy(&buf[..end]).into_owned()
 }
 
@@ -185,7 +216,9 @@ fn bound_device(fd: i32) -> String {
 pub fn confine_udp_to_loopback() -> Confinement {
     let mut out = Confinement::default();
     for fd in fds() {
-        let Some(addr) = udp_local_addr(fd) else { continue };
+        let Some(addr) = udp_local_addr(fd) else {
+            continue;
+        };
         if addr.ip().is_loopback() {
             out.loopback_bound += 1;
             continue;
@@ -197,12 +230,19 @@ pub fn confine_udp_to_loopback() -> Confinement {
         let dev = b"lo\0";
         // SAFETY: a NUL-terminated device name and its length.
         let r = unsafe {
-            libc::setsockopt(fd, libc::SOL_SOCKET, libc::SO_BINDTODEVICE, dev.as_ptr() as *const libc::c_void, dev.len() as libc::socklen_t)
+            libc::setsockopt(
+                fd,
+                libc::SOL_SOCKET,
+                libc::SO_BINDTODEVICE,
+                dev.as_ptr() as *const libc::c_void,
+                dev.len() as libc::socklen_t,
+            )
         };
         if r == 0 {
             out.tied_to_lo += 1;
         } else {
-            out.failed.push(format!("{addr}: {}", std::io::Error::last_os_error()));
+            out.failed
+                .push(format!("{addr}: {}", std::io::Error::last_os_error()));
         }
     }
     out
@@ -223,7 +263,9 @@ pub fn non_loopback_udp_sockets() -> Vec<String> {
 /// How many threads of this process have a name starting with `prefix` (Linux keeps the first
 /// 15 bytes of a name, in /proc/self/task/*/comm).
 pub fn threads_named(prefix: &str) -> usize {
-    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else { return 0 };
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0;
+    };
     tasks
         .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
         .filter(|name| name.starts_with(prefix))

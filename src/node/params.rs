@@ -32,9 +32,14 @@ pub fn is_damper_parameter(name: &str) -> bool {
 
 /// The damper mode a node's parameters select (those not given keep their defaults), as a
 /// recording's parameter metadata gives them.
-pub fn suspension_mode_of(parameters: &BTreeMap<String, ParameterValue>) -> Result<SuspensionMode, String> {
-    let updates: Vec<(String, ParameterValue)> =
-        parameters.iter().filter(|(n, _)| is_damper_parameter(n)).map(|(n, v)| (n.clone(), v.clone())).collect();
+pub fn suspension_mode_of(
+    parameters: &BTreeMap<String, ParameterValue>,
+) -> Result<SuspensionMode, String> {
+    let updates: Vec<(String, ParameterValue)> = parameters
+        .iter()
+        .filter(|(n, _)| is_damper_parameter(n))
+        .map(|(n, v)| (n.clone(), v.clone()))
+        .collect();
     let mut store = ParamStore::new();
     let change = store.prepare(&updates, true, &|_, _| Ok(()))?;
     store.commit(&change);
@@ -114,7 +119,13 @@ fn decls() -> Vec<Decl> {
         default: ParameterValue::String("passive".into()),
     });
     for (name, v, d) in DAMPER_PARAMETERS {
-        out.push(Decl { name, kind: Kind::Double, description: d.to_string(), read_only: false, default: ParameterValue::Double(v) });
+        out.push(Decl {
+            name,
+            kind: Kind::Double,
+            description: d.to_string(),
+            read_only: false,
+            default: ParameterValue::Double(v),
+        });
     }
     out.push(Decl {
         name: USE_SIM_TIME,
@@ -219,9 +230,16 @@ impl ParamStore {
             Some(ParameterValue::Double(d)) => *d,
             _ => f64::NAN,
         };
-        let bounds = DamperBounds { min_n_s_per_m: double("min_damping"), max_n_s_per_m: double("max_damping") };
-        let sky = DamperLaw::Skyhook { sky_damping_n_s_per_m: double("sky_damping") };
-        let ground = DamperLaw::Groundhook { ground_damping_n_s_per_m: double("ground_damping") };
+        let bounds = DamperBounds {
+            min_n_s_per_m: double("min_damping"),
+            max_n_s_per_m: double("max_damping"),
+        };
+        let sky = DamperLaw::Skyhook {
+            sky_damping_n_s_per_m: double("sky_damping"),
+        };
+        let ground = DamperLaw::Groundhook {
+            ground_damping_n_s_per_m: double("ground_damping"),
+        };
         for check in [bounds.check(), sky.check(), ground.check()] {
             check.map_err(|e| e.to_string())?;
         }
@@ -247,7 +265,10 @@ impl ParamStore {
 
     /// Whether `use_sim_time` is set.
     pub fn use_sim_time(&self) -> bool {
-        matches!(self.values.get(USE_SIM_TIME), Some(ParameterValue::Boolean(true)))
+        matches!(
+            self.values.get(USE_SIM_TIME),
+            Some(ParameterValue::Boolean(true))
+        )
     }
 
     /// A double parameter's value (NaN when it is not a double).
@@ -260,31 +281,56 @@ impl ParamStore {
 
     /// Checks one value against its declaration; returns it as stored (integers for doubles
     /// become doubles).
-    fn typed(&self, name: &str, value: &ParameterValue, at_startup: bool) -> Result<(&'static str, ParameterValue), String> {
+    fn typed(
+        &self,
+        name: &str,
+        value: &ParameterValue,
+        at_startup: bool,
+    ) -> Result<(&'static str, ParameterValue), String> {
         let d = self.decl(name).ok_or_else(|| {
             // A near miss (a typo) is named; otherwise every name, so the user can pick.
-            let nearest = self.decls.iter().map(|d| (strsim::damerau_levenshtein(name, d.name), d.name)).min();
+            let nearest = self
+                .decls
+                .iter()
+                .map(|d| (strsim::damerau_levenshtein(name, d.name), d.name))
+                .min();
             match nearest {
-                Some((distance, near)) if distance <= 2 => format!("unknown parameter {name} = {}: did you mean {near}?", show(value)),
+                Some((distance, near)) if distance <= 2 => format!(
+                    "unknown parameter {name} = {}: did you mean {near}?",
+                    show(value)
+                ),
                 _ => {
                     let known: Vec<&str> = self.decls.iter().map(|d| d.name).collect();
-                    format!("unknown parameter {name} = {}: this node has {}", show(value), known.join(", "))
+                    format!(
+                        "unknown parameter {name} = {}: this node has {}",
+                        show(value),
+                        known.join(", ")
+                    )
                 }
             }
         })?;
         if d.read_only && !at_startup {
-            return Err(format!("parameter {name} = {} is read-only: set it at start-up", show(value)));
+            return Err(format!(
+                "parameter {name} = {} is read-only: set it at start-up",
+                show(value)
+            ));
         }
         let stored = match (d.kind, value) {
             (Kind::Double, ParameterValue::Double(v)) => ParameterValue::Double(*v),
             (Kind::Double, ParameterValue::Integer(i)) => match exact_double(*i) {
                 Some(v) => ParameterValue::Double(v),
-                None => return Err(format!("parameter {name} = {i} (integer) is invalid: it has no exact double")),
+                None => {
+                    return Err(format!(
+                        "parameter {name} = {i} (integer) is invalid: it has no exact double"
+                    ))
+                }
             },
             (Kind::Integer, ParameterValue::Integer(i)) => ParameterValue::Integer(*i),
             (Kind::Str, ParameterValue::String(s)) => ParameterValue::String(s.clone()),
             (Kind::Bool, ParameterValue::Boolean(b)) => ParameterValue::Boolean(*b),
-            (Kind::DoubleArray, ParameterValue::DoubleArray(a)) => ParameterValue::DoubleArray(a.clone()),
+            (Kind::DoubleArray, ParameterValue::DoubleArray(a)) => {
+                ParameterValue::DoubleArray(a.clone())
+            }
             (Kind::DoubleArray, ParameterValue::IntegerArray(a)) => {
                 let mut out = Vec::with_capacity(a.len());
                 for (k, i) in a.iter().enumerate() {
@@ -302,7 +348,10 @@ impl ParamStore {
                     Kind::Bool => "a bool",
                     Kind::DoubleArray => "a double array",
                 };
-                return Err(format!("parameter {name} = {} has the wrong type: it must be {want}", show(other)));
+                return Err(format!(
+                    "parameter {name} = {} has the wrong type: it must be {want}",
+                    show(other)
+                ));
             }
         };
         Ok((d.name, stored))
@@ -339,8 +388,17 @@ impl ParamStore {
             params = touched_physical.then_some(p);
             mode = touched_mode.then_some(m);
         }
-        let road = if touched_road { Some(Self::road_of(&values)?) } else { None };
-        Ok(Change { params, mode, road, changed })
+        let road = if touched_road {
+            Some(Self::road_of(&values)?)
+        } else {
+            None
+        };
+        Ok(Change {
+            params,
+            mode,
+            road,
+            changed,
+        })
     }
 
     /// Stores an accepted change.
@@ -382,7 +440,9 @@ impl ParamStore {
 
     /// The type code of `name` (`NOT_SET` when unknown).
     pub fn type_code(&self, name: &str) -> u8 {
-        self.get(name).map(ParameterValue::to_parameter_type_raw).unwrap_or(raw::ParameterType::NOT_SET)
+        self.get(name)
+            .map(ParameterValue::to_parameter_type_raw)
+            .unwrap_or(raw::ParameterType::NOT_SET)
     }
 }
 
@@ -418,11 +478,22 @@ mod tests {
     #[test]
     fn integer_is_converted_exactly() {
         let mut s = ParamStore::new();
-        let c = set(&mut s, "suspension_stiffness", ParameterValue::Integer(20000)).unwrap();
+        let c = set(
+            &mut s,
+            "suspension_stiffness",
+            ParameterValue::Integer(20000),
+        )
+        .unwrap();
         assert_eq!(c.params.unwrap().suspension_stiffness_n_per_m(), 20000.0);
-        assert_eq!(s.get("suspension_stiffness"), Some(&ParameterValue::Double(20000.0)));
+        assert_eq!(
+            s.get("suspension_stiffness"),
+            Some(&ParameterValue::Double(20000.0))
+        );
         let e = set(&mut s, "sprung_mass", ParameterValue::Integer(i64::MAX - 1)).unwrap_err();
-        assert!(e.contains("sprung_mass") && e.contains("9223372036854775806"), "{e}");
+        assert!(
+            e.contains("sprung_mass") && e.contains("9223372036854775806"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -434,7 +505,11 @@ mod tests {
             ("unsprung_mass", ParameterValue::Double(f64::NAN), "NaN"),
             ("tire_stiffness", ParameterValue::Double(0.0), "0"),
             ("suspension_damping", ParameterValue::Double(-0.5), "-0.5"),
-            ("suspension_stiffness", ParameterValue::String("stiff".into()), "stiff"),
+            (
+                "suspension_stiffness",
+                ParameterValue::String("stiff".into()),
+                "stiff",
+            ),
             ("no_such_thing", ParameterValue::Double(3.0), "3"),
             ("road_source", ParameterValue::String("moon".into()), "moon"),
             ("use_sim_time", ParameterValue::String("yes".into()), "yes"),
@@ -477,12 +552,33 @@ mod tests {
     #[test]
     fn road_parameters_come_from_the_road_table() {
         let mut s = ParamStore::new();
-        let c = set(&mut s, "road_source", ParameterValue::String("chirp".into())).unwrap();
+        let c = set(
+            &mut s,
+            "road_source",
+            ParameterValue::String("chirp".into()),
+        )
+        .unwrap();
         assert_eq!(c.road.unwrap().kind(), "chirp");
-        let e = set(&mut s, "road_chirp_sweep", ParameterValue::String("wobbly".into())).unwrap_err();
-        assert!(e.contains("road_chirp_sweep") && e.contains("wobbly"), "{e}");
-        let c = set(&mut s, "road_sweep_frequencies", ParameterValue::IntegerArray(vec![1, 2])).unwrap();
-        assert_eq!(s.get("road_sweep_frequencies"), Some(&ParameterValue::DoubleArray(vec![1.0, 2.0])));
+        let e = set(
+            &mut s,
+            "road_chirp_sweep",
+            ParameterValue::String("wobbly".into()),
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("road_chirp_sweep") && e.contains("wobbly"),
+            "{e}"
+        );
+        let c = set(
+            &mut s,
+            "road_sweep_frequencies",
+            ParameterValue::IntegerArray(vec![1, 2]),
+        )
+        .unwrap();
+        assert_eq!(
+            s.get("road_sweep_frequencies"),
+            Some(&ParameterValue::DoubleArray(vec![1.0, 2.0]))
+        );
         assert!(c.road.is_some());
         let e = set(&mut s, "road_seed", ParameterValue::Double(1.5)).unwrap_err();
         assert!(e.contains("road_seed") && e.contains("1.5"), "{e}");
@@ -491,32 +587,60 @@ mod tests {
     #[test]
     fn the_damper_mode_is_checked_whatever_the_mode() {
         let mut s = ParamStore::new();
-        let c = set(&mut s, SUSPENSION_MODE, ParameterValue::String("skyhook".into())).unwrap();
+        let c = set(
+            &mut s,
+            SUSPENSION_MODE,
+            ParameterValue::String("skyhook".into()),
+        )
+        .unwrap();
         assert_eq!(c.mode.unwrap().name(), "skyhook");
         assert!(c.params.is_none());
         let c = set(&mut s, "max_damping", ParameterValue::Integer(4000)).unwrap();
-        let SuspensionMode::SemiActive { bounds, .. } = c.mode.unwrap() else { panic!("skyhook") };
+        let SuspensionMode::SemiActive { bounds, .. } = c.mode.unwrap() else {
+            panic!("skyhook")
+        };
         assert_eq!(bounds.max_n_s_per_m, 4000.0);
         let before = s.values.clone();
         for (name, v, must) in [
-            (SUSPENSION_MODE, ParameterValue::String("fullactive".into()), "fullactive"),
+            (
+                SUSPENSION_MODE,
+                ParameterValue::String("fullactive".into()),
+                "fullactive",
+            ),
             ("min_damping", ParameterValue::Double(-3.0), "-3"),
             ("max_damping", ParameterValue::Double(100.0), "100"),
-            ("ground_damping", ParameterValue::Double(f64::INFINITY), "inf"),
+            (
+                "ground_damping",
+                ParameterValue::Double(f64::INFINITY),
+                "inf",
+            ),
         ] {
             let e = set(&mut s, name, v).unwrap_err();
             assert!(e.contains(name) && e.contains(must), "{e}");
         }
         assert_eq!(s.values, before);
-        set(&mut s, SUSPENSION_MODE, ParameterValue::String("passive".into())).unwrap();
+        set(
+            &mut s,
+            SUSPENSION_MODE,
+            ParameterValue::String("passive".into()),
+        )
+        .unwrap();
         assert_eq!(s.suspension_mode(), SuspensionMode::Passive);
     }
 
     #[test]
     fn the_check_hook_can_refuse() {
         let s = ParamStore::new();
-        let refuse = |p: &Params, _: &SuspensionMode| Err(format!("unstable with m2 = {}", p.sprung_mass_kg()));
-        let e = s.prepare(&[("sprung_mass".into(), ParameterValue::Double(1.0))], false, &refuse).unwrap_err();
+        let refuse = |p: &Params, _: &SuspensionMode| {
+            Err(format!("unstable with m2 = {}", p.sprung_mass_kg()))
+        };
+        let e = s
+            .prepare(
+                &[("sprung_mass".into(), ParameterValue::Double(1.0))],
+                false,
+                &refuse,
+            )
+            .unwrap_err();
         assert!(e.contains("unstable"), "{e}");
     }
 }

@@ -949,9 +949,15 @@ car2:
         assert_eq!(p["use_sim_time"].value, ParameterValue::Boolean(true));
         assert_eq!(p["road_amplitude"].value, ParameterValue::Double(0.01));
         assert_eq!(p["sprung_mass"].value, ParameterValue::Double(290.0));
-        assert_eq!(p["suspension_stiffness"].value, ParameterValue::Integer(20000));
+        assert_eq!(
+            p["suspension_stiffness"].value,
+            ParameterValue::Integer(20000)
+        );
         assert_eq!(p["road.kind"].value, ParameterValue::String("sine".into()));
-        assert_eq!(p["road.list"].value, ParameterValue::DoubleArray(vec![1.0, 2.0]));
+        assert_eq!(
+            p["road.list"].value,
+            ParameterValue::DoubleArray(vec![1.0, 2.0])
+        );
         assert_eq!(p.len(), 6);
         let p = o.for_node("/car1/quarter_car");
         assert_eq!(p["sprung_mass"].value, ParameterValue::Double(300.0));
@@ -978,8 +984,11 @@ car2:
         assert_eq!(at("road.kind"), "params.yaml:10:7");
         assert_eq!(at("use_sim_time"), "params.yaml:3:5");
         // A later file's value carries the later file's position.
-        o.merge_yaml("/**:\n  ros__parameters:\n\n    use_sim_time: false\n", "late.yaml")
-            .unwrap();
+        o.merge_yaml(
+            "/**:\n  ros__parameters:\n\n    use_sim_time: false\n",
+            "late.yaml",
+        )
+        .unwrap();
         assert_eq!(
             o.for_node("/quarter_car")["use_sim_time"].origin,
             Origin::File {

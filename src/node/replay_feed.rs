@@ -68,14 +68,23 @@ fn ceil_div(a: i64, b: i64) -> i64 {
 }
 
 fn params_as_parameters(p: &Params) -> Vec<(String, ParameterValue)> {
-    PARAM_NAMES.iter().zip(p.to_array()).map(|(n, v)| (n.to_string(), ParameterValue::Double(v))).collect()
+    PARAM_NAMES
+        .iter()
+        .zip(p.to_array())
+        .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
+        .collect()
 }
 
 impl Plan {
     /// Reads `path` (`topic` and `field` as `quarter-car replay --road-topic/--road-field`);
     /// `period_ns` is the node's step for a recording that has none of its own. Errors name the
     /// file and what is wrong, as batch replay's do.
-    pub fn read(path: &std::path::Path, topic: Option<&str>, field: Option<&str>, period_ns: u64) -> anyhow::Result<Plan> {
+    pub fn read(
+        path: &std::path::Path,
+        topic: Option<&str>,
+        field: Option<&str>,
+        period_ns: u64,
+    ) -> anyhow::Result<Plan> {
         let rec = crate::record::Recording::open(path)?;
         let recorded = crate::replay::read(&rec, topic, field)?;
         let name = path.display();
@@ -91,16 +100,29 @@ impl Plan {
             ReplayRoad::BatchSine { template, .. } => {
                 let period_ns = (template.dt_s * 1e9).round() as u64;
                 let (_, states) = rec.states(None)?;
-                let samples: Vec<(i64, f64)> =
-                    states.step.iter().zip(&states.road_displacement_m).map(|(&n, &r)| (n as i64 * period_ns as i64, r)).collect();
-                let description = format!("the road of {name}'s {} batch states, as one continuous run", samples.len());
+                let samples: Vec<(i64, f64)> = states
+                    .step
+                    .iter()
+                    .zip(&states.road_displacement_m)
+                    .map(|(&n, &r)| (n as i64 * period_ns as i64, r))
+                    .collect();
+                let description = format!(
+                    "the road of {name}'s {} batch states, as one continuous run",
+                    samples.len()
+                );
                 Self::samples(&samples, period_ns, &recorded.params, description)
             }
             ReplayRoad::Samples(samples) => {
                 if samples.len() < 2 {
-                    bail!("{name}: {}", crate::replay::ReplayError::TooFewSamples(samples.len()));
+                    bail!(
+                        "{name}: {}",
+                        crate::replay::ReplayError::TooFewSamples(samples.len())
+                    );
                 }
-                let samples: Vec<(i64, f64)> = samples.iter().map(|&(t_s, r)| ((t_s * 1e9).round() as i64, r)).collect();
+                let samples: Vec<(i64, f64)> = samples
+                    .iter()
+                    .map(|&(t_s, r)| ((t_s * 1e9).round() as i64, r))
+                    .collect();
                 Self::samples(&samples, period_ns, &recorded.params, recorded.description)
             }
         }
@@ -127,14 +149,36 @@ impl Plan {
         let mut tagged: Vec<(u64, Replayed)> = run
             .samples
             .iter()
-            .map(|&(taken_ns, stamp_ns, r_m)| (step_at(taken_ns), Replayed::Road { from_start_ns: stamp_ns - run.t0_ns, r_m }))
+            .map(|&(taken_ns, stamp_ns, r_m)| {
+                (
+                    step_at(taken_ns),
+                    Replayed::Road {
+                        from_start_ns: stamp_ns - run.t0_ns,
+                        r_m,
+                    },
+                )
+            })
             .collect();
         // A set first used by state n (stamped t0 + n p) is taken at step count n - 1.
-        let param_changes: Vec<(u64, Params)> = run.param_changes.iter().map(|&(stamp_ns, set)| (step_at(stamp_ns).saturating_sub(1), set)).collect();
-        tagged.extend(param_changes.iter().map(|&(k, set)| (k, Replayed::Params(set))));
+        let param_changes: Vec<(u64, Params)> = run
+            .param_changes
+            .iter()
+            .map(|&(stamp_ns, set)| (step_at(stamp_ns).saturating_sub(1), set))
+            .collect();
+        tagged.extend(
+            param_changes
+                .iter()
+                .map(|&(k, set)| (k, Replayed::Params(set))),
+        );
         tagged.sort_by_key(|&(k, _)| k); // stable: samples keep their order
-        let mut items: Vec<Input> = tagged.into_iter().map(|(take_at, what)| Input::Replayed { take_at, what }).collect();
-        items.push(Input::Replayed { take_at: u64::MAX, what: Replayed::End });
+        let mut items: Vec<Input> = tagged
+            .into_iter()
+            .map(|(take_at, what)| Input::Replayed { take_at, what })
+            .collect();
+        items.push(Input::Replayed {
+            take_at: u64::MAX,
+            what: Replayed::End,
+        });
         Plan {
             period_ns: run.period_ns,
             steps: run.steps,
@@ -142,16 +186,28 @@ impl Plan {
             parameters,
             param_changes,
             description,
-            feeder: Feeder { items, due_ns: None, next: 0 },
+            feeder: Feeder {
+                items,
+                due_ns: None,
+                next: 0,
+            },
         }
     }
 
     /// A lock-step run: one road sample per step, each parameter set queued just before the
     /// sample of the step that first used it.
-    fn lock_step(run: NodeRun, parameters: Vec<(String, ParameterValue)>, description: String) -> Plan {
+    fn lock_step(
+        run: NodeRun,
+        parameters: Vec<(String, ParameterValue)>,
+        description: String,
+    ) -> Plan {
         let p = run.period_ns as i64;
         // In lock-step a set first used by state n is stamped n p (the loop has no time base).
-        let param_changes: Vec<(u64, Params)> = run.param_changes.iter().map(|&(stamp_ns, set)| ((ceil_div(stamp_ns, p) - 1).max(0) as u64, set)).collect();
+        let param_changes: Vec<(u64, Params)> = run
+            .param_changes
+            .iter()
+            .map(|&(stamp_ns, set)| ((ceil_div(stamp_ns, p) - 1).max(0) as u64, set))
+            .collect();
         let first_stamp = run.samples.first().map_or(0, |s| s.1);
         let (mut items, mut due_ns) = (Vec::new(), Vec::new());
         let mut changes = param_changes.iter().peekable();
@@ -161,7 +217,10 @@ impl Plan {
                 if take_at > k as u64 {
                     break;
                 }
-                items.push(Input::Replayed { take_at, what: Replayed::Params(set) });
+                items.push(Input::Replayed {
+                    take_at,
+                    what: Replayed::Params(set),
+                });
                 due_ns.push(due);
                 changes.next();
             }
@@ -175,26 +234,53 @@ impl Plan {
             parameters,
             param_changes,
             description,
-            feeder: Feeder { items, due_ns: Some(due_ns), next: 0 },
+            feeder: Feeder {
+                items,
+                due_ns: Some(due_ns),
+                next: 0,
+            },
         }
     }
 
     /// A `topic` road of samples (time since the start [ns], r [m]): sample `i` is taken at the
     /// step in which the road passes sample `i - 1`, so the span of every step lies between
     /// samples the road already holds.
-    fn samples(samples: &[(i64, f64)], period_ns: u64, params: &Params, description: String) -> anyhow::Result<Plan> {
+    fn samples(
+        samples: &[(i64, f64)],
+        period_ns: u64,
+        params: &Params,
+        description: String,
+    ) -> anyhow::Result<Plan> {
         let p = period_ns as i64;
-        let Some(&(last_ns, _)) = samples.last() else { bail!("{description}: no samples") };
+        let Some(&(last_ns, _)) = samples.last() else {
+            bail!("{description}: no samples")
+        };
         let mut items: Vec<Input> = samples
             .iter()
             .enumerate()
             .map(|(i, &(t_ns, r_m))| {
-                let take_at = if i == 0 { 0 } else { (samples[i - 1].0.max(0) / p) as u64 };
-                Input::Replayed { take_at, what: Replayed::Road { from_start_ns: t_ns, r_m } }
+                let take_at = if i == 0 {
+                    0
+                } else {
+                    (samples[i - 1].0.max(0) / p) as u64
+                };
+                Input::Replayed {
+                    take_at,
+                    what: Replayed::Road {
+                        from_start_ns: t_ns,
+                        r_m,
+                    },
+                }
             })
             .collect();
-        items.push(Input::Replayed { take_at: u64::MAX, what: Replayed::End });
-        let mut parameters = vec![("road_source".to_string(), ParameterValue::String("topic".into()))];
+        items.push(Input::Replayed {
+            take_at: u64::MAX,
+            what: Replayed::End,
+        });
+        let mut parameters = vec![(
+            "road_source".to_string(),
+            ParameterValue::String("topic".into()),
+        )];
         parameters.extend(params_as_parameters(params));
         Ok(Plan {
             period_ns,
@@ -203,14 +289,23 @@ impl Plan {
             parameters,
             param_changes: Vec::new(),
             description,
-            feeder: Feeder { items, due_ns: None, next: 0 },
+            feeder: Feeder {
+                items,
+                due_ns: None,
+                next: 0,
+            },
         })
     }
 }
 
 /// A node recording's start-up parameters, but `use_sim_time`: the replay's clock is its own.
-fn node_parameters(map: Option<std::collections::BTreeMap<String, ParameterValue>>) -> Vec<(String, ParameterValue)> {
-    map.unwrap_or_default().into_iter().filter(|(n, _)| n != super::params::USE_SIM_TIME).collect()
+fn node_parameters(
+    map: Option<std::collections::BTreeMap<String, ParameterValue>>,
+) -> Vec<(String, ParameterValue)> {
+    map.unwrap_or_default()
+        .into_iter()
+        .filter(|(n, _)| n != super::params::USE_SIM_TIME)
+        .collect()
 }
 
 /// Pushes a replay's inputs into the loop's input queue, in order.
@@ -245,11 +340,21 @@ impl Feeder {
     /// lock-step items go out at their recorded time since the start when `paced`, else as
     /// fast as the loop takes them. Wakes the loop after each push in lock-step (it parks
     /// waiting for a sample).
-    pub fn run(mut self, mut queue: Producer<Input>, loop_thread: Thread, stop: Arc<AtomicBool>, paced: bool) {
+    pub fn run(
+        mut self,
+        mut queue: Producer<Input>,
+        loop_thread: Thread,
+        stop: Arc<AtomicBool>,
+        paced: bool,
+    ) {
         let started = Instant::now();
         let mut wait = FULL_WAIT_MIN;
         let mut full = |pushed: bool| {
-            wait = if pushed { FULL_WAIT_MIN } else { (wait * 2).min(FULL_WAIT_MAX) };
+            wait = if pushed {
+                FULL_WAIT_MIN
+            } else {
+                (wait * 2).min(FULL_WAIT_MAX)
+            };
             if !pushed {
                 std::thread::sleep(wait);
             }
@@ -284,28 +389,45 @@ mod tests {
     use crate::road::RoadSource;
 
     fn take_ats(items: &[Input]) -> Vec<u64> {
-        items.iter().map(|i| if let Input::Replayed { take_at, .. } = i { *take_at } else { u64::MAX - 1 }).collect()
+        items
+            .iter()
+            .map(|i| {
+                if let Input::Replayed { take_at, .. } = i {
+                    *take_at
+                } else {
+                    u64::MAX - 1
+                }
+            })
+            .collect()
     }
 
     #[test]
     fn grid_inputs_are_tagged_with_the_step_the_recorded_loop_took_them_at() {
         let p = 1_000_000;
         let t0 = 5_000_000_000;
-        let set = Params::paper_base_case().with("suspension_damping", 1503.7).unwrap();
+        let set = Params::paper_base_case()
+            .with("suspension_damping", 1503.7)
+            .unwrap();
         let run = NodeRun {
             road: RoadSource::default(),
             t0_ns: t0,
             period_ns: p as u64,
             steps: 10,
             // taken at step counts 0, 0, 3; stamped 20 ms ahead
-            samples: vec![(t0, t0 + 20 * p, 0.1), (t0, t0 + 21 * p, 0.2), (t0 + 3 * p, t0 + 24 * p, 0.3)],
+            samples: vec![
+                (t0, t0 + 20 * p, 0.1),
+                (t0, t0 + 21 * p, 0.2),
+                (t0 + 3 * p, t0 + 24 * p, 0.3),
+            ],
             // first used by state 5: taken at step count 4
             param_changes: vec![(t0 + 5 * p, set)],
             mode: crate::model::SuspensionMode::Passive,
         };
         let plan = Plan::grid(run, vec![], String::new());
         assert_eq!(take_ats(&plan.feeder.items), [0, 0, 3, 4, u64::MAX]);
-        assert!(matches!(plan.feeder.items[2], Input::Replayed { what: Replayed::Road { from_start_ns, .. }, .. } if from_start_ns == 24 * p));
+        assert!(
+            matches!(plan.feeder.items[2], Input::Replayed { what: Replayed::Road { from_start_ns, .. }, .. } if from_start_ns == 24 * p)
+        );
         assert_eq!(plan.param_changes.len(), 1);
         assert_eq!(plan.param_changes[0].0, 4);
     }
@@ -321,15 +443,40 @@ mod tests {
 
         let p = 1_000_000i64;
         let t0 = 7_000_000_000;
-        let road = RoadSource::from_parameters(|n| (n == "road_source").then(|| ParameterValue::String("topic".into()))).unwrap();
-        // A sample every 2 steps, stamped 20 ms ahead, taken as it came; a new set at state 700.
-        let samples = (0..900).map(|i| (t0 + 2 * i * p, t0 + (2 * i + 20) * p, 0.01 * (i as f64 * 0.05).sin())).collect();
-        let set = Params::paper_base_case().with("suspension_damping", 1503.7).unwrap();
-        let run = NodeRun { road: road.clone(), t0_ns: t0, period_ns: p as u64, steps: 2000, samples, param_changes: vec![(t0 + 700 * p, set)], mode: crate::model::SuspensionMode::Passive };
-        let mut want = Vec::new();
-        crate::replay::replay(&Params::paper_base_case(), &ReplayRoad::Node(run.clone()), 1e-3, crate::model::Integrator::Exact, |n, _, out| {
-            want.push((n, *out))
+        let road = RoadSource::from_parameters(|n| {
+            (n == "road_source").then(|| ParameterValue::String("topic".into()))
         })
+        .unwrap();
+        // A sample every 2 steps, stamped 20 ms ahead, taken as it came; a new set at state 700.
+        let samples = (0..900)
+            .map(|i| {
+                (
+                    t0 + 2 * i * p,
+                    t0 + (2 * i + 20) * p,
+                    0.01 * (i as f64 * 0.05).sin(),
+                )
+            })
+            .collect();
+        let set = Params::paper_base_case()
+            .with("suspension_damping", 1503.7)
+            .unwrap();
+        let run = NodeRun {
+            road: road.clone(),
+            t0_ns: t0,
+            period_ns: p as u64,
+            steps: 2000,
+            samples,
+            param_changes: vec![(t0 + 700 * p, set)],
+            mode: crate::model::SuspensionMode::Passive,
+        };
+        let mut want = Vec::new();
+        crate::replay::replay(
+            &Params::paper_base_case(),
+            &ReplayRoad::Node(run.clone()),
+            1e-3,
+            crate::model::Integrator::Exact,
+            |n, _, out| want.push((n, *out)),
+        )
         .unwrap();
 
         let mut plan = Plan::grid(run, vec![], String::new());
@@ -365,9 +512,18 @@ mod tests {
         looping.join().unwrap();
         stop.store(true, Ordering::Release);
         feeding.join().unwrap();
-        let got: Vec<(u64, crate::model::Outputs)> = std::iter::from_fn(|| samples_rx.try_pop()).map(|s| (s.step, s.outputs)).collect();
+        let got: Vec<(u64, crate::model::Outputs)> = std::iter::from_fn(|| samples_rx.try_pop())
+            .map(|s| (s.step, s.outputs))
+            .collect();
         assert_eq!(got.len(), 2000);
-        assert!(got == want, "the first difference at step {:?}", got.iter().zip(&want).find(|(a, b)| a != b).map(|(a, _)| a.0));
+        assert!(
+            got == want,
+            "the first difference at step {:?}",
+            got.iter()
+                .zip(&want)
+                .find(|(a, b)| a != b)
+                .map(|(a, _)| a.0)
+        );
         assert_eq!(stats.replay_late_inputs.get(), 0);
         assert_eq!(stats.road_accepted.get(), 900);
     }
@@ -376,7 +532,13 @@ mod tests {
     fn samples_are_taken_one_sample_ahead() {
         // 2 ms apart at a 1 ms step: sample i is taken when the road passes sample i - 1.
         let samples: Vec<(i64, f64)> = (0..4).map(|i| (i * 2_000_000, i as f64)).collect();
-        let plan = Plan::samples(&samples, 1_000_000, &Params::paper_base_case(), String::new()).unwrap();
+        let plan = Plan::samples(
+            &samples,
+            1_000_000,
+            &Params::paper_base_case(),
+            String::new(),
+        )
+        .unwrap();
         assert_eq!(take_ats(&plan.feeder.items), [0, 0, 2, 4, u64::MAX]);
         assert_eq!(plan.steps, 6);
     }
@@ -384,7 +546,13 @@ mod tests {
     #[test]
     fn a_full_queue_holds_the_feeder_not_the_items() {
         let samples: Vec<(i64, f64)> = (0..10).map(|i| (i * 1_000_000, 0.0)).collect();
-        let mut plan = Plan::samples(&samples, 1_000_000, &Params::paper_base_case(), String::new()).unwrap();
+        let mut plan = Plan::samples(
+            &samples,
+            1_000_000,
+            &Params::paper_base_case(),
+            String::new(),
+        )
+        .unwrap();
         let (mut tx, mut rx) = super::super::ring::ring::<Input>(4);
         assert_eq!(plan.feeder.fill(&mut tx), 4);
         assert_eq!(plan.feeder.fill(&mut tx), 0);

@@ -60,9 +60,20 @@ pub struct Consumer<T> {
 /// A queue holding up to `capacity` items (at least 1).
 pub fn ring<T: Send>(capacity: usize) -> (Producer<T>, Consumer<T>) {
     let capacity = capacity.max(1);
-    let slots = (0..capacity).map(|_| UnsafeCell::new(MaybeUninit::uninit())).collect();
-    let shared = Arc::new(Shared { slots, head: AtomicUsize::new(0), tail: AtomicUsize::new(0) });
-    (Producer { shared: Arc::clone(&shared) }, Consumer { shared })
+    let slots = (0..capacity)
+        .map(|_| UnsafeCell::new(MaybeUninit::uninit()))
+        .collect();
+    let shared = Arc::new(Shared {
+        slots,
+        head: AtomicUsize::new(0),
+        tail: AtomicUsize::new(0),
+    });
+    (
+        Producer {
+            shared: Arc::clone(&shared),
+        },
+        Consumer { shared },
+    )
 }
 
 impl<T: Send> Producer<T> {
@@ -139,7 +150,10 @@ mod tests {
         assert_eq!(p.len(), 3);
         assert_eq!(c.try_pop(), Some(0));
         p.try_push(3).unwrap();
-        assert_eq!((c.try_pop(), c.try_pop(), c.try_pop(), c.try_pop()), (Some(1), Some(2), Some(3), None));
+        assert_eq!(
+            (c.try_pop(), c.try_pop(), c.try_pop(), c.try_pop()),
+            (Some(1), Some(2), Some(3), None)
+        );
     }
 
     #[test]

@@ -521,8 +521,7 @@ fn parse_param_rule(rule: &str) -> Result<ParamSource, RosArgsError> {
         )));
     }
     // The error names the rule already; inside it, positions are the value's ("value:1:3").
-    let value =
-        parse_parameter_value(value_text, name, "value").map_err(|e| bad(e.to_string()))?;
+    let value = parse_parameter_value(value_text, name, "value").map_err(|e| bad(e.to_string()))?;
     let argument = format!("-p {rule}");
     Ok(ParamSource::Override {
         node: node.map(str::to_owned),

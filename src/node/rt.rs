@@ -189,14 +189,30 @@ pub struct Loop {
 
 /// Builds the loop (allocating everything it needs) or says why the parameters do not run.
 pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
-    let model = Suspension::new(cfg.params, cfg.suspension, cfg.period_ns as f64 * 1e-9, Integrator::Exact)?;
+    let model = Suspension::new(
+        cfg.params,
+        cfg.suspension,
+        cfg.period_ns as f64 * 1e-9,
+        Integrator::Exact,
+    )?;
     let road = Box::new(cfg.road.clone());
     let t0_ns = match cfg.mode {
         ClockMode::Wall => Some(cfg.t0_ns),
         ClockMode::Fast => Some(0),
         ClockMode::Sim | ClockMode::LockStep => None,
     };
-    Ok(Loop { cfg, io, model, road, step: 0, t0_ns, last_good: Default::default(), lockstep_prev_r: None, held: None, replaying: false })
+    Ok(Loop {
+        cfg,
+        io,
+        model,
+        road,
+        step: 0,
+        t0_ns,
+        last_good: Default::default(),
+        lockstep_prev_r: None,
+        held: None,
+        replaying: false,
+    })
 }
 
 impl Loop {
@@ -218,7 +234,9 @@ impl Loop {
     /// Hands an item to the recorder, waiting for room while the loop runs (fast mode, where
     /// no sample may be lost and no deadline can be missed).
     fn record_waiting(&mut self, mut item: crate::record::RecordItem) {
-        let Some(r) = self.io.record.as_mut() else { return };
+        let Some(r) = self.io.record.as_mut() else {
+            return;
+        };
         loop {
             match r.try_push(item) {
                 Ok(()) => return,
@@ -278,7 +296,10 @@ impl Loop {
     fn record_params(&mut self, applied: Result<(), ModelError>, p: Params) {
         if applied.is_ok() {
             let stamp_ns = self.next_stamp_ns();
-            self.record(crate::record::RecordItem::Params { stamp_ns, values: p.to_array() });
+            self.record(crate::record::RecordItem::Params {
+                stamp_ns,
+                values: p.to_array(),
+            });
         }
     }
 
@@ -365,7 +386,9 @@ impl Loop {
                     displacement_m: r_m,
                 });
             }
-            Err(SampleRejection::OutOfOrder { .. }) => self.io.stats.road_rejected_out_of_order.inc(),
+            Err(SampleRejection::OutOfOrder { .. }) => {
+                self.io.stats.road_rejected_out_of_order.inc()
+            }
             Err(_) => self.io.stats.road_rejected_non_finite.inc(),
         }
     }
@@ -375,7 +398,9 @@ impl Loop {
         let t_start_s = self.step as f64 * dt_s;
         if let Some(sampled) = self.road.sampled_mut() {
             sampled.discard_before(t_start_s);
-            let stale = sampled.age_s(t_start_s + dt_s).is_some_and(|age| age > self.cfg.road_timeout_ns as f64 * 1e-9);
+            let stale = sampled
+                .age_s(t_start_s + dt_s)
+                .is_some_and(|age| age > self.cfg.road_timeout_ns as f64 * 1e-9);
             if stale {
                 self.io.stats.road_stale_steps.inc();
             }
@@ -397,7 +422,11 @@ impl Loop {
             self.model.outputs(span.end_m)
         };
         if self.io.record.is_some() {
-            let item = crate::record::RecordItem::State { step: self.step, stamp_ns: stamp_ns.max(0) as u64, outputs: out };
+            let item = crate::record::RecordItem::State {
+                step: self.step,
+                stamp_ns: stamp_ns.max(0) as u64,
+                outputs: out,
+            };
             if wait_for_room {
                 self.record_waiting(item);
             } else {
@@ -405,7 +434,12 @@ impl Loop {
             }
         }
         if self.step.is_multiple_of(self.cfg.publish_every) {
-            let mut s = Sample { step: self.step, stamp_ns, outputs: out, due };
+            let mut s = Sample {
+                step: self.step,
+                stamp_ns,
+                outputs: out,
+                due,
+            };
             loop {
                 match self.io.samples.try_push(s) {
                     Ok(()) => break,
@@ -420,7 +454,10 @@ impl Loop {
                     }
                 }
             }
-            self.io.stats.output_queue_max.max(self.io.samples.len() as u64);
+            self.io
+                .stats
+                .output_queue_max
+                .max(self.io.samples.len() as u64);
             self.io.publisher.unpark();
         }
     }
@@ -442,7 +479,10 @@ impl Loop {
         }
         let initial = self.model.params().to_array();
         let stamp_ns = self.t0_ns.unwrap_or(0).max(0) as u64;
-        self.record(crate::record::RecordItem::Params { stamp_ns, values: initial });
+        self.record(crate::record::RecordItem::Params {
+            stamp_ns,
+            values: initial,
+        });
         // The wall and sim loops also return when a command switches between them.
         while !self.done() {
             match self.cfg.mode {
@@ -479,7 +519,10 @@ impl Loop {
             clock.sleep_until(deadline_ns, self.cfg.spin_ns);
             let woke = Instant::now();
             let now_ns = clock.elapsed_ns(woke);
-            self.io.stats.wake_latency.record(now_ns.saturating_sub(deadline_ns));
+            self.io
+                .stats
+                .wake_latency
+                .record(now_ns.saturating_sub(deadline_ns));
             let wake = schedule.wake(now_ns);
             if wake.missed_ticks > 0 {
                 self.io.stats.overruns.inc();
@@ -504,7 +547,10 @@ impl Loop {
                     break;
                 }
             }
-            self.io.stats.work_time.record(Instant::now().saturating_duration_since(woke).as_nanos() as u64);
+            self.io
+                .stats
+                .work_time
+                .record(Instant::now().saturating_duration_since(woke).as_nanos() as u64);
             if let Some((every, ns)) = self.cfg.stall {
                 if self.step.is_multiple_of(every.max(1)) {
                     std::thread::sleep(Duration::from_nanos(ns));
@@ -544,7 +590,11 @@ impl Loop {
             while let Some(i) = self.io.inputs.try_pop() {
                 // A replayed lock-step run queues each parameter set just before the sample
                 // of its step.
-                if let Input::Replayed { what: Replayed::Params(p), .. } = i {
+                if let Input::Replayed {
+                    what: Replayed::Params(p),
+                    ..
+                } = i
+                {
                     let applied = self.model.set_params(p);
                     self.record_params(applied, p);
                 }
@@ -553,7 +603,11 @@ impl Loop {
                     self.io.stats.road_accepted.inc();
                     let start = self.lockstep_prev_r.unwrap_or(r_m);
                     self.lockstep_prev_r = Some(r_m);
-                    let span = RoadSpan { start_m: start, mid_m: 0.5 * (start + r_m), end_m: r_m };
+                    let span = RoadSpan {
+                        start_m: start,
+                        mid_m: 0.5 * (start + r_m),
+                        end_m: r_m,
+                    };
                     self.advance(span, stamp_ns, Instant::now(), false);
                     if self.done() {
                         break;
@@ -575,7 +629,10 @@ struct MonotonicSleeper {
 }
 
 fn monotonic_ns() -> i128 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: a valid pointer to a timespec.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as i128 * 1_000_000_000 + ts.tv_nsec as i128
@@ -605,7 +662,12 @@ impl MonotonicSleeper {
         // SAFETY: valid timespec; EINTR just wakes us early, the loop below and the schedule
         // cope with that.
         unsafe {
-            libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, std::ptr::null_mut());
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            );
         }
         if spin_ns > 0 {
             let deadline = self.instant_at(deadline_ns);
@@ -619,7 +681,12 @@ impl MonotonicSleeper {
 #[cfg(test)]
 /// A loop's queues for a test: commands, inputs and samples as given, no recorder, replaced
 /// roads dropped.
-pub(crate) fn test_io(commands: Consumer<Command>, inputs: Consumer<Input>, samples: Producer<Sample>, stats: &Arc<Stats>) -> LoopIo {
+pub(crate) fn test_io(
+    commands: Consumer<Command>,
+    inputs: Consumer<Input>,
+    samples: Producer<Sample>,
+    stats: &Arc<Stats>,
+) -> LoopIo {
     LoopIo {
         commands,
         inputs,
@@ -683,7 +750,10 @@ mod tests {
         let (samples_tx, mut samples) = ring(100_000);
         let (garbage, mut garbage_rx) = ring(4);
         let mut c = cfg(ClockMode::Wall, 400);
-        c.road = RoadSource::from_parameters(|n| (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))).unwrap();
+        c.road = RoadSource::from_parameters(|n| {
+            (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))
+        })
+        .unwrap();
         let io = LoopIo {
             commands,
             inputs,
@@ -700,14 +770,45 @@ mod tests {
         // Inputs and commands queued before and while it runs: road samples, a new
         // parameter set (a new discretisation), a new road (the old one goes back).
         for k in 0..2000 {
-            in_tx.try_push(Input::Road { stamp_ns: t0 + k * 200_000, r_m: 0.001 * (k % 10) as f64 }).unwrap();
+            in_tx
+                .try_push(Input::Road {
+                    stamp_ns: t0 + k * 200_000,
+                    r_m: 0.001 * (k % 10) as f64,
+                })
+                .unwrap();
         }
-        cmd_tx.try_push(Command::Params(Params::paper_base_case().with("sprung_mass", 300.0).unwrap())).unwrap();
+        cmd_tx
+            .try_push(Command::Params(
+                Params::paper_base_case()
+                    .with("sprung_mass", 300.0)
+                    .unwrap(),
+            ))
+            .unwrap();
         // Replayed inputs (`run --replay`): held until their step, then taken in.
-        let replayed_set = Params::paper_base_case().with("suspension_damping", 1500.0).unwrap();
-        in_tx.try_push(Input::Replayed { take_at: 50, what: Replayed::Params(replayed_set) }).unwrap();
-        in_tx.try_push(Input::Replayed { take_at: 60, what: Replayed::Road { from_start_ns: 400_000_000, r_m: 0.002 } }).unwrap();
-        in_tx.try_push(Input::Replayed { take_at: u64::MAX, what: Replayed::End }).unwrap();
+        let replayed_set = Params::paper_base_case()
+            .with("suspension_damping", 1500.0)
+            .unwrap();
+        in_tx
+            .try_push(Input::Replayed {
+                take_at: 50,
+                what: Replayed::Params(replayed_set),
+            })
+            .unwrap();
+        in_tx
+            .try_push(Input::Replayed {
+                take_at: 60,
+                what: Replayed::Road {
+                    from_start_ns: 400_000_000,
+                    r_m: 0.002,
+                },
+            })
+            .unwrap();
+        in_tx
+            .try_push(Input::Replayed {
+                take_at: u64::MAX,
+                what: Replayed::End,
+            })
+            .unwrap();
         let new_road = Box::new(RoadSource::default());
         let h = std::thread::spawn(move || {
             counting::ON.with(|on| on.set(true));
@@ -718,17 +819,27 @@ mod tests {
         std::thread::sleep(Duration::from_millis(100));
         // A switch to a semi-active damper (RK4 from the same state), while running.
         let sky = crate::model::SuspensionMode::SemiActive {
-            law: crate::model::DamperLaw::Skyhook { sky_damping_n_s_per_m: 2500.0 },
-            bounds: crate::model::DamperBounds { min_n_s_per_m: 200.0, max_n_s_per_m: 4000.0 },
+            law: crate::model::DamperLaw::Skyhook {
+                sky_damping_n_s_per_m: 2500.0,
+            },
+            bounds: crate::model::DamperBounds {
+                min_n_s_per_m: 200.0,
+                max_n_s_per_m: 4000.0,
+            },
         };
-        cmd_tx.try_push(Command::Suspension(Params::paper_base_case(), sky)).unwrap();
+        cmd_tx
+            .try_push(Command::Suspension(Params::paper_base_case(), sky))
+            .unwrap();
         std::thread::sleep(Duration::from_millis(50));
         cmd_tx.try_push(Command::Road(new_road)).unwrap();
         let allocations = h.join().unwrap();
         assert_eq!(stats.steps.get(), 400);
         assert_eq!(stats.replay_late_inputs.get(), 0);
         assert!(stats.road_accepted.get() > 100);
-        assert!(garbage_rx.try_pop().is_some(), "the replaced road came back to be freed");
+        assert!(
+            garbage_rx.try_pop().is_some(),
+            "the replaced road came back to be freed"
+        );
         assert_eq!(drain(&mut samples).len(), 400);
         assert_eq!(allocations, 0, "the loop thread allocated or freed");
     }
@@ -806,8 +917,16 @@ mod tests {
         let got = drain(&mut r.samples);
         assert_eq!(got.len(), 300, "no gap under catch-up");
         let t0 = got[0].stamp_ns - 1_000_000;
-        assert!(got.iter().enumerate().all(|(k, s)| s.step == k as u64 + 1 && s.stamp_ns == t0 + (k as i64 + 1) * 1_000_000));
-        assert!(r.stats.overruns.get() >= 5 && r.stats.missed_ticks.get() >= 15, "{} {}", r.stats.overruns.get(), r.stats.missed_ticks.get());
+        assert!(got
+            .iter()
+            .enumerate()
+            .all(|(k, s)| s.step == k as u64 + 1 && s.stamp_ns == t0 + (k as i64 + 1) * 1_000_000));
+        assert!(
+            r.stats.overruns.get() >= 5 && r.stats.missed_ticks.get() >= 15,
+            "{} {}",
+            r.stats.overruns.get(),
+            r.stats.missed_ticks.get()
+        );
         assert_eq!(r.stats.skipped_ticks.get(), 0);
         // simulation time stayed on the wall clock: 300 steps in about 300 ms
         assert!(wall < Duration::from_millis(300 + 150), "{wall:?}");
@@ -828,7 +947,10 @@ mod tests {
         assert!(skipped >= 15, "{skipped}");
         assert_eq!(skipped, r.stats.missed_ticks.get());
         // simulation time fell behind the wall clock by the skipped ticks
-        assert!(wall >= Duration::from_millis(300 + skipped - 1), "{wall:?} vs {skipped} skipped");
+        assert!(
+            wall >= Duration::from_millis(300 + skipped - 1),
+            "{wall:?} vs {skipped} skipped"
+        );
     }
 
     #[test]
@@ -847,7 +969,11 @@ mod tests {
         let wall = drain(&mut samples);
         let t_clock = 1_000_000_000_000i64;
         for k in 0..=10 {
-            in_tx.try_push(Input::Clock { t_ns: t_clock + k * 10_000_000 }).unwrap();
+            in_tx
+                .try_push(Input::Clock {
+                    t_ns: t_clock + k * 10_000_000,
+                })
+                .unwrap();
             ms(5);
         }
         ms(60);
@@ -856,14 +982,31 @@ mod tests {
         cmd_tx.try_push(Command::Clock(ClockMode::Wall)).unwrap();
         h.join().unwrap();
         let wall_again = drain(&mut samples);
-        let steps: Vec<u64> = wall.iter().chain(&sim).chain(&wall_again).map(|s| s.step).collect();
-        assert_eq!(steps, (1..=400).collect::<Vec<_>>(), "no gap and no step back");
+        let steps: Vec<u64> = wall
+            .iter()
+            .chain(&sim)
+            .chain(&wall_again)
+            .map(|s| s.step)
+            .collect();
+        assert_eq!(
+            steps,
+            (1..=400).collect::<Vec<_>>(),
+            "no gap and no step back"
+        );
         assert!((60..=160).contains(&wall.len()), "{}", wall.len());
         assert_eq!(sim.len(), 100, "10 ms of /clock is 10 steps");
-        assert!(sim.iter().enumerate().all(|(j, s)| s.stamp_ns == t_clock + (j as i64 + 1) * 1_000_000));
+        assert!(sim
+            .iter()
+            .enumerate()
+            .all(|(j, s)| s.stamp_ns == t_clock + (j as i64 + 1) * 1_000_000));
         let first = wall_again[0].stamp_ns;
-        assert!((switched_back..switched_back + 100_000_000).contains(&first), "{first} vs {switched_back}");
-        assert!(wall_again.windows(2).all(|w| w[1].stamp_ns - w[0].stamp_ns == 1_000_000));
+        assert!(
+            (switched_back..switched_back + 100_000_000).contains(&first),
+            "{first} vs {switched_back}"
+        );
+        assert!(wall_again
+            .windows(2)
+            .all(|w| w[1].stamp_ns - w[0].stamp_ns == 1_000_000));
     }
 
     #[test]
@@ -873,17 +1016,36 @@ mod tests {
         let (mut inputs_tx, inputs) = ring(16);
         let (samples_tx, mut samples) = ring(16);
         let mut c = cfg(ClockMode::LockStep, 3);
-        c.road = RoadSource::from_parameters(|n| (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))).unwrap();
+        c.road = RoadSource::from_parameters(|n| {
+            (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))
+        })
+        .unwrap();
         let io = test_io(commands, inputs, samples_tx, &stats);
         for (k, r) in [0.01, 0.02, 0.015].iter().enumerate() {
-            inputs_tx.try_push(Input::Road { stamp_ns: 5_000 + k as i64, r_m: *r }).unwrap();
+            inputs_tx
+                .try_push(Input::Road {
+                    stamp_ns: 5_000 + k as i64,
+                    r_m: *r,
+                })
+                .unwrap();
         }
         build(c, io).unwrap().run();
         let got = drain(&mut samples);
-        assert_eq!(got.iter().map(|s| (s.step, s.stamp_ns)).collect::<Vec<_>>(), [(1, 5_000), (2, 5_001), (3, 5_002)]);
+        assert_eq!(
+            got.iter().map(|s| (s.step, s.stamp_ns)).collect::<Vec<_>>(),
+            [(1, 5_000), (2, 5_001), (3, 5_002)]
+        );
         let mut model = Model::new(Params::paper_base_case(), 1e-3, Integrator::Exact).unwrap();
-        let want1 = model.step(RoadSpan { start_m: 0.01, mid_m: 0.01, end_m: 0.01 });
-        let want2 = model.step(RoadSpan { start_m: 0.01, mid_m: 0.015, end_m: 0.02 });
+        let want1 = model.step(RoadSpan {
+            start_m: 0.01,
+            mid_m: 0.01,
+            end_m: 0.01,
+        });
+        let want2 = model.step(RoadSpan {
+            start_m: 0.01,
+            mid_m: 0.015,
+            end_m: 0.02,
+        });
         assert_eq!((got[0].outputs, got[1].outputs), (want1, want2));
     }
 }

@@ -43,7 +43,11 @@ pub struct Schedule {
 impl Schedule {
     /// Ticks at `period_ns`, 2 `period_ns`, ... (the first step ends one period after the start).
     pub fn new(period_ns: u64, policy: OverrunPolicy) -> Self {
-        Self { period_ns: period_ns.max(1), next_tick: 1, policy }
+        Self {
+            period_ns: period_ns.max(1),
+            next_tick: 1,
+            policy,
+        }
     }
 
     /// The next deadline [ns since start].
@@ -62,7 +66,10 @@ impl Schedule {
             OverrunPolicy::CatchUp => ticks,
             OverrunPolicy::Skip => 1,
         };
-        Wake { steps, missed_ticks }
+        Wake {
+            steps,
+            missed_ticks,
+        }
     }
 }
 
@@ -79,7 +86,13 @@ mod tests {
             assert_eq!(deadline, k * 1_000_000);
             // woken 0..900 us late, never a full period
             let w = s.wake(deadline + (k * 7919) % 900_000);
-            assert_eq!(w, Wake { steps: 1, missed_ticks: 0 });
+            assert_eq!(
+                w,
+                Wake {
+                    steps: 1,
+                    missed_ticks: 0
+                }
+            );
             steps += w.steps;
         }
         assert_eq!(steps, 3_600_000, "one hour at 1 kHz is exactly 3.6 M steps");
@@ -90,7 +103,13 @@ mod tests {
         let mut s = Schedule::new(1_000, OverrunPolicy::CatchUp);
         assert_eq!(s.wake(1_000).steps, 1);
         // deadline 2000, woken at 5500: ticks 2,3,4,5 are due
-        assert_eq!(s.wake(5_500), Wake { steps: 4, missed_ticks: 3 });
+        assert_eq!(
+            s.wake(5_500),
+            Wake {
+                steps: 4,
+                missed_ticks: 3
+            }
+        );
         assert_eq!(s.next_deadline_ns(), 6_000);
     }
 
@@ -98,14 +117,26 @@ mod tests {
     fn skip_drops_missed_ticks_and_keeps_the_grid() {
         let mut s = Schedule::new(1_000, OverrunPolicy::Skip);
         s.wake(1_000);
-        assert_eq!(s.wake(5_500), Wake { steps: 1, missed_ticks: 3 });
+        assert_eq!(
+            s.wake(5_500),
+            Wake {
+                steps: 1,
+                missed_ticks: 3
+            }
+        );
         assert_eq!(s.next_deadline_ns(), 6_000);
     }
 
     #[test]
     fn early_wake_counts_as_the_due_tick() {
         let mut s = Schedule::new(1_000, OverrunPolicy::CatchUp);
-        assert_eq!(s.wake(999), Wake { steps: 1, missed_ticks: 0 });
+        assert_eq!(
+            s.wake(999),
+            Wake {
+                steps: 1,
+                missed_ticks: 0
+            }
+        );
         assert_eq!(s.next_deadline_ns(), 2_000);
     }
 }

@@ -14,6 +14,7 @@
 use std::time::{Duration, Instant};
 
 use ros2_client::dds::{Node, Server, ServiceMapping};
+use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 use ros2_client::rcl_interfaces::{
     DescribeParametersRequest, DescribeParametersResponse, GetParameterTypesRequest,
     GetParameterTypesResponse, GetParametersRequest, GetParametersResponse, ListParametersRequest,
@@ -22,7 +23,6 @@ use ros2_client::rcl_interfaces::{
 };
 use ros2_client::request_id::RmwRequestId;
 use ros2_client::{Name, ServiceTypeName};
-use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 
 /// Answers parameter requests (the node's parameter logic).
 pub trait ParamHandler {
@@ -88,7 +88,10 @@ pub struct Readers<'a> {
 impl<'a> Readers<'a> {
     /// For `participant`.
     pub fn new(participant: &'a rustdds::DomainParticipant) -> Self {
-        Self { participant, snapshot: None }
+        Self {
+            participant,
+            snapshot: None,
+        }
     }
 
     /// Whether a reader of `topic` in the client's participant is known. Compares the first 8
@@ -99,7 +102,12 @@ impl<'a> Readers<'a> {
             self.participant
                 .discovered_readers()
                 .into_iter()
-                .map(|r| (r.subscription_topic_data.topic_name.clone(), r.reader_proxy.remote_reader_guid.to_bytes()))
+                .map(|r| {
+                    (
+                        r.subscription_topic_data.topic_name.clone(),
+                        r.reader_proxy.remote_reader_guid.to_bytes(),
+                    )
+                })
                 .collect()
         });
         let want = client.writer_gid.to_bytes16();
@@ -135,7 +143,12 @@ macro_rules! serve {
                         continue; // a request of the other mapping, answered there
                     }
                     let resp = $h.$method(req);
-                    one.pending.push(Pending { id, resp, since: now, discovered: None });
+                    one.pending.push(Pending {
+                        id,
+                        resp,
+                        since: now,
+                        discovered: None,
+                    });
                 }
                 Ok(None) => break,
                 Err(e) => {
@@ -149,13 +162,21 @@ macro_rules! serve {
             let p = &mut one.pending[i];
             if p.discovered.is_none() && $readers.known(&one.reply_topic, &p.id) {
                 // Known before the request was even answered: matched long ago.
-                p.discovered = Some(if p.since == now { now - MATCH_GRACE } else { now });
+                p.discovered = Some(if p.since == now {
+                    now - MATCH_GRACE
+                } else {
+                    now
+                });
             }
-            let due = p.discovered.is_some_and(|d| now >= d + MATCH_GRACE) || now >= p.since + REPLY_HOLD_LIMIT;
+            let due = p.discovered.is_some_and(|d| now >= d + MATCH_GRACE)
+                || now >= p.since + REPLY_HOLD_LIMIT;
             if due {
                 let p = one.pending.swap_remove(i);
                 if let Err(e) = one.server.send_response(p.id, p.resp) {
-                    $h.service_error(format!(concat!($label, " response ({:?} mapping) failed: {:?}"), $self.mapping, e));
+                    $h.service_error(format!(
+                        concat!($label, " response ({:?} mapping) failed: {:?}"),
+                        $self.mapping, e
+                    ));
                 }
             } else {
                 i += 1;
@@ -168,7 +189,11 @@ impl ParamServers {
     /// Creates the six servers in `mapping`; `resolve` gives a service's full name from its
     /// name relative to the node (`get_parameters` -> `/rig/car/get_parameters`), with the
     /// node's remapping applied, as rcl does for every service.
-    pub fn new(node: &mut Node, resolve: &dyn Fn(&str) -> anyhow::Result<String>, mapping: ServiceMapping) -> anyhow::Result<Self> {
+    pub fn new(
+        node: &mut Node,
+        resolve: &dyn Fn(&str) -> anyhow::Result<String>,
+        mapping: ServiceMapping,
+    ) -> anyhow::Result<Self> {
         let qos = service_qos();
         macro_rules! server {
             ($name:literal, $ty:literal) => {{
@@ -177,12 +202,15 @@ impl ParamServers {
                     server: node
                         .create_server(
                             mapping,
-                            &Name::parse(&full).map_err(|e| anyhow::anyhow!("service name {full}: {e:?}"))?,
+                            &Name::parse(&full)
+                                .map_err(|e| anyhow::anyhow!("service name {full}: {e:?}"))?,
                             &ServiceTypeName::new("rcl_interfaces", $ty),
                             qos.clone(),
                             qos.clone(),
                         )
-                        .map_err(|e| anyhow::anyhow!("creating service {full} ({mapping:?}): {e:?}"))?,
+                        .map_err(|e| {
+                            anyhow::anyhow!("creating service {full} ({mapping:?}): {e:?}")
+                        })?,
                     reply_topic: format!("rr{full}Reply"),
                     pending: Vec::new(),
                 }
@@ -200,14 +228,30 @@ impl ParamServers {
     }
 
     /// Registers the servers' readers with `registry` under consecutive tokens from `first`.
-    pub fn register(&mut self, registry: &rustdds::mio1::Registry, first: usize) -> std::io::Result<usize> {
+    pub fn register(
+        &mut self,
+        registry: &rustdds::mio1::Registry,
+        first: usize,
+    ) -> std::io::Result<usize> {
         use rustdds::mio1::{Interest, Token};
         registry.register(&mut self.get.server, Token(first), Interest::READABLE)?;
-        registry.register(&mut self.get_types.server, Token(first + 1), Interest::READABLE)?;
+        registry.register(
+            &mut self.get_types.server,
+            Token(first + 1),
+            Interest::READABLE,
+        )?;
         registry.register(&mut self.set.server, Token(first + 2), Interest::READABLE)?;
-        registry.register(&mut self.set_atomically.server, Token(first + 3), Interest::READABLE)?;
+        registry.register(
+            &mut self.set_atomically.server,
+            Token(first + 3),
+            Interest::READABLE,
+        )?;
         registry.register(&mut self.list.server, Token(first + 4), Interest::READABLE)?;
-        registry.register(&mut self.describe.server, Token(first + 5), Interest::READABLE)?;
+        registry.register(
+            &mut self.describe.server,
+            Token(first + 5),
+            Interest::READABLE,
+        )?;
         Ok(first + 6)
     }
 
@@ -216,7 +260,14 @@ impl ParamServers {
         serve!(self, h, readers, get, get, "GetParameters");
         serve!(self, h, readers, get_types, get_types, "GetParameterTypes");
         serve!(self, h, readers, set, set, "SetParameters");
-        serve!(self, h, readers, set_atomically, set_atomically, "SetParametersAtomically");
+        serve!(
+            self,
+            h,
+            readers,
+            set_atomically,
+            set_atomically,
+            "SetParametersAtomically"
+        );
         serve!(self, h, readers, list, list, "ListParameters");
         serve!(self, h, readers, describe, describe, "DescribeParameters");
     }
@@ -240,8 +291,14 @@ mod tests {
     #[test]
     fn cyclone_header_plausibility() {
         let gid = Gid::from(rustdds::GUID::GUID_UNKNOWN);
-        let genuine = RmwRequestId { writer_gid: gid, sequence_number: 7 << 32 };
-        let misread = RmwRequestId { writer_gid: gid, sequence_number: (1 << 32) | 0x6d72_7073 };
+        let genuine = RmwRequestId {
+            writer_gid: gid,
+            sequence_number: 7 << 32,
+        };
+        let misread = RmwRequestId {
+            writer_gid: gid,
+            sequence_number: (1 << 32) | 0x6d72_7073,
+        };
         assert!(plausible_cyclone_request(&genuine));
         assert!(!plausible_cyclone_request(&misread));
     }

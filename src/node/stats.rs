@@ -99,7 +99,12 @@ impl Histogram {
     /// The `q` quantile (0..=1) [ns], as the upper edge of its bucket (so at most 100 ns high
     /// below 100 us, 10 us high above), capped at the maximum. 0 when empty.
     pub fn quantile_ns(&self, q: f64) -> u64 {
-        quantile_of(self.buckets.iter().map(|b| b.load(Relaxed)), self.count(), q, self.max_ns())
+        quantile_of(
+            self.buckets.iter().map(|b| b.load(Relaxed)),
+            self.count(),
+            q,
+            self.max_ns(),
+        )
     }
 
     /// The values recorded since `mark` was last moved (count, p50, p99, max), and moves it to
@@ -107,14 +112,24 @@ impl Histogram {
     pub fn period_since(&self, mark: &mut HistogramMark) -> PeriodQuantiles {
         let max_ns = self.period_max_ns.swap(0, Relaxed);
         let mut count = 0;
-        for ((b, seen), delta) in self.buckets.iter().zip(mark.seen.iter_mut()).zip(mark.delta.iter_mut()) {
+        for ((b, seen), delta) in self
+            .buckets
+            .iter()
+            .zip(mark.seen.iter_mut())
+            .zip(mark.delta.iter_mut())
+        {
             let now = b.load(Relaxed);
             *delta = now - *seen;
             *seen = now;
             count += *delta;
         }
         let q = |q: f64| quantile_of(mark.delta.iter().copied(), count, q, max_ns);
-        PeriodQuantiles { count, p50_ns: q(0.5), p99_ns: q(0.99), max_ns: if count == 0 { 0 } else { max_ns } }
+        PeriodQuantiles {
+            count,
+            p50_ns: q(0.5),
+            p99_ns: q(0.99),
+            max_ns: if count == 0 { 0 } else { max_ns },
+        }
     }
 }
 
@@ -146,7 +161,10 @@ pub struct HistogramMark {
 
 impl Default for HistogramMark {
     fn default() -> Self {
-        Self { seen: vec![0; BUCKETS], delta: vec![0; BUCKETS] }
+        Self {
+            seen: vec![0; BUCKETS],
+            delta: vec![0; BUCKETS],
+        }
     }
 }
 
@@ -479,7 +497,9 @@ impl PeriodStats {
 /// sorted by key (serde_json's map is): stable and easy to scan.
 pub fn pairs(report: &impl serde::Serialize) -> Vec<(String, String)> {
     match serde_json::to_value(report) {
-        Ok(serde_json::Value::Object(map)) => map.into_iter().map(|(k, v)| (k, v.to_string())).collect(),
+        Ok(serde_json::Value::Object(map)) => {
+            map.into_iter().map(|(k, v)| (k, v.to_string())).collect()
+        }
         _ => Vec::new(),
     }
 }
@@ -529,19 +549,55 @@ mod tests {
         stats.missed_ticks.add(80);
         stats.output_queue_max.max(50);
         let (first, total) = periods.next(&stats);
-        assert_eq!((first.period_wake_latency_p50_us, first.period_wake_latency_max_us), (2.0, 80_000.0));
-        assert_eq!((first.period_overruns, first.period_missed_ticks, first.period_output_queue_max), (1, 80, 50));
+        assert_eq!(
+            (
+                first.period_wake_latency_p50_us,
+                first.period_wake_latency_max_us
+            ),
+            (2.0, 80_000.0)
+        );
+        assert_eq!(
+            (
+                first.period_overruns,
+                first.period_missed_ticks,
+                first.period_output_queue_max
+            ),
+            (1, 80, 50)
+        );
         for _ in 0..100 {
             stats.wake_latency.record(2_950);
         }
         stats.output_queue_max.max(3);
         let (second, total2) = periods.next(&stats);
-        assert_eq!((second.period_wake_latency_p99_us, second.period_wake_latency_max_us), (2.95, 2.95));
-        assert_eq!((second.period_overruns, second.period_missed_ticks, second.period_output_queue_max), (0, 0, 3));
+        assert_eq!(
+            (
+                second.period_wake_latency_p99_us,
+                second.period_wake_latency_max_us
+            ),
+            (2.95, 2.95)
+        );
+        assert_eq!(
+            (
+                second.period_overruns,
+                second.period_missed_ticks,
+                second.period_output_queue_max
+            ),
+            (0, 0, 3)
+        );
         // the totals keep everything
-        assert_eq!((total.overruns, total2.overruns, total2.output_queue_max), (1, 1, 50));
+        assert_eq!(
+            (total.overruns, total2.overruns, total2.output_queue_max),
+            (1, 1, 50)
+        );
         assert_eq!(total2.wake_latency_max_us, 80_000.0);
         let (empty, _) = periods.next(&stats);
-        assert_eq!((empty.period_wake_latency_p99_us, empty.period_wake_latency_max_us, empty.period_steps), (0.0, 0.0, 0));
+        assert_eq!(
+            (
+                empty.period_wake_latency_p99_us,
+                empty.period_wake_latency_max_us,
+                empty.period_steps
+            ),
+            (0.0, 0.0, 0)
+        );
     }
 }

@@ -80,15 +80,27 @@ fn parse_fields(text: &str, package: &str) -> Result<Vec<Field>, String> {
                 let arity = if inner.is_empty() {
                     Arity::Sequence(None)
                 } else if let Some(bound) = inner.strip_prefix("<=") {
-                    Arity::Sequence(Some(bound.parse().map_err(|_| format!("cannot read the sequence bound in {raw:?}"))?))
+                    Arity::Sequence(Some(
+                        bound
+                            .parse()
+                            .map_err(|_| format!("cannot read the sequence bound in {raw:?}"))?,
+                    ))
                 } else {
-                    Arity::Fixed(inner.parse().map_err(|_| format!("cannot read the array size in {raw:?}"))?)
+                    Arity::Fixed(
+                        inner
+                            .parse()
+                            .map_err(|_| format!("cannot read the array size in {raw:?}"))?,
+                    )
                 };
                 (&type_text[..i], arity)
             }
         };
         let (base, string_capacity) = match base.split_once("<=") {
-            Some((b, n)) => (b, n.parse().map_err(|_| format!("cannot read the string bound in {raw:?}"))?),
+            Some((b, n)) => (
+                b,
+                n.parse()
+                    .map_err(|_| format!("cannot read the string bound in {raw:?}"))?,
+            ),
             None => (base, 0),
         };
         let ty = if let Some((p, size)) = primitive(base) {
@@ -107,7 +119,12 @@ fn parse_fields(text: &str, package: &str) -> Result<Vec<Field>, String> {
             };
             FieldType::Message(full)
         };
-        fields.push(Field { name: name.to_string(), ty, arity, string_capacity });
+        fields.push(Field {
+            name: name.to_string(),
+            ty,
+            arity,
+            string_capacity,
+        });
     }
     Ok(fields)
 }
@@ -122,7 +139,10 @@ impl MessageLayout {
         let mut types = HashMap::new();
         for section in sections {
             let (first, body) = section.split_once('\n').unwrap_or((section, ""));
-            let name = first.strip_prefix("MSG: ").ok_or_else(|| format!("schema section without MSG: line: {first:?}"))?.trim();
+            let name = first
+                .strip_prefix("MSG: ")
+                .ok_or_else(|| format!("schema section without MSG: line: {first:?}"))?
+                .trim();
             let name = name.replace("/msg/", "/");
             let pkg = name.split('/').next().unwrap_or("").to_string();
             types.insert(name, parse_fields(body, &pkg)?);
@@ -135,19 +155,30 @@ impl MessageLayout {
         let mut fields = &self.top;
         let parts: Vec<&str> = path.split('.').collect();
         for (i, part) in parts.iter().enumerate() {
-            let field = fields
-                .iter()
-                .find(|f| f.name == *part)
-                .ok_or_else(|| format!("no field {part:?} (fields: {})", fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", ")))?;
+            let field = fields.iter().find(|f| f.name == *part).ok_or_else(|| {
+                format!(
+                    "no field {part:?} (fields: {})",
+                    fields
+                        .iter()
+                        .map(|f| f.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })?;
             if field.arity != Arity::One {
                 return Err(format!("field {part:?} is an array"));
             }
             match (&field.ty, i + 1 == parts.len()) {
                 (FieldType::Primitive(p, _), true) if *p != "bool" => return Ok(()),
                 (FieldType::Message(name), false) => {
-                    fields = self.types.get(name).ok_or_else(|| format!("the schema lacks the definition of {name}"))?;
+                    fields = self
+                        .types
+                        .get(name)
+                        .ok_or_else(|| format!("the schema lacks the definition of {name}"))?;
                 }
-                (FieldType::Message(_), true) => return Err(format!("field {part:?} is a message, not a number")),
+                (FieldType::Message(_), true) => {
+                    return Err(format!("field {part:?} is a message, not a number"))
+                }
                 _ => return Err(format!("field {part:?} is not a number")),
             }
         }
@@ -156,7 +187,9 @@ impl MessageLayout {
 
     /// Whether the message starts with a `std_msgs/Header` named `header`.
     pub fn has_header(&self) -> bool {
-        self.top.first().is_some_and(|f| f.name == "header" && f.ty == FieldType::Message("std_msgs/Header".into()))
+        self.top.first().is_some_and(|f| {
+            f.name == "header" && f.ty == FieldType::Message("std_msgs/Header".into())
+        })
     }
 
     /// The value of the numeric field at `path` in a CDR message (with its 4-byte header).
@@ -166,9 +199,14 @@ impl MessageLayout {
             Some(0) => false,
             _ => return Err("message shorter than its CDR header".into()),
         };
-        let mut cursor = Cursor { data: cdr.get(4..).unwrap_or(&[]), pos: 0, little };
+        let mut cursor = Cursor {
+            data: cdr.get(4..).unwrap_or(&[]),
+            pos: 0,
+            little,
+        };
         let parts: Vec<&str> = path.split('.').collect();
-        self.walk(&self.top, &parts, &mut cursor)?.ok_or_else(|| format!("no field {path:?}"))
+        self.walk(&self.top, &parts, &mut cursor)?
+            .ok_or_else(|| format!("no field {path:?}"))
     }
 
     fn walk(&self, fields: &[Field], path: &[&str], c: &mut Cursor) -> Result<Option<f64>, String> {
@@ -176,9 +214,14 @@ impl MessageLayout {
             let wanted = path.first() == Some(&field.name.as_str());
             if wanted && field.arity == Arity::One {
                 match &field.ty {
-                    FieldType::Primitive(p, size) if path.len() == 1 => return c.number(p, *size).map(Some),
+                    FieldType::Primitive(p, size) if path.len() == 1 => {
+                        return c.number(p, *size).map(Some)
+                    }
                     FieldType::Message(name) => {
-                        let inner = self.types.get(name).ok_or_else(|| format!("the schema lacks {name}"))?;
+                        let inner = self
+                            .types
+                            .get(name)
+                            .ok_or_else(|| format!("the schema lacks {name}"))?;
                         return self.walk(inner, &path[1..], c);
                     }
                     _ => return Err(format!("field {:?} is not a number", field.name)),
@@ -201,7 +244,10 @@ impl MessageLayout {
                 c.advance(4 * n, 1)
             }
             FieldType::Message(name) => {
-                let inner = self.types.get(name).ok_or_else(|| format!("the schema lacks {name}"))?;
+                let inner = self
+                    .types
+                    .get(name)
+                    .ok_or_else(|| format!("the schema lacks {name}"))?;
                 for f in inner {
                     self.skip(f, c)?;
                 }
@@ -246,7 +292,10 @@ impl MessageLayout {
             if referenced.contains_key(&name) {
                 continue;
             }
-            let fields = self.types.get(&name).ok_or_else(|| format!("the schema lacks the definition of {name}"))?;
+            let fields = self
+                .types
+                .get(&name)
+                .ok_or_else(|| format!("the schema lacks the definition of {name}"))?;
             collect(fields, &mut queue);
             referenced.insert(name, fields);
         }
@@ -274,18 +323,31 @@ impl MessageLayout {
                     )
                 })
                 .collect();
-            format!("{{\"type_name\": \"{type_name}\", \"fields\": [{}]}}", fields.join(", "))
+            format!(
+                "{{\"type_name\": \"{type_name}\", \"fields\": [{}]}}",
+                fields.join(", ")
+            )
         };
         // Referenced types sorted by their long names, as rosidl does.
-        let mut refs: Vec<(String, &Vec<Field>)> = referenced.iter().map(|(n, f)| (long(n), *f)).collect();
+        let mut refs: Vec<(String, &Vec<Field>)> =
+            referenced.iter().map(|(n, f)| (long(n), *f)).collect();
         refs.sort_by(|a, b| a.0.cmp(&b.0));
         let text = format!(
             "{{\"type_description\": {}, \"referenced_type_descriptions\": [{}]}}",
             describe(schema_name, &self.top),
-            refs.iter().map(|(n, f)| describe(n, f)).collect::<Vec<_>>().join(", ")
+            refs.iter()
+                .map(|(n, f)| describe(n, f))
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         let digest = sha2::Sha256::digest(text.as_bytes());
-        Ok(format!("RIHS01_{}", digest.iter().map(|b| format!("{b:02x}")).collect::<String>()))
+        Ok(format!(
+            "RIHS01_{}",
+            digest
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect::<String>()
+        ))
     }
 }
 
@@ -368,7 +430,11 @@ mod tests {
 
     #[test]
     fn reads_fields_behind_strings_and_nested_messages() {
-        let layout = MessageLayout::parse(schema::QUARTER_CAR_STATE.name, &schema::QUARTER_CAR_STATE.data()).unwrap();
+        let layout = MessageLayout::parse(
+            schema::QUARTER_CAR_STATE.name,
+            &schema::QUARTER_CAR_STATE.data(),
+        )
+        .unwrap();
         let state = QuarterCarState {
             header: Header::new(Time::from_nanos(1_500_000_000), "a frame id of odd length"),
             step: 42,
@@ -390,8 +456,14 @@ mod tests {
         assert_eq!(layout.read_f64(&data, "header.stamp.sec").unwrap(), 1.0);
         assert_eq!(layout.read_f64(&data, "header.stamp.nanosec").unwrap(), 5e8);
         layout.check_numeric("suspension_travel").unwrap();
-        assert!(layout.check_numeric("header").unwrap_err().contains("message"));
-        assert!(layout.check_numeric("speed").unwrap_err().contains("no field \"speed\""));
+        assert!(layout
+            .check_numeric("header")
+            .unwrap_err()
+            .contains("message"));
+        assert!(layout
+            .check_numeric("speed")
+            .unwrap_err()
+            .contains("no field \"speed\""));
     }
 
     #[test]
@@ -405,7 +477,12 @@ mod tests {
             s: String,
             z: f64,
         }
-        let data = cdr(&T { xs: vec![1.0, 2.0], ys: [1.0, 2.0, 3.0], s: "abc".into(), z: 9.25 });
+        let data = cdr(&T {
+            xs: vec![1.0, 2.0],
+            ys: [1.0, 2.0, 3.0],
+            s: "abc".into(),
+            z: 9.25,
+        });
         assert_eq!(layout.read_f64(&data, "z").unwrap(), 9.25);
         assert!(layout.check_numeric("xs").unwrap_err().contains("array"));
     }

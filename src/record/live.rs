@@ -83,7 +83,11 @@ pub struct LiveTopics {
 impl LiveTopics {
     /// The topics of a node with this fully qualified name, e.g. `/quarter_car` or `/car1/qc`.
     pub fn for_node(fully_qualified_name: &str) -> Self {
-        let node_name = fully_qualified_name.rsplit('/').next().unwrap_or(fully_qualified_name).to_string();
+        let node_name = fully_qualified_name
+            .rsplit('/')
+            .next()
+            .unwrap_or(fully_qualified_name)
+            .to_string();
         Self {
             node_name,
             state: format!("{fully_qualified_name}/state"),
@@ -127,17 +131,32 @@ impl LiveRecording {
     /// Creates the file and its channels, with `metadata` (say, the node's command line and
     /// start parameters) in a `quarter_car` metadata record, all flushed to disk before the first
     /// sample. Fails before anything runs if the path cannot be written.
-    pub fn create(path: &Path, topics: &LiveTopics, metadata: BTreeMap<String, String>) -> Result<Self, RecordError> {
+    pub fn create(
+        path: &Path,
+        topics: &LiveTopics,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<Self, RecordError> {
         let mut recorder = Recorder::create(path)?;
-        let state = recorder.add_channel(&topics.state, &schema::QUARTER_CAR_STATE, Qos::DEFAULT)?;
-        let road = recorder.add_channel(&topics.road_profile, &schema::ROAD_PROFILE, Qos::DEFAULT)?;
-        let params = recorder.add_channel(&topics.suspension_params, &schema::SUSPENSION_PARAMS, Qos::DEFAULT)?;
+        let state =
+            recorder.add_channel(&topics.state, &schema::QUARTER_CAR_STATE, Qos::DEFAULT)?;
+        let road =
+            recorder.add_channel(&topics.road_profile, &schema::ROAD_PROFILE, Qos::DEFAULT)?;
+        let params = recorder.add_channel(
+            &topics.suspension_params,
+            &schema::SUSPENSION_PARAMS,
+            Qos::DEFAULT,
+        )?;
         let events = recorder.add_channel(
             "/parameter_events",
             &schema::PARAMETER_EVENT,
-            Qos { depth: 1000, reliable: true, transient_local: false },
+            Qos {
+                depth: 1000,
+                reliable: true,
+                transient_local: false,
+            },
         )?;
-        let diagnostics = recorder.add_channel("/diagnostics", &schema::DIAGNOSTIC_ARRAY, Qos::DEFAULT)?;
+        let diagnostics =
+            recorder.add_channel("/diagnostics", &schema::DIAGNOSTIC_ARRAY, Qos::DEFAULT)?;
         recorder.write_metadata("quarter_car", metadata)?;
         recorder.flush()?;
         Ok(Self {
@@ -158,18 +177,37 @@ impl LiveRecording {
     /// Writes one item. Returns the error the first time a write fails (to be reported once);
     /// from then on items are counted as dropped and `Ok` is returned.
     pub fn write(&mut self, item: &RecordItem) -> Result<(), RecordError> {
-        let Some(recorder) = self.recorder.as_mut().filter(|_| self.first_error.is_none()) else {
+        let Some(recorder) = self
+            .recorder
+            .as_mut()
+            .filter(|_| self.first_error.is_none())
+        else {
             self.dropped_after_error += 1;
             return Ok(());
         };
         let stamp = |ns: u64| Time::from_nanos(ns as i64);
         let result = match item {
-            RecordItem::State { step, stamp_ns, outputs } => {
-                let msg = QuarterCarState::from_outputs(Header::new(stamp(*stamp_ns), &self.frame_id), *step, outputs);
+            RecordItem::State {
+                step,
+                stamp_ns,
+                outputs,
+            } => {
+                let msg = QuarterCarState::from_outputs(
+                    Header::new(stamp(*stamp_ns), &self.frame_id),
+                    *step,
+                    outputs,
+                );
                 recorder.write(self.state, *stamp_ns, *stamp_ns, &msg)
             }
-            RecordItem::Road { taken_ns, stamp_ns, displacement_m } => {
-                let msg = RoadProfile { header: Header::new(stamp(*stamp_ns), ""), displacement: *displacement_m };
+            RecordItem::Road {
+                taken_ns,
+                stamp_ns,
+                displacement_m,
+            } => {
+                let msg = RoadProfile {
+                    header: Header::new(stamp(*stamp_ns), ""),
+                    displacement: *displacement_m,
+                };
                 recorder.write(self.road, *taken_ns, *stamp_ns, &msg)
             }
             RecordItem::Params { stamp_ns, values } => {
@@ -183,8 +221,12 @@ impl LiveRecording {
                 };
                 recorder.write(self.params, *stamp_ns, *stamp_ns, &msg)
             }
-            RecordItem::ParameterEvent { stamp_ns, event } => recorder.write(self.events, *stamp_ns, *stamp_ns, event),
-            RecordItem::Diagnostics { stamp_ns, array } => recorder.write(self.diagnostics, *stamp_ns, *stamp_ns, array),
+            RecordItem::ParameterEvent { stamp_ns, event } => {
+                recorder.write(self.events, *stamp_ns, *stamp_ns, event)
+            }
+            RecordItem::Diagnostics { stamp_ns, array } => {
+                recorder.write(self.diagnostics, *stamp_ns, *stamp_ns, array)
+            }
         };
         match result {
             Ok(()) => {

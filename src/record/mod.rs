@@ -14,10 +14,12 @@ mod writer;
 
 use std::path::{Path, PathBuf};
 
+pub use live::{LiveRecording, LiveSummary, LiveTopics, RecordItem};
 pub use reader::{decode_cdr, ChannelSummary, Recording, StateSeries, Timed};
 pub use recover::{recover, RecoverReport};
-pub use live::{LiveRecording, LiveSummary, LiveTopics, RecordItem};
-pub use writer::{ChannelId, Qos, Recorder, RecordingSummary, CDR_LE_HEADER, DEFAULT_FLUSH_INTERVAL_NS};
+pub use writer::{
+    ChannelId, Qos, Recorder, RecordingSummary, CDR_LE_HEADER, DEFAULT_FLUSH_INTERVAL_NS,
+};
 
 /// What can go wrong with a recording. Every variant names the file.
 #[derive(Debug, thiserror::Error)]
@@ -96,8 +98,14 @@ pub fn optional<T>(read: Result<T, RecordError>) -> Result<Option<T>, RecordErro
 impl RecordError {
     fn mcap(path: &Path, e: mcap::McapError) -> Self {
         match e {
-            mcap::McapError::Io(source) => RecordError::Io { path: path.to_path_buf(), source },
-            other => RecordError::Mcap { path: path.to_path_buf(), reason: other.to_string() },
+            mcap::McapError::Io(source) => RecordError::Io {
+                path: path.to_path_buf(),
+                source,
+            },
+            other => RecordError::Mcap {
+                path: path.to_path_buf(),
+                reason: other.to_string(),
+            },
         }
     }
 }

@@ -81,8 +81,10 @@ impl StateSeries {
         self.unsprung_displacement_m.push(s.unsprung_displacement);
         self.sprung_velocity_m_per_s.push(s.sprung_velocity);
         self.unsprung_velocity_m_per_s.push(s.unsprung_velocity);
-        self.sprung_acceleration_m_per_s2.push(s.sprung_acceleration);
-        self.unsprung_acceleration_m_per_s2.push(s.unsprung_acceleration);
+        self.sprung_acceleration_m_per_s2
+            .push(s.sprung_acceleration);
+        self.unsprung_acceleration_m_per_s2
+            .push(s.unsprung_acceleration);
         self.suspension_travel_m.push(s.suspension_travel);
         self.tire_deflection_m.push(s.tire_deflection);
     }
@@ -111,13 +113,19 @@ pub struct Timed<T> {
 /// Decodes a CDR message (with its 4-byte encapsulation header).
 pub fn decode_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
     match data {
-        [0x00, 0x01, _, _, payload @ ..] => cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(payload)
-            .map(|(value, _)| value)
-            .map_err(|e| e.to_string()),
-        [0x00, 0x00, _, _, payload @ ..] => cdr_encoding::from_bytes::<T, byteorder::BigEndian>(payload)
-            .map(|(value, _)| value)
-            .map_err(|e| e.to_string()),
-        [a, b, ..] => Err(format!("unsupported CDR encapsulation 0x{a:02x}{b:02x} (expected plain CDR)")),
+        [0x00, 0x01, _, _, payload @ ..] => {
+            cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(payload)
+                .map(|(value, _)| value)
+                .map_err(|e| e.to_string())
+        }
+        [0x00, 0x00, _, _, payload @ ..] => {
+            cdr_encoding::from_bytes::<T, byteorder::BigEndian>(payload)
+                .map(|(value, _)| value)
+                .map_err(|e| e.to_string())
+        }
+        [a, b, ..] => Err(format!(
+            "unsupported CDR encapsulation 0x{a:02x}{b:02x} (expected plain CDR)"
+        )),
         _ => Err("message shorter than its CDR header".to_string()),
     }
 }
@@ -126,13 +134,24 @@ impl Recording {
     /// Opens a complete MCAP file. A truncated one (its writer killed) is refused with a pointer
     /// to `quarter-car recover`; something else than MCAP is refused as such.
     pub fn open(path: &Path) -> Result<Self, RecordError> {
-        let invalid = |reason: String| RecordError::Invalid { path: path.to_path_buf(), reason };
-        let file = std::fs::File::open(path).map_err(|source| RecordError::Io { path: path.to_path_buf(), source })?;
+        let invalid = |reason: String| RecordError::Invalid {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let file = std::fs::File::open(path).map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         // Safety of the mapping: recordings are not modified while read (a writer still appending
         // would make the summary missing, which is refused below).
-        let data = unsafe { memmap2::Mmap::map(&file) }.map_err(|source| RecordError::Io { path: path.to_path_buf(), source })?;
+        let data = unsafe { memmap2::Mmap::map(&file) }.map_err(|source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
         if !data.starts_with(mcap::MAGIC) {
-            return Err(invalid("not an MCAP file (it does not start with the MCAP magic)".into()));
+            return Err(invalid(
+                "not an MCAP file (it does not start with the MCAP magic)".into(),
+            ));
         }
         let summary = match mcap::Summary::read(&data) {
             Ok(Some(summary)) => summary,
@@ -143,7 +162,11 @@ impl Recording {
             }
             Err(e) => return Err(invalid(format!("the summary section is unreadable: {e}"))),
         };
-        Ok(Self { path: path.to_path_buf(), data, summary })
+        Ok(Self {
+            path: path.to_path_buf(),
+            data,
+            summary,
+        })
     }
 
     /// The file.
@@ -158,15 +181,23 @@ impl Recording {
 
     /// The header's profile (`ros2` for our files).
     pub fn profile(&self) -> Option<String> {
-        mcap::read::LinearReader::new(&self.data).ok()?.next().and_then(|r| match r {
-            Ok(mcap::records::Record::Header(h)) => Some(h.profile),
-            _ => None,
-        })
+        mcap::read::LinearReader::new(&self.data)
+            .ok()?
+            .next()
+            .and_then(|r| match r {
+                Ok(mcap::records::Record::Header(h)) => Some(h.profile),
+                _ => None,
+            })
     }
 
     /// Every channel, ordered by topic.
     pub fn channels(&self) -> Vec<ChannelSummary> {
-        let counts = self.summary.stats.as_ref().map(|s| s.channel_message_counts.clone()).unwrap_or_default();
+        let counts = self
+            .summary
+            .stats
+            .as_ref()
+            .map(|s| s.channel_message_counts.clone())
+            .unwrap_or_default();
         let mut channels: Vec<ChannelSummary> = self
             .summary
             .channels
@@ -174,7 +205,11 @@ impl Recording {
             .map(|c| ChannelSummary {
                 id: c.id,
                 topic: c.topic.clone(),
-                schema_name: c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+                schema_name: c
+                    .schema
+                    .as_ref()
+                    .map(|s| s.name.clone())
+                    .unwrap_or_default(),
                 message_encoding: c.message_encoding.clone(),
                 message_count: counts.get(&c.id).copied().unwrap_or(0),
             })
@@ -196,15 +231,22 @@ impl Recording {
     pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordError> {
         let mut out = BTreeMap::new();
         for index in &self.summary.metadata_indexes {
-            let record = mcap::read::metadata(&self.data, index)
-                .map_err(|e| RecordError::Invalid { path: self.path.clone(), reason: format!("metadata {:?}: {e}", index.name) })?;
+            let record =
+                mcap::read::metadata(&self.data, index).map_err(|e| RecordError::Invalid {
+                    path: self.path.clone(),
+                    reason: format!("metadata {:?}: {e}", index.name),
+                })?;
             out.insert(record.name, record.metadata);
         }
         Ok(out)
     }
 
     /// The first channel whose schema is `schema_name`, preferring `topic` when given.
-    pub fn find_channel(&self, schema_name: &str, topic: Option<&str>) -> Result<ChannelSummary, RecordError> {
+    pub fn find_channel(
+        &self,
+        schema_name: &str,
+        topic: Option<&str>,
+    ) -> Result<ChannelSummary, RecordError> {
         let channels = self.channels();
         let found = match topic {
             Some(t) => channels.iter().find(|c| c.topic == t),
@@ -214,16 +256,26 @@ impl Recording {
             Some(c) if c.schema_name == schema_name => Ok(c.clone()),
             Some(c) => Err(RecordError::Invalid {
                 path: self.path.clone(),
-                reason: format!("topic {} has type {}, not {schema_name}", c.topic, c.schema_name),
+                reason: format!(
+                    "topic {} has type {}, not {schema_name}",
+                    c.topic, c.schema_name
+                ),
             }),
             None => {
-                let have: Vec<String> = channels.iter().map(|c| format!("{} ({})", c.topic, c.schema_name)).collect();
+                let have: Vec<String> = channels
+                    .iter()
+                    .map(|c| format!("{} ({})", c.topic, c.schema_name))
+                    .collect();
                 Err(RecordError::NoTopic {
                     path: self.path.clone(),
                     reason: format!(
                         "no {} topic of type {schema_name}; the file has: {}",
                         topic.unwrap_or("usable"),
-                        if have.is_empty() { "no topics".to_string() } else { have.join(", ") }
+                        if have.is_empty() {
+                            "no topics".to_string()
+                        } else {
+                            have.join(", ")
+                        }
                     ),
                 })
             }
@@ -234,12 +286,18 @@ impl Recording {
     pub fn schema_of(&self, channel_id: u16) -> Option<(String, String, Vec<u8>)> {
         let channel = self.summary.channels.get(&channel_id)?;
         let schema = channel.schema.as_ref()?;
-        Some((schema.name.clone(), schema.encoding.clone(), schema.data.to_vec()))
+        Some((
+            schema.name.clone(),
+            schema.encoding.clone(),
+            schema.data.to_vec(),
+        ))
     }
 
     /// Every message of a channel as stored: (log time [ns], publish time [ns], bytes).
     pub fn raw_messages(&self, channel_id: u16) -> Result<Vec<(u64, u64, Vec<u8>)>, RecordError> {
-        self.decode_channel_with(channel_id, |m| Ok((m.log_time, m.publish_time, m.data.to_vec())))
+        self.decode_channel_with(channel_id, |m| {
+            Ok((m.log_time, m.publish_time, m.data.to_vec()))
+        })
     }
 
     /// Every message of `channel_id` mapped by `f`, chunk by chunk in file order, with chunk CRCs
@@ -253,11 +311,21 @@ impl Recording {
         f: impl Fn(&mcap::Message) -> Result<R, String> + Sync,
     ) -> Result<Vec<Vec<R>>, RecordError> {
         use rayon::prelude::*;
-        let invalid = |reason: String| RecordError::Invalid { path: self.path.clone(), reason };
-        let map = |m: &mcap::Message| f(m).map_err(|reason| format!("message {} on {}: {reason}", m.sequence, m.channel.topic));
+        let invalid = |reason: String| RecordError::Invalid {
+            path: self.path.clone(),
+            reason,
+        };
+        let map = |m: &mcap::Message| {
+            f(m).map_err(|reason| {
+                format!("message {} on {}: {reason}", m.sequence, m.channel.topic)
+            })
+        };
         if self.summary.chunk_indexes.is_empty() {
-            let stream = mcap::MessageStream::new_with_options(&self.data, enumset::enum_set!(mcap::read::Options::ValidateChunkCrcs))
-                .map_err(|e| invalid(e.to_string()))?;
+            let stream = mcap::MessageStream::new_with_options(
+                &self.data,
+                enumset::enum_set!(mcap::read::Options::ValidateChunkCrcs),
+            )
+            .map_err(|e| invalid(e.to_string()))?;
             let mut out = Vec::new();
             for message in stream {
                 let message = message.map_err(|e| invalid(e.to_string()))?;
@@ -271,15 +339,27 @@ impl Recording {
             .summary
             .chunk_indexes
             .iter()
-            .filter(|c| c.message_index_offsets.is_empty() || c.message_index_offsets.contains_key(&channel_id))
+            .filter(|c| {
+                c.message_index_offsets.is_empty()
+                    || c.message_index_offsets.contains_key(&channel_id)
+            })
             .collect();
         chunks.sort_by_key(|c| c.chunk_start_offset);
         chunks
             .par_iter()
             .map(|index| {
-                let corrupt = |e: mcap::McapError| format!("the chunk at byte {} is corrupt ({e})", index.chunk_start_offset);
+                let corrupt = |e: mcap::McapError| {
+                    format!(
+                        "the chunk at byte {} is corrupt ({e})",
+                        index.chunk_start_offset
+                    )
+                };
                 let mut out = Vec::new();
-                for message in self.summary.stream_chunk(&self.data, index).map_err(corrupt)? {
+                for message in self
+                    .summary
+                    .stream_chunk(&self.data, index)
+                    .map_err(corrupt)?
+                {
                     let message = message.map_err(corrupt)?;
                     if message.channel.id == channel_id {
                         out.push(map(&message)?);
@@ -297,24 +377,51 @@ impl Recording {
         channel_id: u16,
         f: impl Fn(&mcap::Message) -> Result<R, String> + Sync,
     ) -> Result<Vec<R>, RecordError> {
-        Ok(self.map_chunks(channel_id, f)?.into_iter().flatten().collect())
+        Ok(self
+            .map_chunks(channel_id, f)?
+            .into_iter()
+            .flatten()
+            .collect())
     }
 
     /// First and last log time [ns] of every channel that has messages, by channel id. From the
     /// message indexes beside each chunk when the file has them (nothing decompressed), else
     /// one pass over the file, without decoding.
     pub fn channel_time_bounds_ns(&self) -> Result<BTreeMap<u16, (u64, u64)>, RecordError> {
-        let invalid = |reason: String| RecordError::Invalid { path: self.path.clone(), reason };
+        let invalid = |reason: String| RecordError::Invalid {
+            path: self.path.clone(),
+            reason,
+        };
         let mut bounds: BTreeMap<u16, (u64, u64)> = BTreeMap::new();
         let mut widen = |channel_id: u16, t: u64| {
-            bounds.entry(channel_id).and_modify(|b| *b = (b.0.min(t), b.1.max(t))).or_insert((t, t));
+            bounds
+                .entry(channel_id)
+                .and_modify(|b| *b = (b.0.min(t), b.1.max(t)))
+                .or_insert((t, t));
         };
         // A writer writes message indexes for every chunk or for none; a chunk with none then
         // holds no message (ours: the schemas and channels flushed at the start).
-        let indexed = self.summary.chunk_indexes.iter().any(|c| !c.message_index_offsets.is_empty());
+        let indexed = self
+            .summary
+            .chunk_indexes
+            .iter()
+            .any(|c| !c.message_index_offsets.is_empty());
         if indexed {
-            for chunk in self.summary.chunk_indexes.iter().filter(|c| !c.message_index_offsets.is_empty()) {
-                let indexes = self.summary.read_message_indexes(&self.data, chunk).map_err(|e| invalid(format!("the chunk at byte {} is corrupt ({e})", chunk.chunk_start_offset)))?;
+            for chunk in self
+                .summary
+                .chunk_indexes
+                .iter()
+                .filter(|c| !c.message_index_offsets.is_empty())
+            {
+                let indexes = self
+                    .summary
+                    .read_message_indexes(&self.data, chunk)
+                    .map_err(|e| {
+                        invalid(format!(
+                            "the chunk at byte {} is corrupt ({e})",
+                            chunk.chunk_start_offset
+                        ))
+                    })?;
                 for (channel, entries) in indexes {
                     for entry in entries {
                         widen(channel.id, entry.log_time);
@@ -322,7 +429,8 @@ impl Recording {
                 }
             }
         } else {
-            let stream = mcap::MessageStream::new(&self.data).map_err(|e| invalid(e.to_string()))?;
+            let stream =
+                mcap::MessageStream::new(&self.data).map_err(|e| invalid(e.to_string()))?;
             for message in stream {
                 let message = message.map_err(|e| invalid(e.to_string()))?;
                 widen(message.channel.id, message.log_time);
@@ -334,24 +442,42 @@ impl Recording {
     /// The channel on `topic`, of any type.
     pub fn channel_by_topic(&self, topic: &str) -> Result<ChannelSummary, RecordError> {
         let channels = self.channels();
-        channels.iter().find(|c| c.topic == topic).cloned().ok_or_else(|| RecordError::NoTopic {
-            path: self.path.clone(),
-            reason: format!(
-                "no topic {topic}; the file has: {}",
-                channels.iter().map(|c| format!("{} ({})", c.topic, c.schema_name)).collect::<Vec<_>>().join(", ")
-            ),
-        })
+        channels
+            .iter()
+            .find(|c| c.topic == topic)
+            .cloned()
+            .ok_or_else(|| RecordError::NoTopic {
+                path: self.path.clone(),
+                reason: format!(
+                    "no topic {topic}; the file has: {}",
+                    channels
+                        .iter()
+                        .map(|c| format!("{} ({})", c.topic, c.schema_name))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            })
     }
 
     /// Every message of a channel, decoded, in file order, with chunk CRCs checked.
-    pub fn decode_channel<T: DeserializeOwned + Send>(&self, channel_id: u16) -> Result<Vec<Timed<T>>, RecordError> {
+    pub fn decode_channel<T: DeserializeOwned + Send>(
+        &self,
+        channel_id: u16,
+    ) -> Result<Vec<Timed<T>>, RecordError> {
         self.decode_channel_with(channel_id, |m| {
-            Ok(Timed { log_time_ns: m.log_time, publish_time_ns: m.publish_time, message: decode_cdr::<T>(&m.data)? })
+            Ok(Timed {
+                log_time_ns: m.log_time,
+                publish_time_ns: m.publish_time,
+                message: decode_cdr::<T>(&m.data)?,
+            })
         })
     }
 
     /// The states of a QuarterCarState topic (the first one when `topic` is None).
-    pub fn states(&self, topic: Option<&str>) -> Result<(ChannelSummary, StateSeries), RecordError> {
+    pub fn states(
+        &self,
+        topic: Option<&str>,
+    ) -> Result<(ChannelSummary, StateSeries), RecordError> {
         let channel = self.find_channel(schema::QUARTER_CAR_STATE.name, topic)?;
         let chunks = self.map_chunks(channel.id, |m| decode_cdr::<QuarterCarState>(&m.data))?;
         let mut series = StateSeries::default();
@@ -362,14 +488,20 @@ impl Recording {
     }
 
     /// The road samples of a RoadProfile topic.
-    pub fn road_samples(&self, topic: Option<&str>) -> Result<(ChannelSummary, Vec<Timed<RoadProfile>>), RecordError> {
+    pub fn road_samples(
+        &self,
+        topic: Option<&str>,
+    ) -> Result<(ChannelSummary, Vec<Timed<RoadProfile>>), RecordError> {
         let channel = self.find_channel(schema::ROAD_PROFILE.name, topic)?;
         let samples = self.decode_channel(channel.id)?;
         Ok((channel, samples))
     }
 
     /// The parameter sets of a SuspensionParams topic.
-    pub fn parameter_sets(&self, topic: Option<&str>) -> Result<(ChannelSummary, Vec<Timed<SuspensionParams>>), RecordError> {
+    pub fn parameter_sets(
+        &self,
+        topic: Option<&str>,
+    ) -> Result<(ChannelSummary, Vec<Timed<SuspensionParams>>), RecordError> {
         let channel = self.find_channel(schema::SUSPENSION_PARAMS.name, topic)?;
         let sets = self.decode_channel(channel.id)?;
         Ok((channel, sets))

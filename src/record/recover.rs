@@ -24,9 +24,15 @@ pub struct RecoverReport {
 
 /// Reads `input` as far as it is intact and writes what it holds to `output`.
 pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecordError> {
-    let file = std::fs::File::open(input).map_err(|source| RecordError::Io { path: input.to_path_buf(), source })?;
+    let file = std::fs::File::open(input).map_err(|source| RecordError::Io {
+        path: input.to_path_buf(),
+        source,
+    })?;
     // Safety: the input is not modified while read.
-    let data = unsafe { memmap2::Mmap::map(&file) }.map_err(|source| RecordError::Io { path: input.to_path_buf(), source })?;
+    let data = unsafe { memmap2::Mmap::map(&file) }.map_err(|source| RecordError::Io {
+        path: input.to_path_buf(),
+        source,
+    })?;
     if !data.starts_with(mcap::MAGIC) {
         return Err(RecordError::Invalid {
             path: input.to_path_buf(),
@@ -60,8 +66,12 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecordError
     let mut per_topic: BTreeMap<String, u64> = BTreeMap::new();
     let mut messages = 0u64;
     let mut bounds: Option<(u64, u64)> = None;
-    let stream = mcap::MessageStream::new_with_options(&data, lenient)
-        .map_err(|e| RecordError::Invalid { path: input.to_path_buf(), reason: e.to_string() })?;
+    let stream = mcap::MessageStream::new_with_options(&data, lenient).map_err(|e| {
+        RecordError::Invalid {
+            path: input.to_path_buf(),
+            reason: e.to_string(),
+        }
+    })?;
     for message in stream {
         let message = match message {
             Ok(m) => m,
@@ -99,5 +109,11 @@ pub fn recover(input: &Path, output: &Path) -> Result<RecoverReport, RecordError
         });
     }
     recorder.finish()?;
-    Ok(RecoverReport { messages, messages_per_topic: per_topic, metadata_records, log_time_bounds_ns: bounds, stopped_at })
+    Ok(RecoverReport {
+        messages,
+        messages_per_topic: per_topic,
+        metadata_records,
+        log_time_bounds_ns: bounds,
+        stopped_at,
+    })
 }

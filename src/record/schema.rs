@@ -41,13 +41,20 @@ impl Schema {
     /// `pkg::msg::dds_::Type_`, the DDS type name of the ROS type.
     pub fn dds_type_name(&self) -> String {
         let mut parts = self.name.split('/');
-        let (pkg, kind, ty) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""), parts.next().unwrap_or(""));
+        let (pkg, kind, ty) = (
+            parts.next().unwrap_or(""),
+            parts.next().unwrap_or(""),
+            parts.next().unwrap_or(""),
+        );
         format!("{pkg}::{kind}::dds_::{ty}_")
     }
 }
 
 const TIME: (&str, &str) = ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n");
-const HEADER: (&str, &str) = ("std_msgs/Header", "builtin_interfaces/Time stamp\nstring frame_id\n");
+const HEADER: (&str, &str) = (
+    "std_msgs/Header",
+    "builtin_interfaces/Time stamp\nstring frame_id\n",
+);
 
 /// `quarter_car_msgs/msg/QuarterCarState`.
 pub const QUARTER_CAR_STATE: Schema = Schema {
@@ -100,7 +107,13 @@ pub const PARAMETER_EVENT: Schema = Schema {
 };
 
 /// Every schema this program writes.
-pub const ALL: [Schema; 5] = [QUARTER_CAR_STATE, ROAD_PROFILE, SUSPENSION_PARAMS, DIAGNOSTIC_ARRAY, PARAMETER_EVENT];
+pub const ALL: [Schema; 5] = [
+    QUARTER_CAR_STATE,
+    ROAD_PROFILE,
+    SUSPENSION_PARAMS,
+    DIAGNOSTIC_ARRAY,
+    PARAMETER_EVENT,
+];
 
 #[cfg(test)]
 mod tests {
@@ -115,8 +128,14 @@ mod tests {
         assert!(data.contains("MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"));
         assert!(!data.contains("MSG: std_msgs/msg/Header"));
         assert_eq!(data.matches("MSG: ").count(), 2);
-        assert_eq!(SUSPENSION_PARAMS.data(), include_str!("../../msg/SuspensionParams.msg"));
-        assert_eq!(QUARTER_CAR_STATE.dds_type_name(), "quarter_car_msgs::msg::dds_::QuarterCarState_");
+        assert_eq!(
+            SUSPENSION_PARAMS.data(),
+            include_str!("../../msg/SuspensionParams.msg")
+        );
+        assert_eq!(
+            QUARTER_CAR_STATE.dds_type_name(),
+            "quarter_car_msgs::msg::dds_::QuarterCarState_"
+        );
     }
 
     /// The hashes rosidl wrote into the type description files of the interface package built
@@ -125,11 +144,26 @@ mod tests {
     #[test]
     fn type_hashes_are_rosidls() {
         let expected = [
-            (QUARTER_CAR_STATE, "RIHS01_195cf3bdfe86000eddbc5a4d9e9645d12ee277774514484d434ba0338116b394"),
-            (ROAD_PROFILE, "RIHS01_b46ebb54e327a0d508e21f7528e2fb2b6262268e738a2eb3615a2483e127a4d2"),
-            (SUSPENSION_PARAMS, "RIHS01_e3a399d328da6c3fe8324102390b5be1eb31454005ceb23354c031a3c8dceb65"),
-            (DIAGNOSTIC_ARRAY, "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e"),
-            (PARAMETER_EVENT, "RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204"),
+            (
+                QUARTER_CAR_STATE,
+                "RIHS01_195cf3bdfe86000eddbc5a4d9e9645d12ee277774514484d434ba0338116b394",
+            ),
+            (
+                ROAD_PROFILE,
+                "RIHS01_b46ebb54e327a0d508e21f7528e2fb2b6262268e738a2eb3615a2483e127a4d2",
+            ),
+            (
+                SUSPENSION_PARAMS,
+                "RIHS01_e3a399d328da6c3fe8324102390b5be1eb31454005ceb23354c031a3c8dceb65",
+            ),
+            (
+                DIAGNOSTIC_ARRAY,
+                "RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e",
+            ),
+            (
+                PARAMETER_EVENT,
+                "RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204",
+            ),
         ];
         for (schema, hash) in expected {
             assert_eq!(schema.type_hash(), hash, "{}", schema.name);

@@ -34,7 +34,11 @@ pub struct Qos {
 
 impl Qos {
     /// INTERFACE.md's default: reliable, volatile, keep-last 10.
-    pub const DEFAULT: Qos = Qos { depth: 10, reliable: true, transient_local: false };
+    pub const DEFAULT: Qos = Qos {
+        depth: 10,
+        reliable: true,
+        transient_local: false,
+    };
 
     /// The YAML rosbag2 (Jazzy) writes for one offered profile.
     pub fn offered_qos_profiles_yaml(&self) -> String {
@@ -92,10 +96,15 @@ impl Recorder {
 
     /// As [`Recorder::create`], with a flush interval of log time [ns].
     pub fn with_flush_interval(path: &Path, flush_interval_ns: u64) -> Result<Self, RecordError> {
-        let io = |source| RecordError::Io { path: path.to_path_buf(), source };
+        let io = |source| RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
         if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
             if !parent.is_dir() {
-                return Err(RecordError::NoFolder { path: path.to_path_buf() });
+                return Err(RecordError::NoFolder {
+                    path: path.to_path_buf(),
+                });
             }
         }
         let file = File::create(path).map_err(io)?;
@@ -124,16 +133,33 @@ impl Recorder {
     }
 
     fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>, RecordError> {
-        self.writer.as_mut().ok_or_else(|| RecordError::Finished { path: self.path.clone() })
+        self.writer.as_mut().ok_or_else(|| RecordError::Finished {
+            path: self.path.clone(),
+        })
     }
 
     /// Adds a topic and flushes it to disk at once, so even an early crash keeps it.
-    pub fn add_channel(&mut self, topic: &str, schema: &Schema, qos: Qos) -> Result<ChannelId, RecordError> {
+    pub fn add_channel(
+        &mut self,
+        topic: &str,
+        schema: &Schema,
+        qos: Qos,
+    ) -> Result<ChannelId, RecordError> {
         let metadata = BTreeMap::from([
-            ("offered_qos_profiles".to_string(), qos.offered_qos_profiles_yaml()),
+            (
+                "offered_qos_profiles".to_string(),
+                qos.offered_qos_profiles_yaml(),
+            ),
             ("topic_type_hash".to_string(), schema.type_hash()),
         ]);
-        self.add_channel_raw(topic, schema.name, "ros2msg", schema.data().as_bytes(), "cdr", metadata)
+        self.add_channel_raw(
+            topic,
+            schema.name,
+            "ros2msg",
+            schema.data().as_bytes(),
+            "cdr",
+            metadata,
+        )
     }
 
     /// Adds a topic with a schema and channel metadata given as they are (for rewriting another
@@ -149,14 +175,21 @@ impl Recorder {
     ) -> Result<ChannelId, RecordError> {
         let path = self.path.clone();
         let writer = self.writer()?;
-        let schema_id = writer.add_schema(schema_name, schema_encoding, schema_data).map_err(|e| RecordError::mcap(&path, e))?;
-        let id = writer.add_channel(schema_id, topic, message_encoding, &metadata).map_err(|e| RecordError::mcap(&path, e))?;
+        let schema_id = writer
+            .add_schema(schema_name, schema_encoding, schema_data)
+            .map_err(|e| RecordError::mcap(&path, e))?;
+        let id = writer
+            .add_channel(schema_id, topic, message_encoding, &metadata)
+            .map_err(|e| RecordError::mcap(&path, e))?;
         writer.flush().map_err(|e| RecordError::mcap(&path, e))?;
         self.channels.push(ChannelInfo {
             id,
             topic: topic.to_string(),
             schema_name: schema_name.to_string(),
-            offered_qos_profiles: metadata.get("offered_qos_profiles").cloned().unwrap_or_default(),
+            offered_qos_profiles: metadata
+                .get("offered_qos_profiles")
+                .cloned()
+                .unwrap_or_default(),
             type_hash: metadata.get("topic_type_hash").cloned().unwrap_or_default(),
             message_count: 0,
         });
@@ -175,10 +208,14 @@ impl Recorder {
         let mut cdr = std::mem::take(&mut self.cdr);
         cdr.clear();
         cdr.extend_from_slice(&CDR_LE_HEADER);
-        let serialised = cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut cdr, message);
+        let serialised =
+            cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut cdr, message);
         let result = match serialised {
             Ok(()) => self.write_cdr(channel, log_time_ns, publish_time_ns, &cdr),
-            Err(e) => Err(RecordError::Serialize { path: self.path.clone(), reason: e.to_string() }),
+            Err(e) => Err(RecordError::Serialize {
+                path: self.path.clone(),
+                reason: e.to_string(),
+            }),
         };
         self.cdr = cdr;
         result
@@ -201,9 +238,19 @@ impl Recorder {
         info.message_count += 1;
         // rosbag2 numbers messages per channel from 1; MCAP's field is 32 bits.
         let sequence = info.message_count as u32;
-        let header = mcap::records::MessageHeader { channel_id: channel.0, sequence, log_time: log_time_ns, publish_time: publish_time_ns };
-        let writer = self.writer.as_mut().ok_or_else(|| RecordError::Finished { path: path.clone() })?;
-        writer.write_to_known_channel(&header, cdr).map_err(|e| RecordError::mcap(&path, e))?;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel.0,
+            sequence,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        let writer = self
+            .writer
+            .as_mut()
+            .ok_or_else(|| RecordError::Finished { path: path.clone() })?;
+        writer
+            .write_to_known_channel(&header, cdr)
+            .map_err(|e| RecordError::mcap(&path, e))?;
         self.bounds_ns = Some(match self.bounds_ns {
             None => (log_time_ns, log_time_ns),
             Some((lo, hi)) => (lo.min(log_time_ns), hi.max(log_time_ns)),
@@ -220,17 +267,26 @@ impl Recorder {
     }
 
     /// Writes a metadata record (name and string map).
-    pub fn write_metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<(), RecordError> {
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: BTreeMap<String, String>,
+    ) -> Result<(), RecordError> {
         let path = self.path.clone();
         self.writer()?
-            .write_metadata(&mcap::records::Metadata { name: name.to_string(), metadata: entries })
+            .write_metadata(&mcap::records::Metadata {
+                name: name.to_string(),
+                metadata: entries,
+            })
             .map_err(|e| RecordError::mcap(&path, e))
     }
 
     /// Closes the open chunk and hands everything to the OS.
     pub fn flush(&mut self) -> Result<(), RecordError> {
         let path = self.path.clone();
-        self.writer()?.flush().map_err(|e| RecordError::mcap(&path, e))
+        self.writer()?
+            .flush()
+            .map_err(|e| RecordError::mcap(&path, e))
     }
 
     /// Writes the rosbag2 metadata record, the summary and the footer, and closes the file.
@@ -241,14 +297,27 @@ impl Recorder {
     fn finish_in_place(&mut self) -> Result<RecordingSummary, RecordError> {
         let path = self.path.clone();
         let rosbag2 = self.rosbag2_metadata_yaml();
-        self.write_metadata("rosbag2", BTreeMap::from([("serialized_metadata".to_string(), rosbag2)]))?;
-        let mut writer = self.writer.take().ok_or_else(|| RecordError::Finished { path: path.clone() })?;
+        self.write_metadata(
+            "rosbag2",
+            BTreeMap::from([("serialized_metadata".to_string(), rosbag2)]),
+        )?;
+        let mut writer = self
+            .writer
+            .take()
+            .ok_or_else(|| RecordError::Finished { path: path.clone() })?;
         writer.finish().map_err(|e| RecordError::mcap(&path, e))?;
         let mut file = writer.into_inner();
-        file.flush().map_err(|source| RecordError::Io { path: path.clone(), source })?;
+        file.flush().map_err(|source| RecordError::Io {
+            path: path.clone(),
+            source,
+        })?;
         Ok(RecordingSummary {
             path,
-            message_counts: self.channels.iter().map(|c| (c.topic.clone(), c.message_count)).collect(),
+            message_counts: self
+                .channels
+                .iter()
+                .map(|c| (c.topic.clone(), c.message_count))
+                .collect(),
             log_time_bounds_ns: self.bounds_ns,
         })
     }
@@ -257,10 +326,17 @@ impl Recorder {
     fn rosbag2_metadata_yaml(&self) -> String {
         let (start, end) = self.bounds_ns.unwrap_or((0, 0));
         let total: u64 = self.channels.iter().map(|c| c.message_count).sum();
-        let file_name = self.path.file_name().map(|n| n.to_string_lossy().to_string()).unwrap_or_default();
+        let file_name = self
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_string())
+            .unwrap_or_default();
         let mut topics = String::new();
         for c in &self.channels {
-            let qos = c.offered_qos_profiles.replace('"', "\\\"").replace('\n', "\\n");
+            let qos = c
+                .offered_qos_profiles
+                .replace('"', "\\\"")
+                .replace('\n', "\\n");
             topics.push_str(&format!(
                 "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: \"{}\"\n        type_description_hash: {}\n      message_count: {}\n",
                 c.topic,

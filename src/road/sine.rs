@@ -16,7 +16,10 @@ pub struct Sine {
 impl Sine {
     /// The paper's default road, 0.02 sin(2 pi t).
     pub fn paper_default() -> Self {
-        Self { amplitude_m: 0.02, frequency_hz: 1.0 }
+        Self {
+            amplitude_m: 0.02,
+            frequency_hz: 1.0,
+        }
     }
 }
 

@@ -8,13 +8,20 @@ use serde_json::Value;
 
 /// Runs the binary with `args` and returns what it did.
 pub fn quarter_car(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_quarter-car")).args(args).output().expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_quarter-car"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
 }
 
 /// Runs a command that must succeed.
 pub fn ok(args: &[&str]) -> Output {
     let out = quarter_car(args);
-    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     out
 }
 
@@ -28,7 +35,13 @@ pub fn fails(args: &[&str]) -> String {
     let out = quarter_car(args);
     let stderr = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(!out.status.success(), "{args:?} should fail");
-    assert!(out.stdout.is_empty(), "{args:?}: nothing on stdout on error");
-    assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "{args:?}: {stderr}");
+    assert!(
+        out.stdout.is_empty(),
+        "{args:?}: nothing on stdout on error"
+    );
+    assert!(
+        !stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"),
+        "{args:?}: {stderr}"
+    );
     stderr
 }

@@ -1,14 +1,6 @@
 //! `quarter-car`: parse, check, dispatch, and map errors to a message and an exit status.
 
-mod batch_record;
 mod cli;
-mod cli_analysis;
-mod cli_completions;
-#[cfg(test)]
-mod cli_help_tests;
-mod cli_optimize;
-mod cli_progress;
-mod cli_record;
 
 use clap::Parser;
 
@@ -23,26 +15,7 @@ fn main() -> std::process::ExitCode {
     // `--ros-args ... [--]` may stand anywhere after `run`, as in every ROS 2 program.
     let (argv, ros_args) = quarter_car::node::strip_ros_args(std::env::args());
     let args = cli::Cli::parse_from(argv);
-    let result = match &args.command {
-        cli::Command::Run(a) => {
-            let mut a = a.clone();
-            a.ros_args.extend(ros_args.iter().cloned());
-            quarter_car::node::run(a)
-        }
-        cli::Command::Design(a) => cli::design(a),
-        cli::Command::Response(a) => cli::response(a),
-        cli::Command::Simulate(a) => cli::simulate(a),
-        cli::Command::Info(a) => cli_record::info(a),
-        cli::Command::Recover(a) => cli_record::recover(a),
-        cli::Command::Replay(a) => cli_record::replay(a),
-        cli::Command::Optimize(a) => cli_optimize::optimize_command(a),
-        cli::Command::Metrics(a) => cli_optimize::metrics_command(a),
-        cli::Command::Analyze(a) => cli_analysis::analyze(a),
-        cli::Command::Study(a) => cli_analysis::study(a),
-        cli::Command::SimulateRoad(a) => cli_analysis::simulate_road(a),
-        cli::Command::Completions(a) => cli_completions::completions(a),
-    };
-    match result {
+    match cli::dispatch(args.command, ros_args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             // One line per cause, no backtrace: a message a user can act on.
@@ -66,7 +39,7 @@ fn main() -> std::process::ExitCode {
 /// `info` and the other crates not at all: rustdds warns and errs in normal operation (a
 /// reader without locators during discovery, leaving a multicast group `lo` lacks at exit),
 /// lines of 1-2 kB each. A line reads `[LEVEL] text`, another crate's module before the text.
-/// Lines go through the progress bars' [`cli_progress::bars`], above any bar being drawn.
+/// Lines go through the progress bars' [`cli::progress::bars`], above any bar being drawn.
 fn init_logging() {
     use std::io::Write as _;
     let logger = env_logger::Builder::from_env(
@@ -82,7 +55,7 @@ fn init_logging() {
     })
     .build();
     let max_level = logger.filter();
-    if indicatif_log_bridge::LogWrapper::new(cli_progress::bars().clone(), logger)
+    if indicatif_log_bridge::LogWrapper::new(cli::progress::bars().clone(), logger)
         .try_init()
         .is_ok()
     {

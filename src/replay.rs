@@ -11,6 +11,7 @@
 use crate::model::{
     Integrator, Model, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode,
 };
+use crate::record::metadata::{RoadReport, RunMetadata};
 use crate::road::{self, Road, RoadSource, SampleRejection, SampledRoad};
 use crate::sim::{self, SimError, SineRun};
 
@@ -287,11 +288,13 @@ pub fn read(
     use crate::record::dynamic::MessageLayout;
     use crate::sim::Settle;
     use anyhow::{anyhow, bail};
-    use serde_json::Value;
 
     let path = rec.path().display().to_string();
-    let metadata = rec.metadata()?;
-    let ours = metadata.get("quarter_car");
+    // The run settings count only when no road topic is named; then they must be readable.
+    let meta = match road_topic {
+        None => RunMetadata::of(rec)?,
+        Some(_) => RunMetadata::default(),
+    };
     let sets = crate::record::optional(rec.parameter_sets(None))?
         .map(|(_, s)| s)
         .unwrap_or_default();
@@ -302,53 +305,41 @@ pub fn read(
             .map_err(|e| anyhow!("{path}: the recorded parameter set is invalid: {e}"))?,
         None => Params::paper_base_case(),
     };
-    let batch = ours.filter(|m| {
-        m.get("command").map(String::as_str) == Some("simulate") && road_topic.is_none()
-    });
-    let node = ours.filter(|m| {
-        m.contains_key("period_ns") && m.contains_key("parameters") && road_topic.is_none()
-    });
     let mut node_parameters = None;
-    let (road, description) = if let Some(m) = node {
-        let (road, description, parameters) = node_run(rec, m, &sets)?;
+    let (road, description) = if let Some(node) = &meta.node {
+        let (road, description, parameters) = node_run(rec, node, &sets)?;
         node_parameters = Some(parameters);
         (road, description)
-    } else if let Some(m) = batch {
-        let road: Value = serde_json::from_str(m.get("road").map(String::as_str).unwrap_or("{}"))?;
-        let dt_s: f64 = m
-            .get("dt_s")
-            .and_then(|s| s.parse().ok())
+    } else if meta.command.as_deref() == Some("simulate") {
+        let dt_s = meta
+            .dt_s
             .ok_or_else(|| anyhow!("{path}: no dt_s in its settings"))?;
-        let integrator = match m.get("integrator").map(String::as_str) {
-            Some("rk4") => Integrator::Rk4,
-            _ => Integrator::Exact,
+        let sines = match &meta.road {
+            Some(RoadReport::Sine(s) | RoadReport::SteppedSine(s)) => s,
+            Some(RoadReport::Iso8608(_)) => bail!("{path}: an ISO 8608 run of simulate: replay repeats sine runs, road topics and node runs, not this (run simulate --road iso8608 again with the recorded settings: the road is seeded)"),
+            Some(other) => bail!("{path}: a {} road in a simulate run: replay repeats its sine runs only", other.source()),
+            None => bail!("{path}: no road in its settings"),
         };
-        let settle = match road["settle"].as_str() {
-            Some("auto") | None => Settle::Auto,
-            Some(s) => Settle::Seconds(s.parse()?),
+        let settle = match sines.settle.as_str() {
+            "auto" => Settle::Auto,
+            s => Settle::Seconds(s.parse().map_err(|_| {
+                anyhow!("{path}: the recorded settle {s:?} is neither seconds nor auto")
+            })?),
         };
-        let frequencies_hz: Vec<f64> = road["frequencies_hz"]
-            .as_array()
-            .map(|a| a.iter().filter_map(Value::as_f64).collect())
-            .unwrap_or_default();
         let template = SineRun {
-            amplitude_m: road["amplitude_m"].as_f64().unwrap_or(0.02),
+            amplitude_m: sines.amplitude_m,
             frequency_hz: 1.0,
             dt_s,
-            integrator,
+            integrator: meta.integrator.unwrap_or_default(),
             settle,
-            cycles: road["cycles"].as_u64().unwrap_or(10) as u32,
+            cycles: sines.cycles,
         };
-        if road["source"].as_str() == Some("iso8608") {
-            bail!("{path}: an ISO 8608 run of simulate: replay repeats sine runs, road topics and node runs, not this (run simulate --road iso8608 again with the recorded settings: the road is seeded)");
-        }
-        let mode = recorded_mode(m.get("suspension").map(String::as_str))
-            .map_err(|e| anyhow!("{path}: the recorded suspension: {e}"))?;
         (
             ReplayRoad::BatchSine {
                 template,
-                frequencies_hz,
-                mode,
+                frequencies_hz: sines.frequencies_hz.clone(),
+                // None: passive, as before there was a choice.
+                mode: meta.suspension.unwrap_or(SuspensionMode::Passive),
             },
             "the recorded run settings (quarter_car metadata)".to_string(),
         )
@@ -413,42 +404,12 @@ pub fn read(
     })
 }
 
-/// The damper of a batch recording's `suspension` metadata (none: passive, as before there was
-/// a choice).
-fn recorded_mode(json: Option<&str>) -> anyhow::Result<SuspensionMode> {
-    use crate::model::{DamperBounds, DamperLaw};
-    let Some(json) = json else {
-        return Ok(SuspensionMode::Passive);
-    };
-    let v: serde_json::Value = serde_json::from_str(json)?;
-    let num = |key: &str| {
-        v[key]
-            .as_f64()
-            .ok_or_else(|| anyhow::anyhow!("no {key} in {json}"))
-    };
-    let law = match v["mode"].as_str() {
-        Some("passive") => return Ok(SuspensionMode::Passive),
-        Some("skyhook") => DamperLaw::Skyhook {
-            sky_damping_n_s_per_m: num("sky_damping_n_s_per_m")?,
-        },
-        Some("groundhook") => DamperLaw::Groundhook {
-            ground_damping_n_s_per_m: num("ground_damping_n_s_per_m")?,
-        },
-        other => anyhow::bail!("unknown mode {other:?} in {json}"),
-    };
-    let bounds = DamperBounds {
-        min_n_s_per_m: num("min_damping_n_s_per_m")?,
-        max_n_s_per_m: num("max_damping_n_s_per_m")?,
-    };
-    Ok(SuspensionMode::SemiActive { law, bounds })
-}
-
 /// The live node's run, as its recording tells it: road source and step from the metadata,
 /// road samples and parameter sets with the times the loop took them in, and the start-up
 /// parameters.
 fn node_run(
     rec: &crate::record::Recording,
-    meta: &std::collections::BTreeMap<String, String>,
+    meta: &crate::record::metadata::NodeRun,
     sets: &[crate::record::Timed<crate::msgs::SuspensionParams>],
 ) -> anyhow::Result<(
     ReplayRoad,
@@ -459,10 +420,7 @@ fn node_run(
     use ros2_client::ParameterValue;
     use serde_json::Value;
     let path = rec.path().display().to_string();
-    let period_ns: u64 = meta["period_ns"]
-        .parse()
-        .map_err(|_| anyhow!("{path}: period_ns {:?} is not a number", meta["period_ns"]))?;
-    let parameters: serde_json::Map<String, Value> = serde_json::from_str(&meta["parameters"])?;
+    let (period_ns, parameters) = (meta.period_ns, &meta.parameters);
     let to_value = |v: &Value| -> Option<ParameterValue> {
         Some(match v {
             Value::Bool(b) => ParameterValue::Boolean(*b),
@@ -501,7 +459,7 @@ fn node_run(
         bail!("{path}: no states to replay against");
     };
     let t0_ns = first_stamp - first_step as i64 * period_ns as i64;
-    let lock_step = meta.get("clock").map(String::as_str) == Some("lockstep");
+    let lock_step = meta.clock == "lockstep";
     let samples: Vec<(i64, i64, f64)> = if lock_step {
         states
             .stamp_ns
@@ -565,7 +523,7 @@ fn node_run(
     };
     let description = format!(
         "the node's run (road {kind:?}, clock {}, period {period_ns} ns)",
-        meta.get("clock").map(String::as_str).unwrap_or("?")
+        meta.clock
     );
     Ok((
         if lock_step {

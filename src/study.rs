@@ -15,7 +15,6 @@
 //! frequency from rest, settled until the slowest mode decayed by 1e-8, then 4 whole cycles;
 //! step 1 ms, exact integrator.
 
-use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -25,6 +24,7 @@ use crate::analysis::gain::{self, Analysis, Options};
 use crate::analysis::plot::{Curve, Marker, Plot, Scale};
 use crate::model::{find_peaks, frequency_response, Integrator, Output, Params, PeakKind};
 use crate::msgs::{Header, QuarterCarState, SuspensionParams};
+use crate::record::metadata::{self, RoadReport, RunMetadata, Segment, SineRoad};
 use crate::record::{schema, Qos, Recorder, Recording};
 use crate::sim::{self, Settle, SineRun};
 
@@ -162,19 +162,30 @@ pub fn record_stepped_sine(
                 ..template
             },
         )?;
-        segments.push(json!({"frequency_hz": f, "first_step": first, "fit_first_step": first + plan.settle_steps, "last_step": first + plan.total_steps - 1}));
+        segments.push(Segment {
+            frequency_hz: f,
+            first_step: first,
+            fit_first_step: first + plan.settle_steps,
+            last_step: first + plan.total_steps - 1,
+        });
         first += plan.total_steps;
     }
-    let road = json!({"source": "stepped_sine", "amplitude_m": ROAD_AMPLITUDE_M, "frequencies_hz": frequencies_hz, "each_from_rest": true, "settle": "auto", "cycles": cycles});
-    let metadata = BTreeMap::from([
-        ("command".to_string(), "study".to_string()),
-        ("road".to_string(), road.to_string()),
-        ("integrator".to_string(), "exact".to_string()),
-        ("dt_s".to_string(), format!("{dt_s:e}")),
-        ("segments".to_string(), Value::Array(segments).to_string()),
-        ("parameters".to_string(), params_json(params).to_string()),
-        ("version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
-    ]);
+    let metadata = RunMetadata {
+        version: Some(env!("CARGO_PKG_VERSION").to_string()),
+        command: Some("study".into()),
+        road: Some(RoadReport::SteppedSine(SineRoad {
+            amplitude_m: ROAD_AMPLITUDE_M,
+            frequencies_hz: frequencies_hz.to_vec(),
+            each_from_rest: true,
+            settle: "auto".into(),
+            cycles,
+        })),
+        integrator: Some(Integrator::Exact),
+        dt_s: Some(dt_s),
+        segments,
+        parameters: Some(*params),
+        ..RunMetadata::default()
+    };
     let mut recorder = Recorder::create(path)?;
     let states = recorder.add_channel(
         "/quarter_car/state",
@@ -186,7 +197,7 @@ pub fn record_stepped_sine(
         &schema::SUSPENSION_PARAMS,
         Qos::DEFAULT,
     )?;
-    recorder.write_metadata("quarter_car", metadata)?;
+    recorder.write_metadata(metadata::NAME, metadata.to_map())?;
     let [m2, m1, ks, c, kw] = params.to_array();
     recorder.write(
         params_channel,

@@ -37,6 +37,7 @@ use serde_json::Value;
 
 use super::SineFitAccumulator;
 use crate::model::{frequency_response, Modes, Output, Params};
+use crate::record::metadata::{RoadReport, RunMetadata};
 use crate::record::{Recording, StateSeries};
 
 /// How far the slowest mode must have decayed (relative to its start) before a stepped-sine
@@ -1153,23 +1154,13 @@ fn h1(piece: &Piece, dt_s: f64, options: &Options, hints: &Hints) -> Result<Spec
     })
 }
 
-/// Parameters from a `parameters` metadata JSON: a batch run's (`sprung_mass_kg`, ...) or the
-/// node's ROS parameters (`sprung_mass`, ...).
-pub fn params_from_json(value: &Value) -> Option<Params> {
-    let get = |a: &str, b: &str| {
-        value
-            .get(a)
-            .or_else(|| value.get(b))
-            .and_then(Value::as_f64)
-    };
-    Params::new(
-        get("sprung_mass_kg", "sprung_mass")?,
-        get("unsprung_mass_kg", "unsprung_mass")?,
-        get("suspension_stiffness_n_per_m", "suspension_stiffness")?,
-        get("suspension_damping_n_s_per_m", "suspension_damping")?,
-        get("tire_stiffness_n_per_m", "tire_stiffness")?,
-    )
-    .ok()
+/// The chirp sweep law of a recorded name (`linear`; anything else: logarithmic, the default).
+fn sweep_of(name: &str) -> crate::road::Sweep {
+    if name == "linear" {
+        crate::road::Sweep::Linear
+    } else {
+        crate::road::Sweep::Logarithmic
+    }
 }
 
 fn f64_list(value: Option<&Value>) -> Vec<f64> {
@@ -1198,41 +1189,34 @@ pub fn load(
         });
     }
     let mut notes = Vec::new();
-    let metadata = recording.metadata()?;
-    let qc = metadata.get("quarter_car");
-    let json = |key: &str| {
-        qc.and_then(|m| m.get(key))
-            .and_then(|v| serde_json::from_str::<Value>(v).ok())
-    };
-    let meta_params = json("parameters");
+    // The metadata only hints: a file whose metadata breaks the contract is still analysed.
+    let meta = RunMetadata::of(recording).unwrap_or_else(|e| {
+        notes.push(format!("the recording's metadata was ignored: {e}"));
+        RunMetadata::default()
+    });
+    let meta_params = meta.parameters;
     let mut hints = Hints::default();
-    if let Some(road) = json("road") {
-        hints.road_source = road.get("source").and_then(Value::as_str).map(String::from);
-        hints.frequencies_hz = f64_list(road.get("frequencies_hz"));
-        let g = |k: &str| road.get(k).and_then(Value::as_f64);
-        if let (Some(f0), Some(f1), Some(d)) = (
-            g("start_frequency_hz"),
-            g("end_frequency_hz"),
-            g("duration_s"),
-        ) {
-            let sweep = if road.get("sweep").and_then(Value::as_str) == Some("linear") {
-                crate::road::Sweep::Linear
-            } else {
-                crate::road::Sweep::Logarithmic
-            };
-            hints.chirp =
-                crate::road::Chirp::new(f0, f1, d, g("amplitude_m").unwrap_or(1.0), sweep).ok();
-        }
-        if let Some(Value::Array(b)) = road.get("band_hz") {
-            if let (Some(a), Some(c)) = (
-                b.first().and_then(Value::as_f64),
-                b.get(1).and_then(Value::as_f64),
-            ) {
-                hints.band_hz = Some((a, c));
+    if let Some(road) = &meta.road {
+        hints.road_source = Some(road.source().to_string());
+        match road {
+            RoadReport::Sine(s) | RoadReport::SteppedSine(s) => {
+                hints.frequencies_hz = s.frequencies_hz.clone();
             }
+            RoadReport::Chirp(c) => {
+                hints.chirp = crate::road::Chirp::new(
+                    c.start_frequency_hz,
+                    c.end_frequency_hz,
+                    c.duration_s,
+                    c.amplitude_m,
+                    sweep_of(&c.sweep),
+                )
+                .ok();
+            }
+            RoadReport::Iso8608(i) => hints.band_hz = Some((i.band_hz[0], i.band_hz[1])),
         }
     }
-    if let Some(p) = &meta_params {
+    // The node's run: its ROS road parameters.
+    if let Some(p) = meta.node.as_ref().map(|n| &n.parameters) {
         if hints.road_source.is_none() {
             hints.road_source = p
                 .get("road_source")
@@ -1252,11 +1236,11 @@ pub fn load(
                 g("road_chirp_end_frequency"),
                 g("road_chirp_duration"),
             ) {
-                let sweep = if p.get("road_chirp_sweep").and_then(Value::as_str) == Some("linear") {
-                    crate::road::Sweep::Linear
-                } else {
-                    crate::road::Sweep::Logarithmic
-                };
+                let sweep = sweep_of(
+                    p.get("road_chirp_sweep")
+                        .and_then(Value::as_str)
+                        .unwrap_or(""),
+                );
                 hints.chirp = crate::road::Chirp::new(f0, f1, d, 1.0, sweep).ok();
             }
         }
@@ -1269,25 +1253,16 @@ pub fn load(
             }
         }
     }
-    if let Some(Value::Array(segments)) = json("segments") {
-        for seg in segments {
-            let g = |k: &str| seg.get(k).and_then(Value::as_f64);
-            let gu = |k: &str| seg.get(k).and_then(Value::as_u64);
-            if let (Some(f), Some(a), Some(b), Some(c)) = (
-                g("frequency_hz"),
-                gu("first_step"),
-                gu("fit_first_step"),
-                gu("last_step"),
-            ) {
-                hints.segments.push(SegmentHint {
-                    frequency_hz: f,
-                    first_step: a,
-                    fit_first_step: b,
-                    last_step: c,
-                });
-            }
-        }
-    }
+    hints.segments = meta
+        .segments
+        .iter()
+        .map(|s| SegmentHint {
+            frequency_hz: s.frequency_hz,
+            first_step: s.first_step,
+            fit_first_step: s.fit_first_step,
+            last_step: s.last_step,
+        })
+        .collect();
     // Parameter sets: from the topic next to the states (same node prefix), else any.
     let prefix = channel
         .topic
@@ -1322,10 +1297,7 @@ pub fn load(
                     )),
                 }
             }
-            if let (Some(first), Some(meta)) = (
-                params.first(),
-                meta_params.as_ref().and_then(params_from_json),
-            ) {
+            if let (Some(first), Some(meta)) = (params.first(), meta_params) {
                 if first.0 > 0 {
                     // States before the first set: the metadata's parameters.
                     params.insert(0, (0, meta));
@@ -1333,7 +1305,7 @@ pub fn load(
             }
         }
         _ => {
-            if let Some(p) = meta_params.as_ref().and_then(params_from_json) {
+            if let Some(p) = meta_params {
                 notes.push(
                     "no SuspensionParams topic: the parameters come from the recording's metadata"
                         .into(),

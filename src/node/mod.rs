@@ -266,7 +266,7 @@ fn record_path(
 
 /// Every parameter's value as JSON, for the recording's metadata (doubles stay doubles: 1.0,
 /// integers integers), so a file says how its run was configured.
-fn parameters_json(store: &ParamStore) -> serde_json::Value {
+fn parameters_json(store: &ParamStore) -> serde_json::Map<String, serde_json::Value> {
     let mut out = serde_json::Map::new();
     for name in store.names() {
         let value = match store.get(&name) {
@@ -283,7 +283,7 @@ fn parameters_json(store: &ParamStore) -> serde_json::Value {
         };
         out.insert(name, value);
     }
-    serde_json::Value::Object(out)
+    out
 }
 
 /// The ROS domain from `ROS_DOMAIN_ID` (default 0).
@@ -1425,22 +1425,21 @@ fn spawn_recorder(
         road_profile: ep.road_name.clone(),
         suspension_params: ep.sp_name.clone(),
     };
-    let mut meta = std::collections::BTreeMap::new();
-    meta.insert(
-        "command_line".to_string(),
-        std::env::args().collect::<Vec<_>>().join(" "),
-    );
-    meta.insert("node".to_string(), fqn.clone());
-    meta.insert("rate_hz".to_string(), args.rate_hz.to_string());
-    meta.insert("clock".to_string(), format!("{mode:?}").to_lowercase());
-    meta.insert("period_ns".to_string(), plan.period_ns.to_string());
-    meta.insert(
-        "parameters".to_string(),
-        parameters_json(&plan.store).to_string(),
-    );
-    if let Some(p) = &args.replay {
-        meta.insert("replayed_from".to_string(), p.display().to_string());
+    let meta = crate::record::metadata::RunMetadata {
+        version: Some(env!("CARGO_PKG_VERSION").into()),
+        parameters: Some(*plan.checker.params()),
+        replayed_from: args.replay.as_ref().map(|p| p.display().to_string()),
+        node: Some(crate::record::metadata::NodeRun {
+            command_line: std::env::args().collect::<Vec<_>>().join(" "),
+            node: fqn.clone(),
+            rate_hz: args.rate_hz,
+            clock: format!("{mode:?}").to_lowercase(),
+            period_ns: plan.period_ns,
+            parameters: parameters_json(&plan.store),
+        }),
+        ..Default::default()
     }
+    .to_map();
     log::info!("{fqn}: recording to {}", path.display());
     let live = crate::record::LiveRecording::create(path, &topics, meta)
         .with_context(|| format!("--record {}", path.display()))?;

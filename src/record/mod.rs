@@ -4,9 +4,12 @@
 //! - [`schema`]: the ros2msg schemas, built from `msg/`.
 //! - [`Recorder`]: writing, crash-safe to within a flush interval.
 //! - [`LiveRecording`]: the node's recording, fed with [`RecordItem`]s off the loop thread.
+//! - [`metadata`]: the `quarter_car` metadata record, one typed contract for every writer and
+//!   reader.
 
 pub mod dynamic;
 mod live;
+pub mod metadata;
 mod reader;
 mod recover;
 pub mod schema;

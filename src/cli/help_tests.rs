@@ -1,4 +1,4 @@
-//! `--help` explains every option: walks every subcommand of [`crate::cli::Cli`] (clap's
+//! `--help` explains every option: walks every subcommand of [`super::Cli`] (clap's
 //! `Command`, so no option can be missed) and checks each argument's help text by one rule:
 //!
 //! 1. every argument (option, flag, positional) has help text;
@@ -96,7 +96,7 @@ fn problems(command: &clap::Command, path: &str, out: &mut Vec<String>) {
 
 #[test]
 fn every_option_of_every_subcommand_has_help_with_unit_and_default() {
-    let command = crate::cli::Cli::command();
+    let command = super::Cli::command();
     let mut out = Vec::new();
     problems(&command, "quarter-car", &mut out);
     assert!(

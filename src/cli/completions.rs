@@ -30,8 +30,8 @@ pub struct CompletionsArgs {
 }
 
 /// Writes the completion script for `args.shell` to stdout.
-pub fn completions(args: &CompletionsArgs) -> anyhow::Result<()> {
-    let mut command = crate::cli::Cli::command();
+pub fn run(args: &CompletionsArgs) -> anyhow::Result<()> {
+    let mut command = super::Cli::command();
     let mut script = Vec::new();
     clap_complete::generate(args.shell, &mut command, BIN_NAME, &mut script);
     if args.shell == clap_complete::Shell::Bash {

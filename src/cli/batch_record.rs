@@ -2,15 +2,14 @@
 //! time from 0 as log and publish time, and the run's settings in the file (a SuspensionParams
 //! message and a `quarter_car` metadata record), so the file alone says how it was made.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{Context, Result};
 use ros2_client::builtin_interfaces::Time;
-use serde_json::json;
 
 use quarter_car::model::{Outputs, Params, SuspensionMode};
 use quarter_car::msgs::{Header, QuarterCarState, SuspensionParams};
+use quarter_car::record::metadata::{self, RoadReport, RunMetadata, Segment, SineRoad};
 use quarter_car::record::{schema, ChannelId, Qos, RecordError, Recorder};
 use quarter_car::sim::{self, SineRun, SineRunResult};
 
@@ -26,13 +25,9 @@ pub struct BatchWriter {
 }
 
 impl BatchWriter {
-    /// Opens the file with its channels, the metadata and the parameter set, all flushed before
-    /// any state.
-    pub fn create(
-        path: &Path,
-        params: &Params,
-        metadata: BTreeMap<String, String>,
-    ) -> Result<Self> {
+    /// Opens the file with its channels, the metadata (to which this adds the version and the
+    /// parameter set) and the parameter set, all flushed before any state.
+    pub fn create(path: &Path, params: &Params, metadata: RunMetadata) -> Result<Self> {
         let mut recorder = Recorder::create(path)?;
         let states = recorder.add_channel(
             &format!("/{NODE_NAME}/state"),
@@ -44,13 +39,12 @@ impl BatchWriter {
             &schema::SUSPENSION_PARAMS,
             Qos::DEFAULT,
         )?;
-        let mut metadata = metadata;
-        metadata.insert("version".into(), env!("CARGO_PKG_VERSION").into());
-        metadata.insert(
-            "parameters".into(),
-            crate::cli::params_json(params).to_string(),
-        );
-        recorder.write_metadata("quarter_car", metadata)?;
+        let metadata = RunMetadata {
+            version: Some(env!("CARGO_PKG_VERSION").into()),
+            parameters: Some(*params),
+            ..metadata
+        };
+        recorder.write_metadata(metadata::NAME, metadata.to_map())?;
         let [m2, m1, ks, c, kw] = params.to_array();
         let set = SuspensionParams {
             sprung_mass: m2,
@@ -128,39 +122,34 @@ pub fn record_sweep(
             ..*template
         };
         let plan = sim::plan_sine(params, &run)?;
-        segments.push(json!({
-            "frequency_hz": frequency_hz,
-            "first_step": first_step,
-            "fit_first_step": first_step + plan.settle_steps,
-            "last_step": first_step + plan.total_steps - 1,
-        }));
+        segments.push(Segment {
+            frequency_hz,
+            first_step,
+            fit_first_step: first_step + plan.settle_steps,
+            last_step: first_step + plan.total_steps - 1,
+        });
         first_step += plan.total_steps;
     }
-    let road = json!({
-        "source": if frequencies_hz.len() == 1 { "sine" } else { "stepped_sine" },
-        "amplitude_m": template.amplitude_m,
-        "frequencies_hz": frequencies_hz,
-        "each_from_rest": true,
-        "settle": settle_option,
-        "cycles": template.cycles,
-    });
-    let metadata = BTreeMap::from([
-        ("command".to_string(), "simulate".to_string()),
-        ("road".to_string(), road.to_string()),
-        (
-            "integrator".to_string(),
-            template.integrator.name().to_string(),
-        ),
-        ("dt_s".to_string(), format!("{:e}", template.dt_s)),
-        (
-            "segments".to_string(),
-            serde_json::Value::Array(segments).to_string(),
-        ),
-        (
-            "suspension".to_string(),
-            crate::cli_optimize::mode_json(mode).to_string(),
-        ),
-    ]);
+    let sines = SineRoad {
+        amplitude_m: template.amplitude_m,
+        frequencies_hz: frequencies_hz.to_vec(),
+        each_from_rest: true,
+        settle: settle_option.to_string(),
+        cycles: template.cycles,
+    };
+    let metadata = RunMetadata {
+        command: Some("simulate".into()),
+        road: Some(if frequencies_hz.len() == 1 {
+            RoadReport::Sine(sines)
+        } else {
+            RoadReport::SteppedSine(sines)
+        }),
+        integrator: Some(template.integrator),
+        dt_s: Some(template.dt_s),
+        segments,
+        suspension: Some(*mode),
+        ..RunMetadata::default()
+    };
     let mut writer = BatchWriter::create(path, params, metadata)?;
     let mut results = Vec::with_capacity(frequencies_hz.len());
     let mut offset = 0u64;

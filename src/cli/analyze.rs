@@ -1,5 +1,5 @@
-//! `quarter-car analyze`, `quarter-car study` and `quarter-car simulate-road`: clap arguments and
-//! the commands that print (text by default, `--json` or `--csv` on request).
+//! `quarter-car analyze`: gain and phase of every output from a recording (stepped-sine fits or
+//! H1 with coherence) beside the analytic values; table, CSV, JSON and plots.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -11,9 +11,10 @@ use serde_json::{json, Value};
 
 use quarter_car::analysis::gain::{self, Analysis, Estimate, Method, Options, SettleBy};
 use quarter_car::analysis::plot::{Curve, Plot, Scale};
-use quarter_car::model::{frequency_response, Integrator, Output, Params};
+use quarter_car::model::{frequency_response, Output};
 use quarter_car::record::Recording;
-use quarter_car::road::{self, Road};
+
+use super::output::{params_json, print_json};
 
 /// The estimator of `analyze`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -54,116 +55,6 @@ pub struct AnalyzeArgs {
     pub csv: bool,
 }
 
-/// `quarter-car study`.
-#[derive(Debug, Args)]
-pub struct StudyArgs {
-    /// Output folder for the recordings, plots, report.md and study.json.
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Print the study's numbers as one JSON document on stdout.
-    #[arg(long)]
-    pub json: bool,
-}
-
-/// The road of `simulate-road`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum RoadArg {
-    /// A chirp (linear or logarithmic sweep).
-    Chirp,
-    /// An ISO 8608 random road driven at constant speed.
-    Iso8608,
-}
-
-/// The chirp's sweep law.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SweepArg {
-    /// f(t) linear in t.
-    Linear,
-    /// Equal time per octave.
-    Logarithmic,
-}
-
-/// `quarter-car simulate-road`.
-#[derive(Debug, Args)]
-pub struct SimulateRoadArgs {
-    #[command(flatten)]
-    pub params: crate::cli::ParamArgs,
-    #[command(flatten)]
-    pub suspension: crate::cli_optimize::SuspensionArgs,
-    /// The road.
-    #[arg(long, value_enum)]
-    pub road: RoadArg,
-    /// Simulated time [s].
-    #[arg(
-        long,
-        value_name = "S",
-        default_value_t = 400.0,
-        allow_negative_numbers = true
-    )]
-    pub duration: f64,
-    /// Chirp amplitude [m].
-    #[arg(
-        long,
-        value_name = "M",
-        default_value_t = 0.02,
-        allow_negative_numbers = true
-    )]
-    pub amplitude: f64,
-    /// Chirp start frequency [Hz].
-    #[arg(
-        long,
-        value_name = "HZ",
-        default_value_t = 0.2,
-        allow_negative_numbers = true
-    )]
-    pub chirp_start_hz: f64,
-    /// Chirp end frequency [Hz].
-    #[arg(
-        long,
-        value_name = "HZ",
-        default_value_t = 30.0,
-        allow_negative_numbers = true
-    )]
-    pub chirp_end_hz: f64,
-    /// Chirp sweep duration [s] [default: three quarters of the run; the road then stays at the
-    /// end frequency, so the last Welch windows still see the top of the sweep].
-    #[arg(long, value_name = "S", allow_negative_numbers = true)]
-    pub chirp_duration: Option<f64>,
-    /// Chirp sweep law.
-    #[arg(long, value_enum, default_value_t = SweepArg::Logarithmic)]
-    pub sweep: SweepArg,
-    /// ISO 8608 roughness class, A (very good) to H (`--iso-class` still works: its first name).
-    #[arg(long, value_name = "A..H", default_value = "C", alias = "iso-class")]
-    pub road_class: String,
-    /// Vehicle speed over the ISO road [m/s].
-    #[arg(
-        long,
-        value_name = "M_PER_S",
-        default_value_t = 20.0,
-        allow_negative_numbers = true
-    )]
-    pub speed: f64,
-    /// Seed of the ISO road.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Integration step [s].
-    #[arg(
-        long,
-        value_name = "S",
-        default_value_t = 0.001,
-        allow_negative_numbers = true
-    )]
-    pub dt: f64,
-    /// The recording to write.
-    #[arg(long, value_name = "FILE.mcap")]
-    pub out: PathBuf,
-    /// Print a JSON summary on stdout.
-    #[arg(long)]
-    pub json: bool,
-}
-
-use crate::cli::print_json;
-
 fn estimate_json(e: &Estimate) -> Value {
     let suffix = e.output.gain_key_suffix();
     let mut v = json!({
@@ -178,10 +69,6 @@ fn estimate_json(e: &Estimate) -> Value {
         v["coherence"] = json!(c);
     }
     v
-}
-
-fn params_value(p: &Params) -> Value {
-    crate::cli::params_json(p)
 }
 
 /// The largest |relative gain error| per output (H1: where the coherence exceeds 0.99).
@@ -249,7 +136,7 @@ fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
                 "first_step": s.steps.0, "last_step": s.steps.1,
                 "skipped_s": s.skipped_s, "from_rest": s.from_rest, "segment_s": s.segment_s, "resolution_hz": s.resolution_hz,
                 "averages": s.averages, "band_hz": [s.band_hz.0, s.band_hz.1], "bins_between_lines_left_out": s.between_lines,
-                "parameters": params_value(&s.params),
+                "parameters": params_json(&s.params),
                 "frequency_hz": s.estimates.iter().map(|e| e[0].frequency_hz).collect::<Vec<_>>(),
                 "outputs": outputs,
             })
@@ -275,7 +162,7 @@ fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
         "method": a.method.name(),
         "method_reason": a.method_reason,
         "dt_s": a.dt_s,
-        "parameters": params.as_ref().map(params_value),
+        "parameters": params.as_ref().map(params_json),
         "segments": segments,
         "spectra": spectra,
         "summary": worst,
@@ -344,9 +231,9 @@ fn plots(dir: &Path, a: &Analysis) -> Result<Vec<PathBuf>> {
 }
 
 /// `quarter-car analyze`.
-pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
+pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let started = std::time::Instant::now();
-    let spinner = crate::cli_progress::spinner("analyze");
+    let spinner = super::progress::spinner("analyze");
     spinner.set_message(format!("reading {}", args.file.display()));
     let recording = Recording::open(&args.file)?;
     let input = gain::load(&recording, args.topic.as_deref())?;
@@ -522,144 +409,4 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// `quarter-car study`.
-pub fn study(args: &StudyArgs) -> Result<()> {
-    let bar = crate::cli_progress::bar("study", 1);
-    let progress = |done: u64, total: u64| {
-        bar.set_length(total.max(1));
-        bar.set_position(done);
-    };
-    let started = std::time::Instant::now();
-    let summary = quarter_car::study::run(&args.out, &progress)
-        .with_context(|| format!("study into {}", args.out.display()))?;
-    bar.finish_and_clear();
-    if args.json {
-        return print_json(&summary);
-    }
-    println!(
-        "study written to {} in {:.2} s: report {}, worst relative gain error {:.2e}",
-        args.out.display(),
-        started.elapsed().as_secs_f64(),
-        args.out.join("report.md").display(),
-        summary["worst_relative_gain_error"]
-            .as_f64()
-            .unwrap_or(f64::NAN)
-    );
-    Ok(())
-}
-
-/// `quarter-car simulate-road`.
-pub fn simulate_road(args: &SimulateRoadArgs) -> Result<()> {
-    let p = args.params.params()?;
-    if !(args.duration.is_finite() && args.duration > 0.0) {
-        bail!(
-            "--duration {} is invalid: it must be finite and greater than 0",
-            args.duration
-        );
-    }
-    if !(args.dt.is_finite() && args.dt > 0.0) {
-        bail!(
-            "--dt {} is invalid: it must be finite and greater than 0",
-            args.dt
-        );
-    }
-    let mode = args.suspension.mode()?;
-    crate::cli_optimize::check_mode(&mode, &p, args.dt, Integrator::Exact)?;
-    let mut model = quarter_car::model::Suspension::new(p, mode, args.dt, Integrator::Exact)?;
-    let steps = (args.duration / args.dt).round() as u64;
-    let nyquist = 0.5 / args.dt;
-    let (road_json, road): (Value, Box<dyn Road>) = match args.road {
-        RoadArg::Chirp => {
-            let sweep = match args.sweep {
-                SweepArg::Linear => road::Sweep::Linear,
-                SweepArg::Logarithmic => road::Sweep::Logarithmic,
-            };
-            let duration = args.chirp_duration.unwrap_or(0.75 * args.duration);
-            if args.chirp_end_hz >= nyquist || args.chirp_start_hz >= nyquist {
-                bail!("--chirp-end-hz {} is invalid: it must be below half the step rate ({nyquist} Hz at --dt {})", args.chirp_end_hz.max(args.chirp_start_hz), args.dt);
-            }
-            let chirp = road::Chirp::new(
-                args.chirp_start_hz,
-                args.chirp_end_hz,
-                duration,
-                args.amplitude,
-                sweep,
-            )
-            .map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
-            (
-                json!({"source": "chirp", "start_frequency_hz": args.chirp_start_hz, "end_frequency_hz": args.chirp_end_hz, "duration_s": duration, "sweep": sweep.as_str(), "amplitude_m": args.amplitude}),
-                Box::new(chirp),
-            )
-        }
-        RoadArg::Iso8608 => {
-            let class = crate::cli::road_class_arg(&args.road_class)?;
-            let iso = road::Iso8608::new(class, args.speed, args.seed)
-                .map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
-            let band = iso.frequency_band_hz();
-            (
-                json!({"source": "iso8608", "class": class.letter(), "vehicle_speed_m_per_s": args.speed, "seed": args.seed, "band_hz": [band.0, band.1], "rms_m": iso.rms_m()}),
-                Box::new(iso),
-            )
-        }
-    };
-    struct Dyn<'a>(&'a dyn Road);
-    impl Road for Dyn<'_> {
-        fn displacement_m(&self, t_s: f64) -> f64 {
-            self.0.displacement_m(t_s)
-        }
-    }
-    let metadata = BTreeMap::from([
-        ("command".to_string(), "simulate-road".to_string()),
-        ("road".to_string(), road_json.to_string()),
-        (
-            "integrator".to_string(),
-            model.integrator().name().to_string(),
-        ),
-        ("dt_s".to_string(), format!("{:e}", args.dt)),
-        (
-            "suspension".to_string(),
-            crate::cli_optimize::mode_json(&mode).to_string(),
-        ),
-    ]);
-    let started = std::time::Instant::now();
-    let mut writer = crate::batch_record::BatchWriter::create(&args.out, &p, metadata)?;
-    let bar = crate::cli_progress::bar("simulate-road", steps);
-    quarter_car::sim::run_road(&mut model, &Dyn(road.as_ref()), steps, |n, t, out| {
-        writer.state(n, t, out);
-        if n % crate::cli_progress::EVERY_STEPS == 0 {
-            bar.set_position(n);
-        }
-    });
-    bar.finish_and_clear(); // before the writer logs what it recorded
-    writer.finish()?;
-    let wall_s = started.elapsed().as_secs_f64();
-    if args.json {
-        return print_json(
-            &json!({"file": args.out.display().to_string(), "road": road_json, "steps": steps, "dt_s": args.dt, "simulated_s": steps as f64 * args.dt, "wall_s": wall_s, "parameters": params_value(&p)}),
-        );
-    }
-    println!(
-        "recorded {} s of {} road ({steps} steps) to {} in {wall_s:.2} s",
-        steps as f64 * args.dt,
-        road_json["source"].as_str().unwrap_or("?"),
-        args.out.display()
-    );
-    Ok(())
-}
-
-/// The road module names ROS parameters; this command's options differ.
-fn cli_road_names(message: &str) -> String {
-    let mut text = message.to_string();
-    for (param, option) in [
-        ("road_chirp_start_frequency", "--chirp-start-hz"),
-        ("road_chirp_end_frequency", "--chirp-end-hz"),
-        ("road_chirp_duration", "--chirp-duration"),
-        ("road_amplitude", "--amplitude"),
-        ("road_vehicle_speed", "--speed"),
-    ] {
-        text = text.replace(param, option);
-    }
-    text
 }

@@ -1,0 +1,175 @@
+//! `quarter-car info`: topics, types, counts, duration, rates, parameters, gaps in step.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use serde_json::{json, Value};
+
+use quarter_car::record::{self, Recording};
+
+use super::output::print_json;
+
+/// `quarter-car info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The MCAP recording.
+    file: PathBuf,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `quarter-car info`: topics, types, counts, duration, rates, parameters, gaps in `step`.
+pub fn run(args: &InfoArgs) -> Result<()> {
+    let rec = Recording::open(&args.file)?;
+    let bounds = rec.log_time_bounds_ns();
+    let (start_s, end_s) = bounds.map_or((0.0, 0.0), |(a, b)| (a as f64 * 1e-9, b as f64 * 1e-9));
+    let duration_s = end_s - start_s;
+    let channels = rec.channels();
+    let metadata = rec.metadata()?;
+    let bounds = rec.channel_time_bounds_ns()?;
+    // A topic's rate over its own first to last message.
+    let rate = |c: &record::ChannelSummary| {
+        let (first, last) = bounds.get(&c.id).copied()?;
+        (last > first && c.message_count > 1)
+            .then(|| (c.message_count - 1) as f64 / ((last - first) as f64 * 1e-9))
+    };
+
+    let state = record::optional(rec.states(None))?;
+    let steps = state.as_ref().map(|(channel, series)| {
+        let gaps = series.gaps();
+        let missing: u64 = gaps.iter().map(|g| g.1).sum();
+        json!({
+            "topic": channel.topic,
+            "count": series.len(),
+            "first_step": series.step.first(),
+            "last_step": series.step.last(),
+            "gap_count": gaps.len(),
+            "missing_steps": missing,
+            "gaps": gaps.iter().take(100).map(|(after, n)| json!({"after_step": after, "missing": n})).collect::<Vec<_>>(),
+        })
+    });
+    let sets = record::optional(rec.parameter_sets(None))?
+        .map(|(_, sets)| sets)
+        .unwrap_or_default();
+    let sets_json: Vec<Value> = sets
+        .iter()
+        .map(|t| {
+            let p = &t.message;
+            json!({
+                "log_time_s": t.log_time_ns as f64 * 1e-9,
+                "sprung_mass_kg": p.sprung_mass,
+                "unsprung_mass_kg": p.unsprung_mass,
+                "suspension_stiffness_n_per_m": p.suspension_stiffness,
+                "suspension_damping_n_s_per_m": p.suspension_damping,
+                "tire_stiffness_n_per_m": p.tire_stiffness,
+            })
+        })
+        .collect();
+    let quarter_car_meta = metadata.get("quarter_car").cloned().unwrap_or_default();
+
+    if args.json {
+        let topics: Vec<Value> = channels
+            .iter()
+            .map(|c| {
+                json!({
+                    "topic": c.topic,
+                    "type": c.schema_name,
+                    "message_encoding": c.message_encoding,
+                    "message_count": c.message_count,
+                    "rate_hz": rate(c),
+                })
+            })
+            .collect();
+        return print_json(&json!({
+            "path": args.file,
+            "size_bytes": rec.size_bytes(),
+            "profile": rec.profile(),
+            "start_time_s": start_s,
+            "end_time_s": end_s,
+            "duration_s": duration_s,
+            "topics": topics,
+            "parameter_sets": sets_json,
+            "steps": steps,
+            "metadata": metadata,
+        }));
+    }
+    println!(
+        "file       {} ({} bytes, profile {})",
+        args.file.display(),
+        rec.size_bytes(),
+        rec.profile().unwrap_or_default()
+    );
+    println!("time       {start_s:.6} s to {end_s:.6} s log time: {duration_s:.6} s");
+    println!("topics");
+    for c in &channels {
+        let r = rate(c).map_or(String::new(), |r| format!("{r:>10.3} Hz"));
+        println!(
+            "  {:<34} {:<40} {:>9} msgs {r}",
+            c.topic, c.schema_name, c.message_count
+        );
+    }
+    if let Some((channel, series)) = &state {
+        let gaps = series.gaps();
+        let missing: u64 = gaps.iter().map(|g| g.1).sum();
+        let range = match (series.step.first(), series.step.last()) {
+            (Some(a), Some(b)) => format!("steps {a} to {b}"),
+            _ => "no states".to_string(),
+        };
+        if gaps.is_empty() {
+            println!("steps      {} on {}: no gap", range, channel.topic);
+        } else {
+            println!(
+                "steps      {} on {}: {} gaps, {missing} steps missing",
+                range,
+                channel.topic,
+                gaps.len()
+            );
+            for (after, n) in gaps.iter().take(10) {
+                println!("             after step {after}: {n} missing");
+            }
+        }
+    }
+    if !sets.is_empty() {
+        println!(
+            "parameter sets ({}: the first, then every change)",
+            sets.len()
+        );
+        for t in sets.iter().take(20) {
+            let p = &t.message;
+            println!(
+                "  at {:.6} s: m2 {} kg, m1 {} kg, Ks {} N/m, C {} N s/m, Kw {} N/m",
+                t.log_time_ns as f64 * 1e-9,
+                p.sprung_mass,
+                p.unsprung_mass,
+                p.suspension_stiffness,
+                p.suspension_damping,
+                p.tire_stiffness
+            );
+        }
+    }
+    if !quarter_car_meta.is_empty() {
+        println!("run settings (metadata record quarter_car)");
+        for (k, v) in &quarter_car_meta {
+            if k != "parameters" {
+                println!("  {k}: {v}");
+            }
+        }
+    }
+    let others: Vec<&String> = metadata
+        .keys()
+        .filter(|k| k.as_str() != "quarter_car")
+        .collect();
+    if !others.is_empty() {
+        println!(
+            "other metadata records: {}",
+            others
+                .iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,204 @@
+//! `quarter-car metrics`: ride comfort and road holding of one design on a road (analytic,
+//! simulated, semi-active), or of a recording's states.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Args;
+
+use serde_json::json;
+
+use quarter_car::analysis::comfort::analytic_metrics;
+
+use super::args::{ParamArgs, RoadArgs, SemiActiveArgs, SimArgs};
+use super::comparison::{compare_modes, modes_json, print_modes, simulated_road};
+use super::output::{metrics_json, params_json, print_json, print_metrics};
+
+/// `quarter-car metrics`.
+#[derive(Debug, Args)]
+pub struct MetricsArgs {
+    #[command(flatten)]
+    pub params: ParamArgs,
+    #[command(flatten)]
+    pub road: RoadArgs,
+    #[command(flatten)]
+    pub sim: SimArgs,
+    #[command(flatten)]
+    pub semi_active: SemiActiveArgs,
+    /// Take the metrics of a recording's states instead (an MCAP file of `simulate --out` or the
+    /// node); the car is the recording's first parameter set, else the parameter options. The
+    /// first --settle seconds are skipped.
+    #[arg(long, value_name = "MCAP")]
+    pub recording: Option<std::path::PathBuf>,
+    /// The QuarterCarState topic of --recording [default: the first].
+    #[arg(long, value_name = "TOPIC", requires = "recording")]
+    pub topic: Option<String>,
+    /// Print one JSON document on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `quarter-car metrics --recording`: the metrics of recorded states.
+fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
+    use quarter_car::analysis::comfort::metrics_from_samples;
+    use quarter_car::model::Outputs;
+    let recording = quarter_car::record::Recording::open(path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    let (channel, s) = recording
+        .states(args.topic.as_deref())
+        .with_context(|| format!("reading the states of {}", path.display()))?;
+    if s.len() < 3 {
+        bail!(
+            "{} has {} states on {}: too few to measure",
+            path.display(),
+            s.len(),
+            channel.topic
+        );
+    }
+    let params = match quarter_car::record::optional(recording.parameter_sets(None))? {
+        Some((_, sets)) if !sets.is_empty() => sets[0]
+            .message
+            .params()
+            .map_err(|e| anyhow!("the recording's parameter set is invalid: {e}"))?,
+        _ => args.params.params()?,
+    };
+    let mut steps: Vec<f64> = s.stamp_s.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.sort_by(f64::total_cmp);
+    let dt_s = steps[steps.len() / 2];
+    let gaps = s.gaps();
+    let t0 = s.stamp_s[0];
+    let samples = (0..s.len()).map(|i| {
+        (
+            s.stamp_s[i] - t0,
+            Outputs {
+                road_displacement_m: s.road_displacement_m[i],
+                sprung_displacement_m: s.sprung_displacement_m[i],
+                unsprung_displacement_m: s.unsprung_displacement_m[i],
+                sprung_velocity_m_per_s: s.sprung_velocity_m_per_s[i],
+                unsprung_velocity_m_per_s: s.unsprung_velocity_m_per_s[i],
+                sprung_acceleration_m_per_s2: s.sprung_acceleration_m_per_s2[i],
+                unsprung_acceleration_m_per_s2: s.unsprung_acceleration_m_per_s2[i],
+                suspension_travel_m: s.suspension_travel_m[i],
+                tire_deflection_m: s.tire_deflection_m[i],
+            },
+        )
+    });
+    let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples).map_err(|e| {
+        anyhow!(
+            "{}",
+            e.to_string()
+                .replace("dt =", "the recording's sample step")
+                .replace("settle =", "--settle")
+        )
+    })?;
+    let duration_s = s.stamp_s[s.len() - 1] - t0;
+    if args.json {
+        return print_json(&json!({
+            "recording": path.display().to_string(),
+            "topic": channel.topic,
+            "states": s.len(),
+            "sample_step_s": dt_s,
+            "duration_s": duration_s,
+            "settle_s": args.sim.settle,
+            "step_gaps": gaps.len(),
+            "parameters": params_json(&params),
+            "metrics": metrics_json(&m),
+        }));
+    }
+    println!(
+        "Recording: {} ({}: {} states, {:.3} s at {:.6} s steps, {} gaps; first {} s skipped)",
+        path.display(),
+        channel.topic,
+        s.len(),
+        duration_s,
+        dt_s,
+        gaps.len(),
+        args.sim.settle
+    );
+    print_metrics(&m);
+    if !gaps.is_empty() {
+        println!(
+            "  note: {} gaps in step; the Wk filter assumes evenly spaced samples",
+            gaps.len()
+        );
+    }
+    Ok(())
+}
+
+/// `quarter-car metrics`.
+pub fn run(args: &MetricsArgs) -> Result<()> {
+    if let Some(path) = &args.recording {
+        return recording_metrics(args, path);
+    }
+    let params = args.params.params()?;
+    let road = args.road.check()?;
+    let analytic = analytic_metrics(&params, &road.spectrum);
+    let simulated = match &road.iso {
+        Some(_) => {
+            let spinner = super::progress::spinner("metrics");
+            spinner.set_message("simulating the passive and semi-active dampers");
+            let sim = simulated_road(&road, &args.sim)?;
+            let modes = compare_modes(&params, &sim, &args.semi_active, None)?;
+            spinner.finish_and_clear();
+            Some(modes)
+        }
+        None => None,
+    };
+    if args.json {
+        return print_json(&json!({
+            "road": road.json,
+            "parameters": params_json(&params),
+            "analytic": metrics_json(&analytic),
+            "simulation": simulated.as_ref().map(|_| json!({ "dt_s": args.sim.dt, "duration_s": args.sim.duration, "settle_s": args.sim.settle })),
+            "simulated": simulated.as_ref().map(|m| modes_json(m, None)),
+        }));
+    }
+    println!("Road: {}", road.label);
+    println!(
+        "Design: Ks {:.1} N/m, C {:.1} N s/m ({:.3} Hz, {:.1} % damping)",
+        params.suspension_stiffness_n_per_m(),
+        params.suspension_damping_n_s_per_m(),
+        params.natural_frequency_hz(),
+        params.damping_ratio() * 100.0
+    );
+    println!("Analytic (transfer functions and the road spectrum):");
+    println!(
+        "  Wk-weighted RMS sprung acceleration  {:.4} m/s^2 ({})",
+        analytic.wk_rms_sprung_acceleration_m_per_s2,
+        analytic.comfort_rating()
+    );
+    println!(
+        "  RMS sprung acceleration              {:.4} m/s^2",
+        analytic.rms_sprung_acceleration_m_per_s2
+    );
+    println!(
+        "  RMS dynamic tyre load / static load  {:.4}",
+        analytic.rms_dynamic_tire_load_ratio
+    );
+    println!(
+        "  RMS working space                    {:.5} m",
+        analytic.rms_working_space_m
+    );
+    if let (Some(a), Some(t), Some(w)) = (
+        analytic.peak_sprung_acceleration_m_per_s2,
+        analytic.peak_dynamic_tire_load_ratio,
+        analytic.peak_working_space_m,
+    ) {
+        println!(
+            "  peaks: acceleration {a:.4} m/s^2, tyre load ratio {t:.4}, working space {w:.5} m"
+        );
+    }
+    if let Some(rows) = &simulated {
+        println!(
+            "Simulated ({} s at dt {} s, seed {}), passive and semi-active with the same spring:",
+            args.sim.duration, args.sim.dt, args.road.seed
+        );
+        print_modes(rows);
+        let p = rows[0].metrics;
+        println!(
+            "  passive peaks: acceleration {:.4} m/s^2, tyre load ratio {:.4}, working space {:.5} m",
+            p.peak_sprung_acceleration_m_per_s2.unwrap_or(f64::NAN),
+            p.peak_dynamic_tire_load_ratio.unwrap_or(f64::NAN),
+            p.peak_working_space_m.unwrap_or(f64::NAN)
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,77 @@
+//! The `--json` documents and printed blocks several commands share: the parameter set, the
+//! damper mode, ride metrics.
+
+use std::io::Write;
+
+use anyhow::Result;
+use serde_json::{json, Value};
+
+use quarter_car::analysis::comfort::Metrics;
+use quarter_car::model::{Params, SuspensionMode};
+use quarter_car::record::metadata::{DamperReport, ParamReport};
+
+/// The parameter set and everything derived from it, as `design --json` prints it and
+/// recordings hold it.
+pub fn params_json(p: &Params) -> Value {
+    to_value(&ParamReport::of(p))
+}
+
+/// Prints one JSON document on stdout (INTERFACE.md's `--json`), pretty, newline-terminated.
+pub fn print_json(value: &Value) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    serde_json::to_writer_pretty(&mut out, value)?;
+    writeln!(out)?;
+    Ok(())
+}
+
+/// The mode as recordings' metadata and `--json` give it.
+pub fn mode_json(mode: &SuspensionMode) -> Value {
+    to_value(&DamperReport::of(mode))
+}
+
+/// A report struct as a JSON value (keys sorted, as every `--json` document has them).
+pub fn to_value<T: serde::Serialize>(report: &T) -> Value {
+    // Plain structs of numbers and strings: serialising cannot fail.
+    serde_json::to_value(report).unwrap_or(Value::Null)
+}
+
+/// The metrics of one time series, as `metrics --recording` and `simulate --road iso8608` print them.
+pub fn print_metrics(m: &Metrics) {
+    println!(
+        "  Wk-weighted RMS sprung acceleration  {:.4} m/s^2 ({})",
+        m.wk_rms_sprung_acceleration_m_per_s2,
+        m.comfort_rating()
+    );
+    println!(
+        "  RMS sprung acceleration              {:.4} m/s^2",
+        m.rms_sprung_acceleration_m_per_s2
+    );
+    println!(
+        "  RMS dynamic tyre load / static load  {:.4}",
+        m.rms_dynamic_tire_load_ratio
+    );
+    println!(
+        "  RMS working space                    {:.5} m",
+        m.rms_working_space_m
+    );
+    println!(
+        "  peaks: acceleration {:.4} m/s^2, tyre load ratio {:.4}, working space {:.5} m",
+        m.peak_sprung_acceleration_m_per_s2.unwrap_or(f64::NAN),
+        m.peak_dynamic_tire_load_ratio.unwrap_or(f64::NAN),
+        m.peak_working_space_m.unwrap_or(f64::NAN)
+    );
+}
+
+/// The metrics as `--json` gives them.
+pub fn metrics_json(m: &Metrics) -> Value {
+    json!({
+        "wk_rms_sprung_acceleration_m_per_s2": m.wk_rms_sprung_acceleration_m_per_s2,
+        "comfort_rating": m.comfort_rating(),
+        "rms_sprung_acceleration_m_per_s2": m.rms_sprung_acceleration_m_per_s2,
+        "rms_dynamic_tire_load_ratio": m.rms_dynamic_tire_load_ratio,
+        "rms_working_space_m": m.rms_working_space_m,
+        "peak_sprung_acceleration_m_per_s2": m.peak_sprung_acceleration_m_per_s2,
+        "peak_dynamic_tire_load_ratio": m.peak_dynamic_tire_load_ratio,
+        "peak_working_space_m": m.peak_working_space_m,
+    })
+}

@@ -1,0 +1,45 @@
+//! `quarter-car study`: the paper's section 4 in one command.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use super::output::print_json;
+
+/// `quarter-car study`.
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    /// Output folder for the recordings, plots, report.md and study.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Print the study's numbers as one JSON document on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `quarter-car study`.
+pub fn run(args: &StudyArgs) -> Result<()> {
+    let bar = super::progress::bar("study", 1);
+    let progress = |done: u64, total: u64| {
+        bar.set_length(total.max(1));
+        bar.set_position(done);
+    };
+    let started = std::time::Instant::now();
+    let summary = quarter_car::study::run(&args.out, &progress)
+        .with_context(|| format!("study into {}", args.out.display()))?;
+    bar.finish_and_clear();
+    if args.json {
+        return print_json(&summary);
+    }
+    println!(
+        "study written to {} in {:.2} s: report {}, worst relative gain error {:.2e}",
+        args.out.display(),
+        started.elapsed().as_secs_f64(),
+        args.out.join("report.md").display(),
+        summary["worst_relative_gain_error"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    );
+    Ok(())
+}

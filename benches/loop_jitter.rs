@@ -15,6 +15,7 @@
 //! - the same with `--spin 100` (sleep to 100 us before the deadline, then busy-wait);
 //! - the same under SCHED_FIFO (if the system grants it);
 //! - first, the platform's floor: how long a thread that never sleeps is kept off its CPU.
+//!
 //! Prints a Markdown table (p50, p99, p99.9, max wake-up latency [us], overruns).
 
 use std::sync::atomic::{AtomicBool, Ordering};

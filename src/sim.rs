@@ -130,7 +130,8 @@ pub fn wrap_deg(angle_deg: f64) -> f64 {
 /// The automatic settle time [s] for a parameter set.
 pub fn auto_settle_s(params: &Params) -> Result<f64, SimError> {
     let decay = Modes::of(params).slowest_decay_rate_per_s();
-    if !(decay > 0.0) {
+    // NaN (a degenerate parameter set) never settles either.
+    if decay.is_nan() || decay <= 0.0 {
         return Err(SimError::NeverSettles);
     }
     Ok((1.0 / AUTO_SETTLE_RESIDUAL).ln() / decay)

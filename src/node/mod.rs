@@ -50,6 +50,7 @@
 //!
 //! Units: SI; rates in Hz, times in s on the command line, ns inside.
 
+pub mod names;
 pub mod params_file;
 pub mod ros_args;
 

@@ -595,11 +595,11 @@ fn validate_node_pattern(name: &str) -> Result<(), String> {
     };
     if let Some(ns) = namespace {
         if ns != ALL_NODES && ns != "/" {
-            super::ros_args::validate_namespace(&ns).map_err(|e| e.to_string())?;
+            super::names::validate_namespace(&ns).map_err(|e| e.to_string())?;
         }
     }
     if base != "*" {
-        super::ros_args::validate_node_name(base).map_err(|e| e.to_string())?;
+        super::names::validate_node_name(base).map_err(|e| e.to_string())?;
     }
     Ok(())
 }

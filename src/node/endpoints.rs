@@ -1,0 +1,225 @@
+//! The endpoints: the node on its own DDS participant (domain, loopback-only discovery) with
+//! every topic, writer, reader and parameter service server it uses, created before any thread
+//! starts, and the names they resolved to.
+
+use std::net::Ipv4Addr;
+
+use anyhow::{anyhow, bail, Context as _};
+use ros2_client::dds::{Context, Node, Publisher, ServiceMapping, Subscription};
+use ros2_client::node_options::NodeOptions;
+use ros2_client::parameters::raw;
+use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
+use ros2_client::{Name, NodeName};
+use rustdds::mio1;
+
+use super::plan::RunPlan;
+use super::services;
+use crate::msgs::{
+    Clock, DiagnosticArray, QuarterCarState, RoadProfile, RosType, SuspensionParams,
+};
+
+/// History depth of the node's road_profile reader (2 s at 500 Hz, 25 ms of a 40 kHz flood).
+pub(super) const ROAD_READER_DEPTH: usize = 1000;
+
+/// The ROS domain from `ROS_DOMAIN_ID` (default 0).
+pub(super) fn domain_id() -> anyhow::Result<u16> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Ok(s) if !s.trim().is_empty() => {
+            let d: u16 = s
+                .trim()
+                .parse()
+                .with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a domain number"))?;
+            if d > 232 {
+                bail!("ROS_DOMAIN_ID={d} is out of range (0-232)");
+            }
+            Ok(d)
+        }
+        _ => Ok(0),
+    }
+}
+
+/// Whether ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1 asks for loopback.
+pub(super) fn localhost_only() -> bool {
+    let range = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").unwrap_or_default();
+    let old = std::env::var("ROS_LOCALHOST_ONLY").unwrap_or_default();
+    range.eq_ignore_ascii_case("LOCALHOST") || old.trim() == "1"
+}
+
+pub(super) fn topic_qos() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+pub(super) fn name(full: &str) -> anyhow::Result<Name> {
+    Name::parse(full).map_err(|e| anyhow!("bad ROS name {full:?}: {e:?}"))
+}
+
+/// The node on its own DDS participant with every topic, writer, reader and service server it
+/// uses, created before any thread starts.
+pub(super) struct Endpoints {
+    pub(super) node: Node,
+    pub(super) state_pub: Publisher<QuarterCarState>,
+    pub(super) events: Publisher<raw::ParameterEvent>,
+    pub(super) polled: Polled,
+    pub(super) resolved: Resolved,
+}
+
+/// Where the endpoints are: domain, discovery range and resolved names.
+pub(super) struct Resolved {
+    pub(super) fqn: String,
+    /// The node's own name (without namespace): `~/state`'s frame_id, the recording's node.
+    pub(super) node_base: String,
+    pub(super) domain: u16,
+    /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1.
+    pub(super) loopback: bool,
+    /// Full names of `~/state`, `~/road_profile`, `~/suspension_params`, `~/get_parameters`.
+    pub(super) state_name: String,
+    pub(super) road_name: String,
+    pub(super) sp_name: String,
+    pub(super) get_parameters_name: String,
+}
+
+/// What the ROS thread's loop polls, serves and writes besides what [`Ros`] owns.
+pub(super) struct Polled {
+    /// Wakes the ROS thread for the three readers and the service servers.
+    pub(super) poll: mio1::Poll,
+    pub(super) road_sub: Subscription<RoadProfile>,
+    pub(super) sp_sub: Subscription<SuspensionParams>,
+    pub(super) clock_sub: Subscription<Clock>,
+    pub(super) fastrtps: services::ParamServers,
+    pub(super) cyclone: services::ParamServers,
+    pub(super) diag_pub: Publisher<DiagnosticArray>,
+    /// For the service servers' matching and the discovery log; last, as it was made first.
+    pub(super) participant: rustdds::DomainParticipant,
+}
+
+impl Endpoints {
+    pub(super) fn create(plan: &RunPlan) -> anyhow::Result<Self> {
+        let (ros_args, identity) = (&plan.ros_args, &plan.identity);
+        let (namespace, node_base) = (&identity.namespace, &identity.name);
+        // DDS: our own participant, so that ROS_DOMAIN_ID and the loopback-only setting hold.
+        let domain = domain_id()?;
+        let loopback = localhost_only();
+        let mut builder = rustdds::DomainParticipantBuilder::new(domain);
+        if loopback {
+            builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+        }
+        let participant = builder
+            .build()
+            .map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
+        let context = Context::from_domain_participant(participant.clone())
+            .map_err(|e| anyhow!("ROS context: {e:?}"))?;
+        let node_name = NodeName::new(namespace, node_base)
+            .map_err(|e| anyhow!("node name {node_base:?} in namespace {namespace:?}: {e:?}"))?;
+        let mut node = context
+            .new_node(
+                node_name,
+                NodeOptions::new()
+                    .enable_rosout(true)
+                    .start_parameter_services(false),
+            )
+            .map_err(|e| anyhow!("creating the node: {e}"))?;
+        let fqn = node.fully_qualified_name();
+        let resolve = |n: &str| -> anyhow::Result<String> {
+            ros_args
+                .resolve_topic_name(n, identity)
+                .map_err(|e| anyhow!("topic {n}: {e}"))
+        };
+
+        let qos = topic_qos();
+        let state_name = resolve("~/state")?;
+        let state_topic = node
+            .create_topic(&name(&state_name)?, QuarterCarState::type_name(), &qos)
+            .map_err(|e| anyhow!("topic {state_name}: {e:?}"))?;
+        let state_qos = qos.clone().reliability_reliable(WhenFull::Fail);
+        let state_pub: Publisher<QuarterCarState> = node
+            .create_publisher(&state_topic, Some(state_qos))
+            .map_err(|e| anyhow!("publisher {state_name}: {e:?}"))?;
+        let road_name = resolve("~/road_profile")?;
+        let road_topic = node
+            .create_topic(&name(&road_name)?, RoadProfile::type_name(), &qos)
+            .map_err(|e| anyhow!("topic {road_name}: {e:?}"))?;
+        // The topic's QoS is the contract's (reliable, volatile, keep-last 10); the node's own
+        // reader keeps more (history depth is local, so every writer still matches): a stall of the
+        // ROS thread (tens of ms on a loaded machine) must not lose samples inside DDS, uncounted.
+        let road_reader_qos = qos.clone().history(History::KeepLast {
+            depth: ROAD_READER_DEPTH,
+        });
+        let mut road_sub: Subscription<RoadProfile> = node
+            .create_subscription(&road_topic, Some(road_reader_qos))
+            .map_err(|e| anyhow!("subscription {road_name}: {e:?}"))?;
+        let sp_name = resolve("~/suspension_params")?;
+        let sp_topic = node
+            .create_topic(&name(&sp_name)?, SuspensionParams::type_name(), &qos)
+            .map_err(|e| anyhow!("topic {sp_name}: {e:?}"))?;
+        let mut sp_sub: Subscription<SuspensionParams> = node
+            .create_subscription(&sp_topic, None)
+            .map_err(|e| anyhow!("subscription {sp_name}: {e:?}"))?;
+        let clock_qos = QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
+        let clock_topic = node
+            .create_topic(&name("/clock")?, Clock::type_name(), &clock_qos)
+            .map_err(|e| anyhow!("topic /clock: {e:?}"))?;
+        let mut clock_sub: Subscription<Clock> = node
+            .create_subscription(&clock_topic, None)
+            .map_err(|e| anyhow!("subscription /clock: {e:?}"))?;
+        let diag_topic = node
+            .create_topic(&name("/diagnostics")?, DiagnosticArray::type_name(), &qos)
+            .map_err(|e| anyhow!("topic /diagnostics: {e:?}"))?;
+        let diag_pub: Publisher<DiagnosticArray> = node
+            .create_publisher(&diag_topic, None)
+            .map_err(|e| anyhow!("publisher /diagnostics: {e:?}"))?;
+        let events_topic = context.get_parameter_events_topic();
+        let events: Publisher<raw::ParameterEvent> = node
+            .create_publisher(&events_topic, None)
+            .map_err(|e| anyhow!("publisher /parameter_events: {e:?}"))?;
+        // The parameter services go with the node's name and namespace and follow service rules.
+        let resolve_service = |n: &str| -> anyhow::Result<String> {
+            ros_args
+                .resolve_service_name(&format!("~/{n}"), identity)
+                .map_err(|e| anyhow!("service ~/{n}: {e}"))
+        };
+        let mut fastrtps =
+            services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Enhanced)?;
+        let mut cyclone =
+            services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Cyclone)?;
+        let get_parameters_name = resolve_service("get_parameters")?;
+
+        let poll = mio1::Poll::new().context("mio poll")?;
+        {
+            use mio1::{Interest, Token};
+            let reg = poll.registry();
+            reg.register(&mut road_sub, Token(0), Interest::READABLE)?;
+            reg.register(&mut sp_sub, Token(1), Interest::READABLE)?;
+            reg.register(&mut clock_sub, Token(2), Interest::READABLE)?;
+            let next = fastrtps.register(reg, 3)?;
+            cyclone.register(reg, next)?;
+        }
+        Ok(Self {
+            node,
+            state_pub,
+            events,
+            polled: Polled {
+                poll,
+                road_sub,
+                sp_sub,
+                clock_sub,
+                fastrtps,
+                cyclone,
+                diag_pub,
+                participant,
+            },
+            resolved: Resolved {
+                fqn,
+                node_base: node_base.clone(),
+                domain,
+                loopback,
+                state_name,
+                road_name,
+                sp_name,
+                get_parameters_name,
+            },
+        })
+    }
+}

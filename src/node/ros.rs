@@ -1,0 +1,710 @@
+//! The ROS thread: [`Ros`] owns the node and everything that talks DDS except the state writer
+//! (input checks, the parameter handler of both service mappings, `/parameter_events`,
+//! `/rosout`); its loop polls the readers and servers, announces replayed parameter sets, warns
+//! of a stale road and publishes `/diagnostics`.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use ros2_client::builtin_interfaces::Time;
+use ros2_client::dds::{Node, Publisher, Subscription};
+use ros2_client::log::LogLevel;
+use ros2_client::parameters::{raw, Parameter, ParameterValue};
+use ros2_client::rcl_interfaces as rcl;
+use ros2_client::rosout;
+use rustdds::mio1;
+
+use super::endpoints::{Polled, Resolved};
+use super::params::{self, Change, ParamStore};
+use super::rt::{ClockMode, Command, Input};
+use super::stats::{self, Stats};
+use super::{os, ring, ros_args, services};
+use crate::model::{Integrator, Model, Params, SuspensionMode};
+use crate::msgs::{
+    Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, RoadProfile, SuspensionParams,
+};
+
+pub(super) fn now_ns() -> i64 {
+    Time::now().to_nanos()
+}
+
+/// Capacity of the loop's input queue (road samples, `/clock`), which this thread fills.
+pub(super) const INPUT_QUEUE: usize = 4096;
+
+/// The ROS side: owns the node and everything that talks DDS except the state writer.
+pub(super) struct Ros {
+    pub(super) node: Node,
+    pub(super) fqn: String,
+    pub(super) store: ParamStore,
+    pub(super) checker: Model,
+    pub(super) commands: ring::Producer<Command>,
+    pub(super) inputs: ring::Producer<Input>,
+    pub(super) garbage: ring::Consumer<Box<crate::road::RoadSource>>,
+    pub(super) loop_thread: Option<std::thread::Thread>,
+    pub(super) stats: Arc<Stats>,
+    pub(super) mode: ClockMode,
+    pub(super) last_road_stamp_ns: Option<i64>,
+    /// Driven by `--replay`: the road_profile topic is not an input.
+    pub(super) replaying: bool,
+    pub(super) last_clock_ns: Option<i64>,
+    pub(super) reported: std::collections::BTreeSet<&'static str>,
+    pub(super) events: Publisher<raw::ParameterEvent>,
+    pub(super) service_errors: u64,
+    pub(super) record: Option<ring::Producer<crate::record::RecordItem>>,
+}
+
+impl Ros {
+    /// Logs through `log` (stderr, filtered by RUST_LOG) and to /rosout.
+    pub(super) fn log(&self, level: LogLevel, text: &str) {
+        let local = match level {
+            LogLevel::Fatal | LogLevel::Error => log::Level::Error,
+            LogLevel::Warn => log::Level::Warn,
+            LogLevel::Info => log::Level::Info,
+            LogLevel::Debug => log::Level::Debug,
+        };
+        log::log!(local, "{}: {text}", self.fqn);
+        rosout!(self.node, level, "{text}");
+    }
+
+    /// Logs `text` the first time `kind` happens; later ones are only counted.
+    pub(super) fn report_once(&mut self, kind: &'static str, text: impl FnOnce() -> String) {
+        if self.reported.insert(kind) {
+            let t = text();
+            self.log(
+                LogLevel::Warn,
+                &format!("{t} (reported once; /diagnostics counts the rest)"),
+            );
+        }
+    }
+
+    pub(super) fn wake_loop(&self) {
+        if let Some(t) = &self.loop_thread {
+            t.unpark();
+        }
+    }
+
+    pub(super) fn on_road(&mut self, msg: RoadProfile) {
+        if self.replaying {
+            self.stats.road_ignored.inc();
+            self.report_once("road_replaying", || {
+                "road_profile samples are ignored: the road comes from the replayed recording"
+                    .into()
+            });
+            return;
+        }
+        let stamp = msg.header.stamp.to_nanos();
+        let r = msg.displacement;
+        if !r.is_finite() {
+            self.stats.road_rejected_non_finite.inc();
+            self.report_once("road_non_finite", || format!("road_profile sample r = {r} at stamp {stamp} ns rejected: not finite; the road keeps its last good value"));
+            return;
+        }
+        if let Some(last) = self.last_road_stamp_ns {
+            if stamp < last {
+                self.stats.road_rejected_out_of_order.inc();
+                self.report_once("road_out_of_order", || format!("road_profile sample r = {r} at stamp {stamp} ns rejected: older than the previous sample's stamp {last} ns (a sample with the same stamp corrects it)"));
+                return;
+            }
+        }
+        let now = match self.mode {
+            ClockMode::Wall => Some(now_ns()),
+            ClockMode::Sim => match self.last_clock_ns {
+                Some(t) => Some(t),
+                None => {
+                    self.stats.road_ignored.inc();
+                    self.report_once("road_before_clock", || format!("road_profile sample at {stamp} ns ignored: no /clock yet, so no time base"));
+                    return;
+                }
+            },
+            ClockMode::LockStep | ClockMode::Fast => None,
+        };
+        let max_lead_ns = (self.store.double(params::ROAD_TOPIC_MAX_LEAD) * 1e9) as i64;
+        if let Some(now) = now {
+            if stamp > now.saturating_add(max_lead_ns) {
+                self.stats.road_rejected_future.inc();
+                let lead = max_lead_ns as f64 * 1e-9;
+                self.report_once("road_future", || format!("road_profile sample r = {r} at stamp {stamp} ns rejected: {:.3} s ahead of the node's time {now} ns (limit {lead} s)", (stamp - now) as f64 * 1e-9));
+                return;
+            }
+        }
+        if self
+            .inputs
+            .try_push(Input::Road {
+                stamp_ns: stamp,
+                r_m: r,
+            })
+            .is_err()
+        {
+            self.stats.road_dropped_queue_full.inc();
+            self.report_once("road_flood", || format!("road_profile samples arrive faster than the loop takes them: input queue of {INPUT_QUEUE} full, sample at {stamp} ns dropped"));
+            return;
+        }
+        self.last_road_stamp_ns = Some(stamp);
+        if matches!(self.mode, ClockMode::LockStep) {
+            self.wake_loop();
+        }
+    }
+
+    pub(super) fn on_clock(&mut self, msg: Clock) {
+        self.stats.clock_msgs.inc();
+        let t = msg.clock.to_nanos();
+        if self.last_clock_ns.is_some_and(|last| t < last) {
+            self.report_once("clock_backwards", || {
+                format!("/clock went back to {t} ns; ignored")
+            });
+            return;
+        }
+        self.last_clock_ns = Some(t);
+        if matches!(self.mode, ClockMode::Sim)
+            && self.inputs.try_push(Input::Clock { t_ns: t }).is_ok()
+        {
+            self.wake_loop();
+        }
+    }
+
+    /// The clock a change of `use_sim_time` switches to (wall or sim), if it switches; refused
+    /// under lock-step and fast, whose steps follow road samples or nothing.
+    pub(super) fn clock_switch(&self, change: &Change) -> Result<Option<ClockMode>, String> {
+        let Some((_, value)) = change
+            .changed
+            .iter()
+            .find(|(n, _)| n == params::USE_SIM_TIME)
+        else {
+            return Ok(None);
+        };
+        let want = if matches!(value, ParameterValue::Boolean(true)) {
+            ClockMode::Sim
+        } else {
+            ClockMode::Wall
+        };
+        if self.replaying && want != self.mode {
+            return Err(format!("parameter use_sim_time = {} is refused: the node replays a recording, whose steps follow it", params::show(value)));
+        }
+        match self.mode {
+            ClockMode::Wall | ClockMode::Sim => Ok((want != self.mode).then_some(want)),
+            other => Err(format!(
+                "parameter use_sim_time = {} is refused: the node runs --clock {}, which no clock drives",
+                params::show(value),
+                clap::ValueEnum::to_possible_value(&other).map_or_else(String::new, |v| v.get_name().to_owned())
+            )),
+        }
+    }
+
+    /// Applies an accepted change: to the loop, to the store, and on /parameter_events.
+    pub(super) fn apply(&mut self, change: Change) -> Result<(), String> {
+        let clock = self.clock_switch(&change)?;
+        let needed = change.params.is_some() as usize
+            + change.road.is_some() as usize
+            + clock.is_some() as usize;
+        if self.commands.capacity() - self.commands.len() < needed {
+            return Err("the loop's command queue is full: try again".into());
+        }
+        if let Some(mode) = clock {
+            let _ = self.commands.try_push(Command::Clock(mode));
+            self.mode = mode;
+            self.wake_loop();
+        }
+        match (change.params, change.mode) {
+            (p, Some(mode)) => {
+                let p = p.unwrap_or_else(|| self.store.physical());
+                let _ = self.commands.try_push(Command::Suspension(p, mode));
+                let _ = self.checker.set_params(p);
+            }
+            (Some(p), None) => {
+                let _ = self.commands.try_push(Command::Params(p));
+                let _ = self.checker.set_params(p);
+            }
+            (None, None) => {}
+        }
+        if let Some(r) = change.road.clone() {
+            let _ = self.commands.try_push(Command::Road(Box::new(r)));
+        }
+        self.announce(&change);
+        Ok(())
+    }
+
+    /// Stores an applied change and announces it on /parameter_events (and the recording).
+    pub(super) fn announce(&mut self, change: &Change) {
+        self.store.commit(change);
+        self.stats.params_applied.inc();
+        let changed: Vec<raw::Parameter> = change
+            .changed
+            .iter()
+            .map(|(n, v)| raw::Parameter {
+                name: n.clone(),
+                value: v.clone().into(),
+            })
+            .collect();
+        if !changed.is_empty() {
+            let ev = raw::ParameterEvent {
+                stamp: Time::now(),
+                node: self.fqn.clone(),
+                new_parameters: vec![],
+                changed_parameters: changed,
+                deleted_parameters: vec![],
+            };
+            if let Some(r) = self.record.as_mut() {
+                let item = crate::record::RecordItem::ParameterEvent {
+                    stamp_ns: now_ns().max(0) as u64,
+                    event: ev.clone(),
+                };
+                if r.try_push(item).is_err() {
+                    self.stats.record_drops.inc();
+                }
+            }
+            if let Err(e) = self.events.publish(ev) {
+                self.report_once("parameter_events", || {
+                    format!("/parameter_events publish failed: {e:?}")
+                });
+            }
+        }
+    }
+
+    /// A replayed parameter set the loop has taken in: into the store, on /parameter_events.
+    pub(super) fn announce_replayed(&mut self, p: Params) {
+        let updates: Vec<(String, ParameterValue)> = crate::model::PARAM_NAMES
+            .iter()
+            .zip(p.to_array())
+            .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
+            .collect();
+        match self.store.prepare(&updates, false, &|_, _| Ok(())) {
+            Ok(change) => {
+                let _ = self.checker.set_params(p);
+                self.announce(&change);
+            }
+            Err(e) => self.report_once("replay_params", || {
+                format!("a replayed parameter set is not announced: {e}")
+            }),
+        }
+    }
+
+    /// Validates and applies `updates` all or nothing. A rejection is logged each time for a
+    /// service request (the caller asked and gets the reason back), once for a topic message
+    /// (`from_topic`: a publisher in a loop must not flood the log; /diagnostics counts them).
+    pub(super) fn try_set(
+        &mut self,
+        updates: &[(String, ParameterValue)],
+        from_topic: bool,
+    ) -> Result<(), String> {
+        let dt_s = self.checker.dt_s();
+        let check = |p: &Params, m: &SuspensionMode| {
+            m.check(p, dt_s, Integrator::Exact)
+                .map_err(|e| e.to_string())
+        };
+        let result = self
+            .store
+            .prepare(updates, false, &check)
+            .and_then(|c| self.apply(c));
+        if let Err(reason) = &result {
+            self.stats.params_rejected.inc();
+            if from_topic {
+                let reason = reason.clone();
+                self.report_once("suspension_params", || {
+                    format!("suspension_params message rejected, nothing changed: {reason}")
+                });
+            } else {
+                self.log(
+                    LogLevel::Warn,
+                    &format!("parameter update rejected: {reason}"),
+                );
+            }
+        }
+        result
+    }
+
+    pub(super) fn on_suspension_params(&mut self, msg: SuspensionParams) {
+        let updates: Vec<(String, ParameterValue)> = crate::model::PARAM_NAMES
+            .iter()
+            .zip(msg.to_array())
+            .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
+            .collect();
+        let _ = self.try_set(&updates, true);
+    }
+
+    pub(super) fn value(&self, name: &str) -> raw::ParameterValue {
+        self.store
+            .get(name)
+            .cloned()
+            .unwrap_or(ParameterValue::NotSet)
+            .into()
+    }
+}
+
+pub(super) fn result(r: Result<(), String>) -> raw::SetParametersResult {
+    match r {
+        Ok(()) => raw::SetParametersResult {
+            successful: true,
+            reason: String::new(),
+        },
+        Err(reason) => raw::SetParametersResult {
+            successful: false,
+            reason,
+        },
+    }
+}
+
+impl services::ParamHandler for Ros {
+    fn get(&mut self, req: rcl::GetParametersRequest) -> rcl::GetParametersResponse {
+        rcl::GetParametersResponse {
+            values: req.names.iter().map(|n| self.value(n)).collect(),
+        }
+    }
+    fn get_types(&mut self, req: rcl::GetParameterTypesRequest) -> rcl::GetParameterTypesResponse {
+        rcl::GetParameterTypesResponse {
+            values: req.names.iter().map(|n| self.store.type_code(n)).collect(),
+        }
+    }
+    fn set(&mut self, req: rcl::SetParametersRequest) -> rcl::SetParametersResponse {
+        let results = req
+            .parameter
+            .into_iter()
+            .map(|p| {
+                let p = Parameter::from(p);
+                result(self.try_set(&[(p.name, p.value)], false))
+            })
+            .collect();
+        rcl::SetParametersResponse { results }
+    }
+    fn set_atomically(
+        &mut self,
+        req: rcl::SetParametersRequest,
+    ) -> rcl::SetParametersAtomicallyResponse {
+        let updates: Vec<(String, ParameterValue)> = req
+            .parameter
+            .into_iter()
+            .map(Parameter::from)
+            .map(|p| (p.name, p.value))
+            .collect();
+        rcl::SetParametersAtomicallyResponse {
+            result: result(self.try_set(&updates, false)),
+        }
+    }
+    fn list(&mut self, req: rcl::ListParametersRequest) -> rcl::ListParametersResponse {
+        let names = self
+            .store
+            .names()
+            .into_iter()
+            .filter(|n| {
+                req.prefixes.is_empty()
+                    || req.prefixes.iter().any(|p| {
+                        n == p
+                            || n.strip_prefix(p.as_str())
+                                .is_some_and(|r| r.starts_with('.'))
+                    })
+            })
+            .collect();
+        rcl::ListParametersResponse {
+            result: rcl::ListParametersResult {
+                names,
+                prefixes: vec![],
+            },
+        }
+    }
+    fn describe(&mut self, req: rcl::DescribeParametersRequest) -> rcl::DescribeParametersResponse {
+        rcl::DescribeParametersResponse {
+            values: req.names.iter().map(|n| self.store.describe(n)).collect(),
+        }
+    }
+    fn service_error(&mut self, what: String) {
+        self.service_errors += 1;
+        self.report_once("service_error", || what);
+    }
+}
+
+pub(super) fn drain<M: serde::de::DeserializeOwned + 'static>(
+    sub: &Subscription<M>,
+    mut f: impl FnMut(M),
+) -> usize {
+    let mut n = 0;
+    loop {
+        match sub.take() {
+            Ok(Some((m, _info))) => {
+                f(m);
+                n += 1;
+            }
+            Ok(None) => break,
+            Err(_) => {
+                n += 1; // a sample that did not deserialize: skip it
+                if n > 100_000 {
+                    break;
+                }
+            }
+        }
+    }
+    n
+}
+
+/// Logs what start-up settled: ROS options given but not supported, the names, the
+/// loopback confinement of the sockets, and the node's rate, clock and road.
+pub(super) fn log_start(
+    ros: &Ros,
+    ros_args: &ros_args::RosArgs,
+    ep: &Resolved,
+    rate_hz: f64,
+    publish_every: u64,
+) {
+    let (fqn, domain, state_name, road_name, sp_name) = (
+        &ep.fqn,
+        ep.domain,
+        &ep.state_name,
+        &ep.road_name,
+        &ep.sp_name,
+    );
+    for warning in ros_args.unsupported_options() {
+        ros.log(LogLevel::Warn, &warning);
+    }
+    log::debug!(
+        "{fqn}: topics {state_name}, {road_name}, {sp_name}; parameter services {} and five more",
+        ep.get_parameters_name
+    );
+
+    let loopback_note = if ep.loopback {
+        let c = os::confine_udp_to_loopback();
+        for f in &c.failed {
+            ros.log(LogLevel::Warn, &format!("loopback-only: could not tie UDP socket {f} to lo (SO_BINDTODEVICE needs CAP_NET_RAW); it still listens on every interface: run inside a network namespace holding only lo"));
+        }
+        format!(
+            "loopback only: {} UDP sockets on 127.0.0.1, {} tied to lo, {} not confined",
+            c.loopback_bound,
+            c.tied_to_lo,
+            c.failed.len()
+        )
+    } else {
+        "discovery on all interfaces".to_string()
+    };
+    let mode = ros.mode;
+    ros.log(
+        LogLevel::Info,
+        &format!(
+            "node {fqn} on domain {domain} ({loopback_note}): {:.1} Hz, clock {mode:?}, publishing {state_name} every {publish_every} step(s); road {}",
+            rate_hz,
+            ros.store.road().kind()
+        ),
+    );
+}
+
+/// `--wait-for-subscriber`: waits up to `wait_s` for a reader of `~/state` (or a stop).
+pub(super) fn wait_for_subscriber(ros: &Ros, state_name: &str, wait_s: f64) {
+    let until = Instant::now() + Duration::from_secs_f64(wait_s.max(0.0));
+    let mut seen = false;
+    while Instant::now() < until && !os::stop_requested() {
+        if ros.node.subscription_count(state_name) > 0 {
+            seen = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    if seen {
+        // Discovered is not yet matched: give the writer a moment to match the reader.
+        std::thread::sleep(Duration::from_millis(300));
+    } else {
+        ros.log(
+            LogLevel::Warn,
+            &format!("no subscriber of {state_name} after {wait_s} s; starting anyway"),
+        );
+    }
+}
+
+/// The replayed parameter sets, each with the step after which the loop has taken it in.
+pub(super) type ReplayedParams = std::collections::VecDeque<(u64, Params)>;
+
+/// How the ROS thread's loop ended.
+pub(super) struct RosThreadEnd {
+    /// When it started: the report's wall time counts from here.
+    pub(super) started: Instant,
+    /// It stopped because rustdds's threads had ended ([`DDS_LOST`]).
+    pub(super) dds_lost: bool,
+}
+
+/// The ROS thread's loop: takes and checks inputs, serves the parameter services, announces
+/// replayed parameter sets, warns of a stale road and publishes /diagnostics every
+/// `diag_period`, until a signal, the loop's end or the loss of the DDS threads.
+pub(super) fn ros_thread(
+    ros: &mut Ros,
+    io: &mut Polled,
+    mut replay_params: ReplayedParams,
+    road_stale: &AtomicBool,
+    loop_done: &AtomicBool,
+    diag_period: Duration,
+    loopback: bool,
+) -> anyhow::Result<RosThreadEnd> {
+    let stats = Arc::clone(&ros.stats);
+    let mut events = mio1::Events::with_capacity(64);
+    let mut next_diag = Instant::now() + diag_period;
+    let mut periods = stats::PeriodStats::new(&stats);
+    // rustdds's event loop and discovery threads end for good on an interrupted poll, which
+    // stopping and continuing the process (Ctrl-Z, fg; SIGSTOP, SIGCONT) causes: the node can
+    // then no longer talk DDS, so it stops and says why instead of running on mute.
+    let dds_threads = os::threads_named(DDS_THREAD_PREFIX);
+    let mut dds_lost = false;
+    // What discovery knows, logged (debug) when it changes: for a peer that sees the node but
+    // gets no reply, whether the node ever learnt of that peer's endpoints.
+    let mut discovered = (0, 0);
+    let mut stale_road = StaleRoadWarnings::default();
+    let started = Instant::now();
+    let mut poll_timeout = Duration::from_millis(50);
+    loop {
+        // Woken for the next /diagnostics too, so its periods keep their length.
+        let timeout = poll_timeout.min(next_diag.saturating_duration_since(Instant::now()));
+        match io.poll.poll(&mut events, Some(timeout)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e).context("polling DDS readers"),
+        }
+        drain(&io.road_sub, |m| ros.on_road(m));
+        drain(&io.clock_sub, |m| ros.on_clock(m));
+        drain(&io.sp_sub, |m| ros.on_suspension_params(m));
+        while ros.garbage.try_pop().is_some() {}
+        // A replayed parameter set is announced once the loop has stepped with it.
+        while let Some(&(take_at, p)) = replay_params.front() {
+            if stats.steps.get() <= take_at {
+                break;
+            }
+            replay_params.pop_front();
+            ros.announce_replayed(p);
+        }
+        {
+            let mut readers = services::Readers::new(&io.participant);
+            io.fastrtps.serve(ros, &mut readers);
+            io.cyclone.serve(ros, &mut readers);
+        }
+        poll_timeout = if io.fastrtps.pending() + io.cyclone.pending() > 0 {
+            Duration::from_millis(5)
+        } else {
+            Duration::from_millis(50)
+        };
+
+        let stale = road_stale.load(Ordering::Relaxed);
+        stale_road.update(stale, ros);
+        let now = Instant::now();
+        if now >= next_diag {
+            next_diag += diag_period;
+            if next_diag <= now {
+                next_diag = now + diag_period; // after a stall of this thread: no burst of short periods
+            }
+            if loopback {
+                // rustdds may open sockets later (new peers): keep them on lo too.
+                let c = os::confine_udp_to_loopback();
+                for f in &c.failed {
+                    ros.report_once("confine", || {
+                        format!("loopback-only: could not tie UDP socket {f} to lo")
+                    });
+                }
+            }
+            // (A SIGINT taken by one of those threads ends it too: that is a stop, not a loss.)
+            if !os::stop_requested() && os::threads_named(DDS_THREAD_PREFIX) < dds_threads {
+                dds_lost = true;
+                ros.log(LogLevel::Error, DDS_LOST);
+                break;
+            }
+            if log::log_enabled!(log::Level::Debug) {
+                let now_discovered = (
+                    io.participant.discovered_readers().len(),
+                    io.participant.discovered_writers().len(),
+                );
+                if now_discovered != discovered {
+                    discovered = now_discovered;
+                    let fqn = &ros.fqn;
+                    log::debug!(
+                        "{fqn}: discovery knows {} readers and {} writers of other participants",
+                        discovered.0,
+                        discovered.1
+                    );
+                }
+            }
+            let (period, report) = periods.next(&stats);
+            let msg = diagnostics_message(&ros.fqn, stale, &period, &report);
+            if let Some(r) = ros.record.as_mut() {
+                let item = crate::record::RecordItem::Diagnostics {
+                    stamp_ns: now_ns().max(0) as u64,
+                    array: msg.clone(),
+                };
+                if r.try_push(item).is_err() {
+                    stats.record_drops.inc();
+                }
+            }
+            let _ = io.diag_pub.publish(msg);
+        }
+        if os::stop_requested() || loop_done.load(Ordering::Acquire) {
+            break;
+        }
+    }
+    Ok(RosThreadEnd { started, dds_lost })
+}
+
+/// Stale road: warn on the first episode, then at most every 10 s (a peer that stutters must
+/// not flood the log); /diagnostics shows the state every period.
+#[derive(Default)]
+pub(super) struct StaleRoadWarnings {
+    pub(super) was_stale: bool,
+    pub(super) episodes: u64,
+    pub(super) last_warning: Option<Instant>,
+}
+
+impl StaleRoadWarnings {
+    pub(super) fn update(&mut self, stale: bool, ros: &Ros) {
+        if stale != self.was_stale {
+            self.was_stale = stale;
+            if stale {
+                self.episodes += 1;
+                let stale_episodes = self.episodes;
+                if self
+                    .last_warning
+                    .is_none_or(|t: Instant| t.elapsed() >= Duration::from_secs(10))
+                {
+                    self.last_warning = Some(Instant::now());
+                    ros.log(
+                        LogLevel::Warn,
+                        &format!("road_profile samples stopped coming: the road holds the last sample's value (episode {stale_episodes})"),
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// One /diagnostics message: the period's statistics beside the totals; WARN while the road is
+/// stale or when the period had overruns or dropped samples.
+pub(super) fn diagnostics_message(
+    fqn: &str,
+    stale: bool,
+    period: &stats::PeriodReport,
+    report: &stats::Report,
+) -> DiagnosticArray {
+    let worse = period.period_overruns > 0 || period.period_output_drops > 0;
+    let level = if stale || worse {
+        DiagnosticStatus::WARN
+    } else {
+        DiagnosticStatus::OK
+    };
+    let message = if stale {
+        "road samples stale".to_string()
+    } else if worse {
+        "overruns or dropped samples in the last period".to_string()
+    } else {
+        "running".to_string()
+    };
+    DiagnosticArray {
+        header: Header {
+            stamp: Time::now(),
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level,
+            name: format!("{fqn}: loop"),
+            message,
+            hardware_id: fqn.to_string(),
+            values: stats::pairs(period)
+                .into_iter()
+                .chain(report.pairs())
+                .map(|(key, value)| KeyValue { key, value })
+                .collect(),
+        }],
+    }
+}
+
+/// How rustdds names its threads (`RustDDS Participant N event loop`, `RustDDS discovery thread`).
+const DDS_THREAD_PREFIX: &str = "RustDDS";
+pub(super) const DDS_LOST: &str = "the DDS stack's threads ended (rustdds ends them when the process is stopped and continued, as Ctrl-Z and fg do): the node can no longer publish or serve; stopping";

@@ -1,0 +1,358 @@
+//! The worker threads beside the ROS thread: the loop thread (with what it was granted of
+//! `--realtime`), the publisher of `~/state`, the `--record` writer and the replay feeder; and
+//! [`Threads::stop`], which stops and joins them in order.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+use ros2_client::builtin_interfaces::Time;
+use ros2_client::dds::Publisher;
+use ros2_client::log::LogLevel;
+
+use super::endpoints::Resolved;
+use super::plan::{parameters_json, record_path, RunPlan};
+use super::ros::{ReplayedParams, Ros};
+use super::rt::{self, Input, Sample};
+use super::stats::Stats;
+use super::{os, replay_feed, ring, RunArgs};
+use crate::msgs::{Header, QuarterCarState};
+
+/// The loop's queue to the recorder: 16 s of a 1 kHz stream.
+const RECORD_QUEUE: usize = 16384;
+const RECORD_ROS_QUEUE: usize = 256;
+
+pub(super) fn publisher_loop(
+    publisher: Publisher<QuarterCarState>,
+    mut samples: ring::Consumer<Sample>,
+    frame_id: String,
+    stats: Arc<Stats>,
+    loop_done: Arc<AtomicBool>,
+    retry_when_full: bool,
+) {
+    // How long a full send window is waited out in fast mode, where no sample may be lost and
+    // no deadline can be missed; past it the sample counts as a publish error.
+    const RETRY_FOR: Duration = Duration::from_secs(2);
+    loop {
+        let mut any = false;
+        while let Some(s) = samples.try_pop() {
+            any = true;
+            let msg = QuarterCarState::from_outputs(
+                Header {
+                    stamp: Time::from_nanos(s.stamp_ns),
+                    frame_id: frame_id.clone(),
+                },
+                s.step,
+                &s.outputs,
+            );
+            let first_try = Instant::now();
+            loop {
+                match publisher.publish(msg.clone()) {
+                    Ok(()) => {
+                        stats.published.inc();
+                        break;
+                    }
+                    Err(_) if retry_when_full && first_try.elapsed() < RETRY_FOR => {
+                        std::thread::sleep(Duration::from_micros(50));
+                    }
+                    Err(_) => {
+                        stats.publish_errors.inc();
+                        break;
+                    }
+                }
+            }
+            stats
+                .publish_latency
+                .record(Instant::now().saturating_duration_since(s.due).as_nanos() as u64);
+        }
+        if loop_done.load(Ordering::Acquire) && samples.is_empty() {
+            break;
+        }
+        if !any {
+            std::thread::park_timeout(Duration::from_millis(50));
+        }
+    }
+}
+
+/// The recorder thread: writes what the loop and the ROS thread queue, until the loop is done
+/// and both queues are empty; then finishes the file. A write error is reported once by
+/// [`crate::record::LiveRecording`] (later items are counted as dropped).
+pub(super) fn record_loop(
+    mut live: crate::record::LiveRecording,
+    mut from_loop: ring::Consumer<crate::record::RecordItem>,
+    mut from_ros: ring::Consumer<crate::record::RecordItem>,
+    loop_done: Arc<AtomicBool>,
+) -> crate::record::LiveSummary {
+    let mut reported = false;
+    loop {
+        let mut any = false;
+        while let Some(item) = from_ros.try_pop().or_else(|| from_loop.try_pop()) {
+            any = true;
+            if let Err(e) = live.write(&item) {
+                if !reported {
+                    reported = true;
+                    log::error!("recording: {e}; the node keeps running, later items are counted as dropped");
+                }
+            }
+        }
+        if loop_done.load(Ordering::Acquire) && from_loop.is_empty() && from_ros.is_empty() {
+            break;
+        }
+        if !any {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    live.finish()
+}
+
+/// The `--record` thread and the flag that tells it the loop is done (it then drains both its
+/// queues and finishes the file).
+pub(super) struct Recorder {
+    pub(super) thread: std::thread::JoinHandle<crate::record::LiveSummary>,
+    pub(super) loop_done: Arc<AtomicBool>,
+}
+
+pub(super) type RecordQueue = ring::Producer<crate::record::RecordItem>;
+
+/// Creates the `--record` file, whose metadata says how the run was configured, and spawns its
+/// writer thread; returns it with the producers of the loop and of the ROS thread.
+pub(super) fn spawn_recorder(
+    requested: &std::path::Path,
+    args: &RunArgs,
+    plan: &RunPlan,
+    ep: &Resolved,
+) -> anyhow::Result<(Recorder, RecordQueue, RecordQueue)> {
+    let (node_base, fqn, mode) = (&ep.node_base, &ep.fqn, plan.mode);
+    let path = &record_path(requested, node_base, std::time::SystemTime::now())?;
+    let topics = crate::record::LiveTopics {
+        node_name: node_base.clone(),
+        state: ep.state_name.clone(),
+        road_profile: ep.road_name.clone(),
+        suspension_params: ep.sp_name.clone(),
+    };
+    let mut meta = std::collections::BTreeMap::new();
+    meta.insert(
+        "command_line".to_string(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
+    meta.insert("node".to_string(), fqn.clone());
+    meta.insert("rate_hz".to_string(), args.rate_hz.to_string());
+    meta.insert("clock".to_string(), format!("{mode:?}").to_lowercase());
+    meta.insert("period_ns".to_string(), plan.period_ns.to_string());
+    meta.insert(
+        "parameters".to_string(),
+        parameters_json(&plan.store).to_string(),
+    );
+    if let Some(p) = &args.replay {
+        meta.insert("replayed_from".to_string(), p.display().to_string());
+    }
+    log::info!("{fqn}: recording to {}", path.display());
+    let live = crate::record::LiveRecording::create(path, &topics, meta)
+        .with_context(|| format!("--record {}", path.display()))?;
+    let (ltx, lrx) = ring::ring::<crate::record::RecordItem>(RECORD_QUEUE);
+    let (rtx, rrx) = ring::ring::<crate::record::RecordItem>(RECORD_ROS_QUEUE);
+    let loop_done = Arc::new(AtomicBool::new(false));
+    let done = Arc::clone(&loop_done);
+    let thread = std::thread::Builder::new()
+        .name("qc-record".into())
+        .spawn(move || {
+            os::nice_this_thread(10);
+            record_loop(live, lrx, rrx, done)
+        })
+        .context("spawning the recorder thread")?;
+    Ok((Recorder { thread, loop_done }, ltx, rtx))
+}
+
+/// Spawns the publisher thread, which writes the loop's samples to `~/state` (`fast`: waiting
+/// out a full send window rather than losing a sample).
+pub(super) fn spawn_publisher(
+    state_pub: Publisher<QuarterCarState>,
+    samples: ring::Consumer<Sample>,
+    frame: String,
+    stats: &Arc<Stats>,
+    loop_done: &Arc<AtomicBool>,
+    fast: bool,
+) -> anyhow::Result<std::thread::JoinHandle<()>> {
+    let stats = Arc::clone(stats);
+    let loop_done = Arc::clone(loop_done);
+    std::thread::Builder::new()
+        .name("qc-publish".into())
+        .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast))
+        .context("spawning the publisher thread")
+}
+
+/// The loop thread, and what it was granted and refused of `--realtime` / `--cpu` (sent once,
+/// before its first step).
+pub(super) struct LoopThread {
+    pub(super) handle: std::thread::JoinHandle<()>,
+    pub(super) realtime: std::sync::mpsc::Receiver<os::RealtimeOutcome>,
+}
+
+/// Spawns the loop thread: it asks for SCHED_FIFO and locked memory (`--realtime`) or only for
+/// the pinning and a tight timer slack, reports what it got, runs the loop, then sets
+/// `loop_done`.
+pub(super) fn spawn_loop(
+    mut the_loop: rt::Loop,
+    args: &RunArgs,
+    loop_done: &Arc<AtomicBool>,
+) -> anyhow::Result<LoopThread> {
+    let (rt_tx, rt_rx) = std::sync::mpsc::channel::<os::RealtimeOutcome>();
+    let realtime = args.realtime;
+    let (rt_priority, cpu) = (args.rt_priority, args.cpu);
+    let loop_done = Arc::clone(loop_done);
+    let handle = std::thread::Builder::new()
+        .name("qc-loop".into())
+        .spawn(move || {
+            let outcome = if realtime {
+                os::make_realtime(rt_priority, cpu)
+            } else {
+                let mut o = os::RealtimeOutcome::default();
+                if let Some(core) = cpu {
+                    match os::pin_to_core(core) {
+                        Ok(()) => o.granted.push(format!("pinned to CPU {core}")),
+                        Err(e) => o
+                            .refused
+                            .push(format!("pinning to CPU {core} refused: {e}")),
+                    }
+                }
+                if os::tight_timer_slack() {
+                    o.granted.push("timer slack 1 ns".into());
+                }
+                o
+            };
+            let _ = rt_tx.send(outcome);
+            the_loop.run();
+            loop_done.store(true, Ordering::Release);
+        })
+        .context("spawning the loop thread")?;
+    Ok(LoopThread {
+        handle,
+        realtime: rt_rx,
+    })
+}
+
+/// Announces the replay and spawns its feeder, which keeps the loop's input queue filled;
+/// returns it with the recording's parameter changes, for the ROS thread to announce.
+pub(super) fn spawn_feeder(
+    ros: &Ros,
+    plan: replay_feed::Plan,
+    queue: ring::Producer<Input>,
+    loop_thread: std::thread::Thread,
+    stop: &Arc<AtomicBool>,
+    paced: bool,
+) -> anyhow::Result<(std::thread::JoinHandle<()>, ReplayedParams)> {
+    ros.log(
+        LogLevel::Info,
+        &format!("replaying {}: {} steps", plan.description, plan.steps),
+    );
+    let mut replay_params = ReplayedParams::new();
+    replay_params.extend(plan.param_changes);
+    let stop = Arc::clone(stop);
+    let feeder = plan.feeder;
+    let thread = std::thread::Builder::new()
+        .name("qc-replay".into())
+        .spawn(move || feeder.run(queue, loop_thread, stop, paced))
+        .context("spawning the replay feeder")?;
+    Ok((thread, replay_params))
+}
+
+/// Logs what the loop thread was granted and refused (waiting up to 5 s for it to say), and
+/// warns of a whole-period spin under SCHED_FIFO.
+pub(super) fn log_realtime_outcome(
+    ros: &Ros,
+    outcome: &std::sync::mpsc::Receiver<os::RealtimeOutcome>,
+    args: &RunArgs,
+    period_ns: u64,
+) {
+    if let Ok(outcome) = outcome.recv_timeout(Duration::from_secs(5)) {
+        if !outcome.granted.is_empty() {
+            ros.log(
+                LogLevel::Info,
+                &format!("loop thread: {}", outcome.granted.join(", ")),
+            );
+        }
+        for r in &outcome.refused {
+            ros.log(LogLevel::Warn, &format!("--realtime: {r}"));
+        }
+        // A SCHED_FIFO thread that never sleeps is stopped by the kernel's RT throttle for the
+        // rest of each RT period once it has used its runtime (50 ms of every second by default).
+        let rt_runtime_us = std::fs::read_to_string("/proc/sys/kernel/sched_rt_runtime_us")
+            .ok()
+            .and_then(|s| s.trim().parse::<i64>().ok());
+        if args.realtime
+            && outcome.refused.is_empty()
+            && args.spin_us * 1000 >= period_ns
+            && rt_runtime_us.is_some_and(|us| us >= 0)
+        {
+            ros.log(
+                LogLevel::Warn,
+                &format!(
+                    "--spin {} busy-waits the whole {} us period under SCHED_FIFO: the kernel's RT throttle (kernel.sched_rt_runtime_us = {}) will stall the loop every second; drop --realtime (a full spin needs no priority on an idle core) or set kernel.sched_rt_runtime_us=-1",
+                    args.spin_us,
+                    period_ns / 1000,
+                    rt_runtime_us.unwrap_or_default()
+                ),
+            );
+        }
+    }
+}
+
+/// The threads `run` starts besides its own.
+pub(super) struct Threads {
+    pub(super) the_loop: std::thread::JoinHandle<()>,
+    pub(super) feeder: Option<std::thread::JoinHandle<()>>,
+    pub(super) publisher: std::thread::JoinHandle<()>,
+    pub(super) recorder: Option<Recorder>,
+}
+
+impl Threads {
+    /// Stops and joins them in order: the loop, the replay feeder, the publisher (which drains
+    /// the samples), then the recorder (which drains its queues and finishes the file). Returns
+    /// the recording's summary, for the report.
+    pub(super) fn stop(
+        self,
+        ros: &mut Ros,
+        stop: &AtomicBool,
+        record: Option<&std::path::Path>,
+    ) -> Vec<(String, serde_json::Value)> {
+        stop.store(true, Ordering::Release);
+        self.the_loop.thread().unpark();
+        let _ = self.the_loop.join();
+        if let Some(f) = self.feeder {
+            let _ = f.join();
+        }
+        self.publisher.thread().unpark();
+        let _ = self.publisher.join();
+        let mut extra = Vec::new();
+        if let Some(recorder) = self.recorder {
+            drop(ros.record.take());
+            recorder.loop_done.store(true, Ordering::Release);
+            match recorder.thread.join() {
+                Ok(summary) => {
+                    extra.push((
+                        "record_file".to_string(),
+                        record
+                            .map(|p| p.display().to_string())
+                            .unwrap_or_default()
+                            .into(),
+                    ));
+                    extra.push((
+                        "record_states_written".to_string(),
+                        summary.states_written.into(),
+                    ));
+                    extra.push((
+                        "record_dropped_after_error".to_string(),
+                        summary.dropped_after_error.into(),
+                    ));
+                    if let Some(e) = &summary.first_error {
+                        ros.log(LogLevel::Error, &format!("recording: {e}"));
+                        extra.push(("record_error".to_string(), e.clone().into()));
+                    }
+                }
+                Err(_) => ros.log(LogLevel::Error, "the recorder thread panicked"),
+            }
+        }
+        extra
+    }
+}

@@ -8,13 +8,15 @@
 //! - [`sim`]: batch runs of model and road, as fast as the CPU allows. No I/O.
 //! - [`analysis`]: gains and phases from time series, comfort metrics, plots.
 //! - [`optimize`], [`study`]: the optimisation and the paper's studies.
-//! - [`record`]: MCAP recordings (writing, reading, recovery); [`replay`]: re-simulating them.
+//! - [`record`]: MCAP recordings (writing, reading, recovery); [`replay`]: re-simulating them;
+//!   [`batch`]: batch runs recorded.
 //! - [`msgs`]: the ROS 2 messages; [`node`]: the live node.
 //!
 //! Units are SI throughout; names carry them (`dt_s`, `frequency_hz`, `sprung_mass_kg`).
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod batch;
 pub mod model;
 pub mod msgs;
 pub mod node;

@@ -39,7 +39,7 @@ fn main() -> std::process::ExitCode {
 /// `info` and the other crates not at all: rustdds warns and errs in normal operation (a
 /// reader without locators during discovery, leaving a multicast group `lo` lacks at exit),
 /// lines of 1-2 kB each. A line reads `[LEVEL] text`, another crate's module before the text.
-/// Lines go through the progress bars' [`cli::progress::bars`], above any bar being drawn.
+/// Lines go through the progress bars' [`cli::output::progress::bars`], above any bar being drawn.
 fn init_logging() {
     use std::io::Write as _;
     let logger = env_logger::Builder::from_env(
@@ -55,7 +55,7 @@ fn init_logging() {
     })
     .build();
     let max_level = logger.filter();
-    if indicatif_log_bridge::LogWrapper::new(cli::progress::bars().clone(), logger)
+    if indicatif_log_bridge::LogWrapper::new(cli::output::progress::bars().clone(), logger)
         .try_init()
         .is_ok()
     {

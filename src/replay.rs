@@ -109,7 +109,7 @@ pub fn replay(
                     frequency_hz,
                     ..*template
                 };
-                let result = sim::run_sine_mode(params, mode, &run, |n, _, out| {
+                let result = sim::run_sine(params, mode, &run, |n, _, out| {
                     let step = offset + n;
                     on_sample(step, step as f64 * run.dt_s, out)
                 })?;

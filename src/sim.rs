@@ -208,16 +208,26 @@ pub fn plan_sine(params: &Params, run: &SineRun) -> Result<SinePlan, SimError> {
     })
 }
 
-/// Runs one sine from rest and measures every output's gain and phase. `on_sample` sees every
-/// sample (step number, time [s], outputs) as it is made, for recording.
+/// Runs one sine from rest with the damper `mode` and measures every output's gain and phase.
+/// A passive damper steps by `run.integrator`; a semi-active one by RK4 (whatever
+/// `run.integrator` says) and, under [`Settle::Auto`], settles as long as the passive suspension
+/// with the least damping c_min would (the slowest decay the damper can give): the run
+/// [`effective_run`] makes. Analytic gains are those of the passive `params`. `on_sample` sees
+/// every sample (step number, time [s], outputs) as it is made, for recording.
 pub fn run_sine(
     params: &Params,
+    mode: &SuspensionMode,
     run: &SineRun,
     on_sample: impl FnMut(u64, f64, &Outputs),
 ) -> Result<SineRunResult, SimError> {
-    plan_sine(params, run)?;
-    let mut model = Model::new(*params, run.dt_s, run.integrator)?;
-    run_sine_stepping(params, run, |span| model.step(span), on_sample)
+    let run = effective_run(params, mode, run)?;
+    plan_sine(params, &run)?;
+    if *mode == SuspensionMode::Passive {
+        let mut model = Model::new(*params, run.dt_s, run.integrator)?;
+        return run_sine_stepping(params, &run, |span| model.step(span), on_sample);
+    }
+    let mut suspension = Suspension::new(*params, *mode, run.dt_s, Integrator::Rk4)?;
+    run_sine_stepping(params, &run, |span| suspension.step(span), on_sample)
 }
 
 /// [`run_sine`] with any suspension: `step` advances it from rest one step over a road span
@@ -303,26 +313,7 @@ pub fn run_sine_stepping(
     })
 }
 
-/// [`run_sine`] with the damper `mode`: a passive one is exactly [`run_sine`]; a semi-active
-/// one steps by RK4 (whatever `run.integrator` says) and, under [`Settle::Auto`], settles as
-/// long as the passive suspension with the least damping c_min would (the slowest decay the
-/// damper can give). Analytic gains are those of the passive `params`.
-pub fn run_sine_mode(
-    params: &Params,
-    mode: &SuspensionMode,
-    run: &SineRun,
-    on_sample: impl FnMut(u64, f64, &Outputs),
-) -> Result<SineRunResult, SimError> {
-    if *mode == SuspensionMode::Passive {
-        return run_sine(params, run, on_sample);
-    }
-    let run = effective_run(params, mode, run)?;
-    plan_sine(params, &run)?;
-    let mut suspension = Suspension::new(*params, *mode, run.dt_s, Integrator::Rk4)?;
-    run_sine_stepping(params, &run, |span| suspension.step(span), on_sample)
-}
-
-/// The run [`run_sine_mode`] makes of `run` with `mode`: unchanged when passive; RK4 and the
+/// The run [`run_sine`] makes of `run` with `mode`: unchanged when passive; RK4 and the
 /// automatic settle time of the least-damped passive suspension (c_min) when semi-active.
 pub fn effective_run(
     params: &Params,
@@ -357,18 +348,9 @@ pub fn least_damped(
     }
 }
 
-/// Runs a stepped-sine sweep: one run from rest per frequency, on all cores. Results come in
-/// the order of `frequencies_hz`.
+/// Runs a stepped-sine sweep with the damper `mode`: one [`run_sine`] from rest per frequency, on
+/// all cores. Results come in the order of `frequencies_hz`.
 pub fn run_sweep(
-    params: &Params,
-    template: &SineRun,
-    frequencies_hz: &[f64],
-) -> Result<Vec<SineRunResult>, SimError> {
-    run_sweep_mode(params, &SuspensionMode::Passive, template, frequencies_hz)
-}
-
-/// [`run_sweep`] with the damper `mode` (see [`run_sine_mode`]).
-pub fn run_sweep_mode(
     params: &Params,
     mode: &SuspensionMode,
     template: &SineRun,
@@ -378,15 +360,11 @@ pub fn run_sweep_mode(
     frequencies_hz
         .par_iter()
         .map(|&frequency_hz| {
-            run_sine_mode(
-                params,
-                mode,
-                &SineRun {
-                    frequency_hz,
-                    ..*template
-                },
-                |_, _, _| {},
-            )
+            let run = SineRun {
+                frequency_hz,
+                ..*template
+            };
+            run_sine(params, mode, &run, |_, _, _| {})
         })
         .collect()
 }
@@ -454,7 +432,13 @@ mod tests {
         let params = Params::paper_base_case();
         for integrator in [Integrator::Exact, Integrator::Rk4] {
             for f in [0.23, 1.0, 5.0, 9.0, 15.0, 25.0] {
-                let result = run_sine(&params, &base_run(f, integrator), |_, _, _| {}).unwrap();
+                let result = run_sine(
+                    &params,
+                    &SuspensionMode::Passive,
+                    &base_run(f, integrator),
+                    |_, _, _| {},
+                )
+                .unwrap();
                 for g in &result.gains {
                     if g.analytic_gain == 0.0 {
                         continue;
@@ -483,7 +467,13 @@ mod tests {
     #[test]
     fn whole_cycles_and_auto_settle() {
         let params = Params::paper_base_case();
-        let result = run_sine(&params, &base_run(2.0, Integrator::Exact), |_, _, _| {}).unwrap();
+        let result = run_sine(
+            &params,
+            &SuspensionMode::Passive,
+            &base_run(2.0, Integrator::Exact),
+            |_, _, _| {},
+        )
+        .unwrap();
         assert!((result.window_s - 5.0).abs() < 1e-12);
         assert!(result.settle_s >= auto_settle_s(&params).unwrap());
         assert_eq!(
@@ -497,7 +487,7 @@ mod tests {
         let params = Params::paper_base_case();
         let mut run = base_run(1.0, Integrator::Exact);
         run.frequency_hz = 600.0;
-        let err = run_sine(&params, &run, |_, _, _| {})
+        let err = run_sine(&params, &SuspensionMode::Passive, &run, |_, _, _| {})
             .unwrap_err()
             .to_string();
         assert!(
@@ -505,13 +495,20 @@ mod tests {
             "{err}"
         );
         run.frequency_hz = -1.0;
-        assert!(run_sine(&params, &run, |_, _, _| {})
-            .unwrap_err()
-            .to_string()
-            .contains("frequency = -1"));
+        assert!(
+            run_sine(&params, &SuspensionMode::Passive, &run, |_, _, _| {})
+                .unwrap_err()
+                .to_string()
+                .contains("frequency = -1")
+        );
         let undamped = Params::new(290.0, 59.0, 12000.0, 0.0, 190_000.0).unwrap();
         assert_eq!(
-            run_sine(&undamped, &base_run(1.0, Integrator::Exact), |_, _, _| {}),
+            run_sine(
+                &undamped,
+                &SuspensionMode::Passive,
+                &base_run(1.0, Integrator::Exact),
+                |_, _, _| {}
+            ),
             Err(SimError::NeverSettles)
         );
     }
@@ -529,7 +526,7 @@ mod tests {
         };
         let mut worst: f64 = 0.0;
         let mut count = 0u64;
-        run_sine(&params, &run, |n, t_s, out| {
+        run_sine(&params, &SuspensionMode::Passive, &run, |n, t_s, out| {
             assert_eq!(t_s, n as f64 * 1e-3);
             worst = worst.max((out.road_displacement_m - road.displacement_m(t_s)).abs());
             count += 1;

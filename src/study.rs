@@ -23,9 +23,7 @@ use serde_json::{json, Value};
 use crate::analysis::gain::{self, Analysis, Options};
 use crate::analysis::plot::{Curve, Marker, Plot, Scale};
 use crate::model::{find_peaks, frequency_response, Integrator, Output, Params, PeakKind};
-use crate::msgs::{Header, QuarterCarState, SuspensionParams};
-use crate::record::metadata::{self, RoadReport, RunMetadata, Segment, SineRoad};
-use crate::record::{schema, Qos, Recorder, Recording};
+use crate::record::Recording;
 use crate::sim::{self, Settle, SineRun};
 
 /// The road amplitude of every case [m] (the paper's 0.02 sin(w t)).
@@ -55,6 +53,9 @@ pub enum StudyError {
     /// A recording failed.
     #[error(transparent)]
     Record(#[from] crate::record::RecordError),
+    /// A recorded batch run failed.
+    #[error(transparent)]
+    Batch(#[from] crate::batch::BatchError),
     /// A simulation failed.
     #[error(transparent)]
     Sim(#[from] sim::SimError),
@@ -152,100 +153,16 @@ pub fn record_stepped_sine(
         settle: Settle::Auto,
         cycles,
     };
-    let mut segments = Vec::new();
-    let mut first = 1u64;
-    for &f in frequencies_hz {
-        let plan = sim::plan_sine(
-            params,
-            &SineRun {
-                frequency_hz: f,
-                ..template
-            },
-        )?;
-        segments.push(Segment {
-            frequency_hz: f,
-            first_step: first,
-            fit_first_step: first + plan.settle_steps,
-            last_step: first + plan.total_steps - 1,
-        });
-        first += plan.total_steps;
-    }
-    let metadata = RunMetadata {
-        version: Some(env!("CARGO_PKG_VERSION").to_string()),
-        command: Some("study".into()),
-        road: Some(RoadReport::SteppedSine(SineRoad {
-            amplitude_m: ROAD_AMPLITUDE_M,
-            frequencies_hz: frequencies_hz.to_vec(),
-            each_from_rest: true,
-            settle: "auto".into(),
-            cycles,
-        })),
-        integrator: Some(Integrator::Exact),
-        dt_s: Some(dt_s),
-        segments,
-        parameters: Some(*params),
-        ..RunMetadata::default()
-    };
-    let mut recorder = Recorder::create(path)?;
-    let states = recorder.add_channel(
-        "/quarter_car/state",
-        &schema::QUARTER_CAR_STATE,
-        Qos::DEFAULT,
+    let results = crate::batch::record_sweep(
+        path,
+        "study",
+        params,
+        &crate::model::SuspensionMode::Passive,
+        &template,
+        frequencies_hz,
+        "auto",
     )?;
-    let params_channel = recorder.add_channel(
-        "/quarter_car/suspension_params",
-        &schema::SUSPENSION_PARAMS,
-        Qos::DEFAULT,
-    )?;
-    recorder.write_metadata(metadata::NAME, metadata.to_map())?;
-    let [m2, m1, ks, c, kw] = params.to_array();
-    recorder.write(
-        params_channel,
-        0,
-        0,
-        &SuspensionParams {
-            sprung_mass: m2,
-            unsprung_mass: m1,
-            suspension_stiffness: ks,
-            suspension_damping: c,
-            tire_stiffness: kw,
-        },
-    )?;
-    let mut offset = 0u64;
-    let mut failed = None;
-    for &f in frequencies_hz {
-        let result = sim::run_sine(
-            params,
-            &SineRun {
-                frequency_hz: f,
-                ..template
-            },
-            |n, _t, out| {
-                if failed.is_some() {
-                    return;
-                }
-                let step = offset + n;
-                let t_ns = (step as f64 * dt_s * 1e9).round() as u64;
-                let state = QuarterCarState::from_outputs(
-                    Header::new(
-                        ros2_client::builtin_interfaces::Time::from_nanos(t_ns as i64),
-                        "quarter_car",
-                    ),
-                    step,
-                    out,
-                );
-                if let Err(e) = recorder.write(states, t_ns, t_ns, &state) {
-                    failed = Some(e);
-                }
-            },
-        )?;
-        if let Some(e) = failed.take() {
-            return Err(e.into());
-        }
-        offset += result.steps;
-    }
-    recorder.finish()?;
-    Ok(offset)
+    Ok(results.iter().map(|r| r.steps).sum())
 }
 
 fn analyse_file(path: &Path) -> Result<Analysis, StudyError> {

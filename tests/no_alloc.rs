@@ -68,6 +68,7 @@ fn stepping_and_parameter_changes_do_not_allocate() {
 
 #[test]
 fn a_batch_sine_run_allocates_only_before_its_loop() {
+    use quarter_car::model::SuspensionMode;
     use quarter_car::sim::{run_sine, Settle, SineRun};
     let params = Params::paper_base_case();
     let short = SineRun {
@@ -85,10 +86,10 @@ fn a_batch_sine_run_allocates_only_before_its_loop() {
     };
     // Whatever a run allocates is set-up: a run 100 times longer allocates no more.
     let a = allocations_during(|| {
-        run_sine(&params, &short, |_, _, _| {}).unwrap();
+        run_sine(&params, &SuspensionMode::Passive, &short, |_, _, _| {}).unwrap();
     });
     let b = allocations_during(|| {
-        run_sine(&params, &long, |_, _, _| {}).unwrap();
+        run_sine(&params, &SuspensionMode::Passive, &long, |_, _, _| {}).unwrap();
     });
     assert_eq!(a, b, "allocations grow with the run's length: {a} vs {b}");
 }

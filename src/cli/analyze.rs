@@ -233,7 +233,7 @@ fn plots(dir: &Path, a: &Analysis) -> Result<Vec<PathBuf>> {
 /// `quarter-car analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let started = std::time::Instant::now();
-    let spinner = super::progress::spinner("analyze");
+    let spinner = super::output::progress::spinner("analyze");
     spinner.set_message(format!("reading {}", args.file.display()));
     let recording = Recording::open(&args.file)?;
     let input = gain::load(&recording, args.topic.as_deref())?;

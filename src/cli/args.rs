@@ -12,6 +12,7 @@ use quarter_car::model::{
     PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG, PAPER_TIRE_STIFFNESS_N_PER_M,
     PAPER_UNSPRUNG_MASS_KG,
 };
+use quarter_car::optimize::{OptimizeError, SemiActiveSettings, SimulatedRoad};
 use quarter_car::road::Iso8608;
 
 /// The physical parameters. Ks comes from --suspension-stiffness or from --natural-frequency
@@ -399,6 +400,21 @@ pub struct SemiActiveArgs {
 }
 
 impl SemiActiveArgs {
+    /// The checked bounds and both laws' gains; errors name the options.
+    pub fn settings(&self) -> Result<SemiActiveSettings> {
+        for kind in [SuspensionKind::Skyhook, SuspensionKind::Groundhook] {
+            self.mode(kind)?;
+        }
+        Ok(SemiActiveSettings {
+            bounds: DamperBounds {
+                min_n_s_per_m: self.min_damping,
+                max_n_s_per_m: self.max_damping,
+            },
+            sky_damping_n_s_per_m: self.sky_damping,
+            ground_damping_n_s_per_m: self.ground_damping,
+        })
+    }
+
     /// The checked bounds and the law of `kind`; errors name the options.
     pub fn mode(&self, kind: SuspensionKind) -> Result<SuspensionMode> {
         let bounds = DamperBounds {
@@ -483,4 +499,50 @@ pub fn damper_option_names(e: quarter_car::model::ModelError) -> anyhow::Error {
             .replace("sky_damping", "--sky-damping")
             .replace("ground_damping", "--ground-damping")
     )
+}
+
+/// Rewrites the library's names into this command's options.
+pub fn explain(e: OptimizeError) -> anyhow::Error {
+    let hint = match &e {
+        OptimizeError::EmptyRange { quantity, .. } if quantity.contains("stiffness") => {
+            " (--ks-min > --ks-max)"
+        }
+        OptimizeError::EmptyRange { .. } => " (--c-min > --c-max)",
+        OptimizeError::LimitUnreachable { limit, .. } if limit.contains("working") => {
+            " (relax --max-working-space or widen the search range)"
+        }
+        OptimizeError::LimitUnreachable { .. } => {
+            " (relax --max-tire-load-ratio or widen the search range)"
+        }
+        OptimizeError::LimitsConflict { .. } => {
+            " (relax --max-working-space or --max-tire-load-ratio)"
+        }
+        _ => "",
+    };
+    if let OptimizeError::Model(e) = e {
+        return damper_option_names(e);
+    }
+    let text = e
+        .to_string()
+        .replace("min_suspension_stiffness", "--ks-min")
+        .replace("max_suspension_stiffness", "--ks-max")
+        .replace("min_suspension_damping", "--c-min")
+        .replace("max_suspension_damping", "--c-max")
+        .replace("grid = 0", "--grid 0");
+    anyhow!("{text}{hint}")
+}
+
+/// The simulated road of `--method simulation` and the semi-active comparison (ISO 8608 only).
+pub fn simulated_road(road: &CheckedRoad, sim: &SimArgs) -> Result<SimulatedRoad> {
+    check_dt(sim.dt)?;
+    let iso = road.iso.as_ref().ok_or_else(|| anyhow!("simulation needs --road iso8608 (sine roads are evaluated exactly by the analytic method)"))?;
+    SimulatedRoad::new(iso, sim.dt, sim.duration, sim.settle).map_err(|e| {
+        anyhow!(
+            "{}",
+            e.to_string()
+                .replace("dt =", "--dt")
+                .replace("duration =", "--duration")
+                .replace("settle =", "--settle")
+        )
+    })
 }

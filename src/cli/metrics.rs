@@ -8,9 +8,11 @@ use serde_json::json;
 
 use quarter_car::analysis::comfort::analytic_metrics;
 
+use super::args::{explain, simulated_road};
 use super::args::{ParamArgs, RoadArgs, SemiActiveArgs, SimArgs};
-use super::comparison::{compare_modes, modes_json, print_modes, simulated_road};
-use super::output::{metrics_json, params_json, print_json, print_metrics};
+use super::output::{
+    metrics_json, modes_json, params_json, print_json, print_metrics, print_modes,
+};
 
 /// `quarter-car metrics`.
 #[derive(Debug, Args)]
@@ -133,10 +135,12 @@ pub fn run(args: &MetricsArgs) -> Result<()> {
     let analytic = analytic_metrics(&params, &road.spectrum);
     let simulated = match &road.iso {
         Some(_) => {
-            let spinner = super::progress::spinner("metrics");
+            let spinner = super::output::progress::spinner("metrics");
             spinner.set_message("simulating the passive and semi-active dampers");
             let sim = simulated_road(&road, &args.sim)?;
-            let modes = compare_modes(&params, &sim, &args.semi_active, None)?;
+            let settings = args.semi_active.settings()?;
+            let modes = quarter_car::optimize::compare_modes(&params, &sim, &settings, None)
+                .map_err(explain)?;
             spinner.finish_and_clear();
             Some(modes)
         }

@@ -1,13 +1,12 @@
 //! The clap command line, one module per command (as foxglove/mcap's `rust/cli/src/commands/`):
 //! this file holds the [`Cli`], the [`Command`] enum and the dispatch; [`args`] the argument
 //! groups every command shares, each turned into a checked configuration once; [`output`] the
-//! `--json` documents and printers several commands share. A command module imports `args`,
-//! `output`, the other shared modules and the library, never a sibling command.
+//! `--json` documents, printers and progress bars several commands share. A command module
+//! imports only `args`, `output` and the library, never a sibling command; batch runs are the
+//! library's (`sim`, `batch`, `optimize::compare_modes`).
 
 pub mod analyze;
 pub mod args;
-pub mod batch_record;
-pub mod comparison;
 pub mod completions;
 pub mod design;
 #[cfg(test)]
@@ -16,7 +15,6 @@ pub mod info;
 pub mod metrics;
 pub mod optimize;
 pub mod output;
-pub mod progress;
 pub mod recover;
 pub mod replay;
 pub mod response;

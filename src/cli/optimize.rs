@@ -15,9 +15,9 @@ use quarter_car::optimize::{
     Judgement, Limits, Objective, SearchRange,
 };
 
+use super::args::{explain, simulated_road};
 use super::args::{FormatArgs, ParamArgs, RoadArgs, SemiActiveArgs, SimArgs};
-use super::comparison::{compare_modes, explain, modes_json, print_modes, simulated_road};
-use super::output::{metrics_json, print_json};
+use super::output::{metrics_json, modes_json, print_json, print_modes};
 
 /// How the objective is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -202,7 +202,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     };
     range.check().map_err(explain)?;
     let start = Instant::now();
-    let spinner = super::progress::spinner("optimize");
+    let spinner = super::output::progress::spinner("optimize");
     spinner.set_message(format!(
         "searching a {n} x {n} grid of Ks and C",
         n = range.points_per_axis
@@ -270,12 +270,16 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
                 Some(s) => s.clone(),
                 None => simulated_road(&road, &args.sim)?,
             };
-            Some(compare_modes(
-                &optimum.best.params,
-                &s,
-                &args.semi_active,
-                Some(&limits),
-            )?)
+            let settings = args.semi_active.settings()?;
+            Some(
+                quarter_car::optimize::compare_modes(
+                    &optimum.best.params,
+                    &s,
+                    &settings,
+                    Some(&limits),
+                )
+                .map_err(explain)?,
+            )
         }
         _ => None,
     };

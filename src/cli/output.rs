@@ -1,5 +1,7 @@
 //! The `--json` documents and printed blocks several commands share: the parameter set, the
-//! damper mode, ride metrics.
+//! damper mode, ride metrics, the semi-active comparison; [`progress`]: the progress bars.
+
+pub mod progress;
 
 use std::io::Write;
 
@@ -8,6 +10,7 @@ use serde_json::{json, Value};
 
 use quarter_car::analysis::comfort::Metrics;
 use quarter_car::model::{Params, SuspensionMode};
+use quarter_car::optimize::{Limits, ModeMetrics};
 use quarter_car::record::metadata::{DamperReport, ParamReport};
 
 /// The parameter set and everything derived from it, as `design --json` prints it and
@@ -74,4 +77,46 @@ pub fn metrics_json(m: &Metrics) -> Value {
         "peak_dynamic_tire_load_ratio": m.peak_dynamic_tire_load_ratio,
         "peak_working_space_m": m.peak_working_space_m,
     })
+}
+
+/// The comparison's rows as `--json` gives them.
+pub fn modes_json(rows: &[ModeMetrics], limits: Option<&Limits>) -> Value {
+    let passive = rows[0].metrics;
+    Value::Array(
+        rows.iter()
+            .map(|r| {
+                let [wk, tire, space] = r.change_vs_percent(&passive);
+                json!({
+                    "mode": r.mode,
+                    "damping": r.damping,
+                    "metrics": metrics_json(&r.metrics),
+                    "meets_limits": limits.map(|l| l.met_by(&r.metrics)),
+                    "wk_rms_change_vs_passive_percent": wk,
+                    "tire_load_change_vs_passive_percent": tire,
+                    "working_space_change_vs_passive_percent": space,
+                })
+            })
+            .collect(),
+    )
+}
+
+/// The comparison's rows as a table.
+pub fn print_modes(rows: &[ModeMetrics]) {
+    let passive = rows[0].metrics;
+    println!(
+        "  {:<13} {:>12} {:>9} {:>11} {:>9} {:>11} {:>9}   damper",
+        "mode", "Wk RMS m/s2", "change", "tyre ratio", "change", "work. sp. m", "change"
+    );
+    for r in rows {
+        let m = r.metrics;
+        let [wk, tire, space] = r.change_vs_percent(&passive);
+        println!(
+            "  {:<13} {:>12.4} {wk:>8.1}% {:>11.4} {tire:>8.1}% {:>11.5} {space:>8.1}%   {}",
+            r.mode,
+            m.wk_rms_sprung_acceleration_m_per_s2,
+            m.rms_dynamic_tire_load_ratio,
+            m.rms_working_space_m,
+            r.damping
+        );
+    }
 }

@@ -106,7 +106,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
     let recorded = record::optional(rec.states(None))?.map(|(_, s)| s);
     let mut comparison = Comparison::default();
     let mut writer = match &args.out {
-        Some(path) => Some(super::batch_record::BatchWriter::create(
+        Some(path) => Some(quarter_car::batch::BatchWriter::create(
             path,
             &params,
             RunMetadata {
@@ -125,7 +125,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         .as_ref()
         .and_then(|s| s.step.last().copied())
         .unwrap_or(0);
-    let bar = super::progress::bar("replay", last_step);
+    let bar = super::output::progress::bar("replay", last_step);
     let report = rp::replay(
         &params,
         &road,
@@ -135,7 +135,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             if let Some(w) = writer.as_mut() {
                 w.state(step, t_s, out);
             }
-            if step % super::progress::EVERY_STEPS == 0 {
+            if step % super::output::progress::EVERY_STEPS == 0 {
                 bar.set_position(step);
             }
             if let Some(series) = &recorded {

@@ -256,7 +256,7 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
         settle_s: Some(settle_s),
     });
     let mut writer = match &args.out {
-        Some(path) => Some(super::batch_record::BatchWriter::create(
+        Some(path) => Some(quarter_car::batch::BatchWriter::create(
             path,
             p,
             RunMetadata {
@@ -325,12 +325,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let mode = args.suspension.mode()?;
     nyquist_check(&frequencies, template.dt_s)?;
     let started = std::time::Instant::now();
-    let spinner = super::progress::spinner("simulate");
+    let spinner = super::output::progress::spinner("simulate");
     spinner.set_message(format!("{} sine runs", frequencies.len()));
     let results = match &args.out {
-        None => sim::run_sweep_mode(&p, &mode, &template, &frequencies)?,
-        Some(path) => super::batch_record::record_sweep(
+        None => sim::run_sweep(&p, &mode, &template, &frequencies)?,
+        Some(path) => quarter_car::batch::record_sweep(
             path,
+            "simulate",
             &p,
             &mode,
             &template,

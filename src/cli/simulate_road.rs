@@ -189,11 +189,11 @@ pub fn run(args: &SimulateRoadArgs) -> Result<()> {
         ..RunMetadata::default()
     };
     let started = std::time::Instant::now();
-    let mut writer = super::batch_record::BatchWriter::create(&args.out, &p, metadata)?;
-    let bar = super::progress::bar("simulate-road", steps);
+    let mut writer = quarter_car::batch::BatchWriter::create(&args.out, &p, metadata)?;
+    let bar = super::output::progress::bar("simulate-road", steps);
     quarter_car::sim::run_road(&mut model, &Dyn(road.as_ref()), steps, |n, t, out| {
         writer.state(n, t, out);
-        if n % super::progress::EVERY_STEPS == 0 {
+        if n % super::output::progress::EVERY_STEPS == 0 {
             bar.set_position(n);
         }
     });

@@ -20,7 +20,7 @@ pub struct StudyArgs {
 
 /// `quarter-car study`.
 pub fn run(args: &StudyArgs) -> Result<()> {
-    let bar = super::progress::bar("study", 1);
+    let bar = super::output::progress::bar("study", 1);
     let progress = |done: u64, total: u64| {
         bar.set_length(total.max(1));
         bar.set_position(done);

@@ -1,17 +1,28 @@
-//! Recording batch runs (`simulate --out`, `replay --out`): the node's layout, with simulation
-//! time from 0 as log and publish time, and the run's settings in the file (a SuspensionParams
-//! message and a `quarter_car` metadata record), so the file alone says how it was made.
+//! Batch runs recorded (`simulate --out`, `simulate-road`, `replay --out`, the study): the
+//! node's layout, with simulation time from 0 as log and publish time, and the run's settings in
+//! the file (a SuspensionParams message and a `quarter_car` metadata record), so the file alone
+//! says how it was made. The runs themselves are [`crate::sim`]'s; this only writes them.
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
 use ros2_client::builtin_interfaces::Time;
 
-use quarter_car::model::{Outputs, Params, SuspensionMode};
-use quarter_car::msgs::{Header, QuarterCarState, SuspensionParams};
-use quarter_car::record::metadata::{self, RoadReport, RunMetadata, Segment, SineRoad};
-use quarter_car::record::{schema, ChannelId, Qos, RecordError, Recorder};
-use quarter_car::sim::{self, SineRun, SineRunResult};
+use crate::model::{Outputs, Params, SuspensionMode};
+use crate::msgs::{Header, QuarterCarState, SuspensionParams};
+use crate::record::metadata::{self, RoadReport, RunMetadata, Segment, SineRoad};
+use crate::record::{schema, ChannelId, Qos, RecordError, Recorder};
+use crate::sim::{self, SimError, SineRun, SineRunResult};
+
+/// What can go wrong recording a batch run.
+#[derive(Debug, thiserror::Error)]
+pub enum BatchError {
+    /// The run's settings are invalid.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// Writing the file failed.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
 
 /// The node name batch recordings use for topics and frame ids, as the node's default.
 pub const NODE_NAME: &str = "quarter_car";
@@ -27,7 +38,11 @@ pub struct BatchWriter {
 impl BatchWriter {
     /// Opens the file with its channels, the metadata (to which this adds the version and the
     /// parameter set) and the parameter set, all flushed before any state.
-    pub fn create(path: &Path, params: &Params, metadata: RunMetadata) -> Result<Self> {
+    pub fn create(
+        path: &Path,
+        params: &Params,
+        metadata: RunMetadata,
+    ) -> Result<Self, RecordError> {
         let mut recorder = Recorder::create(path)?;
         let states = recorder.add_channel(
             &format!("/{NODE_NAME}/state"),
@@ -82,15 +97,15 @@ impl BatchWriter {
     }
 
     /// The first write error, if any.
-    pub fn check(&mut self) -> Result<()> {
+    pub fn check(&mut self) -> Result<(), RecordError> {
         match self.failed.take() {
-            Some(e) => Err(e).context("recording stopped"),
+            Some(e) => Err(e),
             None => Ok(()),
         }
     }
 
     /// Finishes the file and says so (an info line).
-    pub fn finish(mut self) -> Result<()> {
+    pub fn finish(mut self) -> Result<(), RecordError> {
         self.check()?;
         let summary = self.recorder.finish()?;
         log::info!(
@@ -102,16 +117,18 @@ impl BatchWriter {
     }
 }
 
-/// Runs the sweep one frequency after another, recording every state, and returns the results
-/// as `sim::run_sweep` does.
+/// Runs the sweep one frequency after another, each from rest, recording every state with steps
+/// counted on, and returns the results as [`sim::run_sweep`] does. `command` names the run in the
+/// metadata; `settle_option` is the settle time as the user gave it (seconds or `auto`).
 pub fn record_sweep(
     path: &Path,
+    command: &str,
     params: &Params,
     mode: &SuspensionMode,
     template: &SineRun,
     frequencies_hz: &[f64],
     settle_option: &str,
-) -> Result<Vec<SineRunResult>> {
+) -> Result<Vec<SineRunResult>, BatchError> {
     let template = &sim::effective_run(params, mode, template)?;
     // Plan every run first, so the metadata (written before any state) names every segment.
     let mut segments = Vec::new();
@@ -138,7 +155,7 @@ pub fn record_sweep(
         cycles: template.cycles,
     };
     let metadata = RunMetadata {
-        command: Some("simulate".into()),
+        command: Some(command.into()),
         road: Some(if frequencies_hz.len() == 1 {
             RoadReport::Sine(sines)
         } else {
@@ -158,7 +175,7 @@ pub fn record_sweep(
             frequency_hz,
             ..*template
         };
-        let result = sim::run_sine_mode(params, mode, &run, |n, _t_s, out: &Outputs| {
+        let result = sim::run_sine(params, mode, &run, |n, _t_s, out: &Outputs| {
             let step = offset + n;
             writer.state(step, step as f64 * run.dt_s, out);
         })?;

@@ -34,6 +34,10 @@
 //!
 //! Pure: no I/O; the grid runs on rayon's pool.
 
+mod compare;
+
+pub use compare::{compare_modes, ModeMetrics, SemiActiveSettings};
+
 use rayon::prelude::*;
 
 use crate::analysis::comfort::{

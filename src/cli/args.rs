@@ -6,14 +6,14 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, ValueEnum};
 use serde_json::{json, Value};
 
-use quarter_car::analysis::comfort::RoadSpectrum;
+use quarter_car::analysis::comfort::{ComfortError, RoadSpectrum};
 use quarter_car::model::{
-    DamperBounds, DamperLaw, Integrator, Params, SuspensionMode, PAPER_DAMPING_RATIO,
-    PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG, PAPER_TIRE_STIFFNESS_N_PER_M,
-    PAPER_UNSPRUNG_MASS_KG,
+    DamperBounds, DamperLaw, Integrator, ModelError, Params, Quantity, SuspensionMode,
+    PAPER_DAMPING_RATIO, PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG,
+    PAPER_TIRE_STIFFNESS_N_PER_M, PAPER_UNSPRUNG_MASS_KG,
 };
-use quarter_car::optimize::{OptimizeError, SemiActiveSettings, SimulatedRoad};
-use quarter_car::road::Iso8608;
+use quarter_car::optimize::{OptimizeError, SemiActiveSettings, Setting, SimulatedRoad};
+use quarter_car::road::{Iso8608, RoadError};
 
 /// The physical parameters. Ks comes from --suspension-stiffness or from --natural-frequency
 /// (the paper's design rule); C from --suspension-damping or from --damping-ratio.
@@ -56,8 +56,7 @@ pub struct ParamArgs {
 impl ParamArgs {
     /// The checked parameter set. Errors name the option and the value.
     pub fn params(&self) -> Result<Params> {
-        let option =
-            |e: quarter_car::model::ModelError| anyhow::anyhow!("{}", option_names(&e.to_string()));
+        let option = model_error;
         let stiffness = match self.suspension_stiffness {
             Some(ks) => ks,
             None => {
@@ -94,21 +93,66 @@ impl ParamArgs {
     }
 }
 
-/// Rewrites the model's parameter names in an error into the option names of this CLI.
-fn option_names(message: &str) -> String {
-    let mut text = message.to_string();
-    for (param, option) in [
-        ("parameter sprung_mass", "--sprung-mass"),
-        ("parameter unsprung_mass", "--unsprung-mass"),
-        ("parameter suspension_stiffness", "--suspension-stiffness"),
-        ("parameter suspension_damping", "--suspension-damping"),
-        ("parameter tire_stiffness", "--tire-stiffness"),
-        ("parameter natural_frequency", "--natural-frequency"),
-        ("natural frequency", "--natural-frequency"),
-    ] {
-        text = text.replace(param, option);
+/// The option that sets the model quantity `q`.
+pub fn option_of(q: Quantity) -> &'static str {
+    match q {
+        Quantity::SprungMass => "--sprung-mass",
+        Quantity::UnsprungMass => "--unsprung-mass",
+        Quantity::SuspensionStiffness => "--suspension-stiffness",
+        Quantity::SuspensionDamping => "--suspension-damping",
+        Quantity::TireStiffness => "--tire-stiffness",
+        Quantity::NaturalFrequency => "--natural-frequency",
+        Quantity::DampingRatio => "--damping-ratio",
+        Quantity::MinDamping => "--min-damping",
+        Quantity::MaxDamping => "--max-damping",
+        Quantity::SkyDamping => "--sky-damping",
+        Quantity::GroundDamping => "--ground-damping",
     }
-    text
+}
+
+/// A model error in this CLI's words: each quantity named by its option, the step by `--dt`.
+pub fn model_error(e: ModelError) -> anyhow::Error {
+    match e {
+        ModelError::InvalidParameter {
+            quantity,
+            value,
+            rule,
+        } => anyhow!("{} = {value} is invalid: it {rule}", option_of(quantity)),
+        ModelError::BelowBound {
+            quantity,
+            value,
+            bound,
+            bound_value,
+        } => anyhow!(
+            "{} = {value} is invalid: it must be finite and at least {} ({bound_value})",
+            option_of(quantity),
+            option_of(bound)
+        ),
+        ModelError::UnreachableNaturalFrequency {
+            natural_frequency_hz,
+            max_hz,
+        } => anyhow!(
+            "--natural-frequency {natural_frequency_hz} Hz is out of reach: with this tyre and sprung mass it must be below {max_hz:.6} Hz"
+        ),
+        ModelError::InvalidStep { dt_s } => {
+            anyhow!("--dt {dt_s} is invalid: it must be finite and greater than 0")
+        }
+        ModelError::UnstableStep {
+            dt_s,
+            integrator,
+            max_stable_dt_s,
+        } => anyhow!(
+            "--dt {dt_s} s is too large for {integrator} with these parameters: it is stable up to {max_stable_dt_s:.6e} s"
+        ),
+        ModelError::UnstableDamper {
+            damping_n_s_per_m,
+            dt_s,
+            max_stable_dt_s,
+        } => anyhow!(
+            "--max-damping = {damping_n_s_per_m} N s/m is too large: RK4 at --dt {dt_s} s is unstable with it (and these masses and stiffnesses); at this damping it is stable up to {max_stable_dt_s:.6e} s"
+        ),
+        e @ ModelError::UnknownParameter { .. } => e.into(),
+    }
 }
 
 /// Output format of a command.
@@ -421,7 +465,7 @@ impl SemiActiveArgs {
             min_n_s_per_m: self.min_damping,
             max_n_s_per_m: self.max_damping,
         };
-        bounds.check().map_err(damper_option_names)?;
+        bounds.check().map_err(model_error)?;
         let law = match kind {
             SuspensionKind::Passive => return Ok(SuspensionMode::Passive),
             SuspensionKind::Skyhook => DamperLaw::Skyhook {
@@ -431,7 +475,7 @@ impl SemiActiveArgs {
                 ground_damping_n_s_per_m: self.ground_damping,
             },
         };
-        law.check().map_err(damper_option_names)?;
+        law.check().map_err(model_error)?;
         Ok(SuspensionMode::SemiActive { law, bounds })
     }
 }
@@ -483,66 +527,96 @@ pub fn check_mode(
     passive_integrator: quarter_car::model::Integrator,
 ) -> Result<()> {
     mode.check(params, dt_s, passive_integrator)
-        .map_err(|e| match e {
-            quarter_car::model::ModelError::UnstableDamper { .. } => damper_option_names(e),
-            e => anyhow!("--dt: {e}"),
-        })
+        .map_err(model_error)
 }
 
-/// The model's damper parameter names in an error, as this CLI's options.
-pub fn damper_option_names(e: quarter_car::model::ModelError) -> anyhow::Error {
-    anyhow!(
-        "{}",
-        e.to_string()
-            .replace("min_damping", "--min-damping")
-            .replace("max_damping", "--max-damping")
-            .replace("sky_damping", "--sky-damping")
-            .replace("ground_damping", "--ground-damping")
-    )
-}
-
-/// Rewrites the library's names into this command's options.
-pub fn explain(e: OptimizeError) -> anyhow::Error {
-    let hint = match &e {
-        OptimizeError::EmptyRange { quantity, .. } if quantity.contains("stiffness") => {
-            " (--ks-min > --ks-max)"
-        }
-        OptimizeError::EmptyRange { .. } => " (--c-min > --c-max)",
-        OptimizeError::LimitUnreachable { limit, .. } if limit.contains("working") => {
-            " (relax --max-working-space or widen the search range)"
-        }
-        OptimizeError::LimitUnreachable { .. } => {
-            " (relax --max-tire-load-ratio or widen the search range)"
-        }
-        OptimizeError::LimitsConflict { .. } => {
-            " (relax --max-working-space or --max-tire-load-ratio)"
-        }
-        _ => "",
-    };
-    if let OptimizeError::Model(e) = e {
-        return damper_option_names(e);
+/// The option that sets the optimiser's `setting`.
+fn setting_option(setting: Setting) -> &'static str {
+    match setting {
+        Setting::MinStiffness => "--ks-min",
+        Setting::MaxStiffness => "--ks-max",
+        Setting::MinDamping => "--c-min",
+        Setting::MaxDamping => "--c-max",
+        Setting::Grid => "--grid",
+        Setting::MaxWorkingSpace => "--max-working-space",
+        Setting::MaxTireLoadRatio => "--max-tire-load-ratio",
+        Setting::Dt => "--dt",
+        Setting::Settle => "--settle",
+        Setting::Duration => "--duration",
+        Setting::Gains => "the tuned gains",
     }
-    let text = e
-        .to_string()
-        .replace("min_suspension_stiffness", "--ks-min")
-        .replace("max_suspension_stiffness", "--ks-max")
-        .replace("min_suspension_damping", "--c-min")
-        .replace("max_suspension_damping", "--c-max")
-        .replace("grid = 0", "--grid 0");
-    anyhow!("{text}{hint}")
+}
+
+/// An optimiser error in this CLI's words, with a hint at the option to change.
+pub fn explain(e: OptimizeError) -> anyhow::Error {
+    match e {
+        OptimizeError::InvalidValue {
+            setting,
+            value,
+            rule,
+        } => anyhow!("{} {value} is invalid: it {rule}", setting_option(setting)),
+        OptimizeError::EmptyRange {
+            min_setting,
+            min,
+            max,
+        } => {
+            let max_setting = match min_setting {
+                Setting::MinStiffness => Setting::MaxStiffness,
+                _ => Setting::MaxDamping,
+            };
+            anyhow!(
+                "the search range of {} is empty: {} {min} > {} {max}",
+                min_setting.quantity(),
+                setting_option(min_setting),
+                setting_option(max_setting)
+            )
+        }
+        OptimizeError::LimitUnreachable { limit, .. } => anyhow!(
+            "{e} (relax {} or widen the search range)",
+            setting_option(limit)
+        ),
+        OptimizeError::LimitsConflict { .. } => {
+            anyhow!("{e} (relax --max-working-space or --max-tire-load-ratio)")
+        }
+        OptimizeError::Model(e) => model_error(e),
+        e @ OptimizeError::Comfort(_) => e.into(),
+    }
 }
 
 /// The simulated road of `--method simulation` and the semi-active comparison (ISO 8608 only).
 pub fn simulated_road(road: &CheckedRoad, sim: &SimArgs) -> Result<SimulatedRoad> {
     check_dt(sim.dt)?;
     let iso = road.iso.as_ref().ok_or_else(|| anyhow!("simulation needs --road iso8608 (sine roads are evaluated exactly by the analytic method)"))?;
-    SimulatedRoad::new(iso, sim.dt, sim.duration, sim.settle).map_err(|e| {
-        anyhow!(
-            "{}",
-            e.to_string()
-                .replace("dt =", "--dt")
-                .replace("duration =", "--duration")
-                .replace("settle =", "--settle")
-        )
-    })
+    SimulatedRoad::new(iso, sim.dt, sim.duration, sim.settle).map_err(explain)
+}
+
+/// A road error in this CLI's words: the road's parameter named by the option that sets it
+/// (`names`: (the road's name, the option), for the options of the command at hand).
+pub fn road_error(e: RoadError, names: &[(&str, &str)]) -> anyhow::Error {
+    match e {
+        RoadError::InvalidValue { name, value, rule } => {
+            let option = names
+                .iter()
+                .find(|(road_name, _)| *road_name == name)
+                .map_or(name, |(_, option)| option);
+            anyhow!("{option} = {value} is invalid: it {rule}")
+        }
+        e => e.into(),
+    }
+}
+
+/// A metrics error in this CLI's words: `dt` is `dt_words` (`--dt`, or the recording's sample
+/// step), `settle` is `--settle`.
+pub fn comfort_error(e: ComfortError, dt_words: &str) -> anyhow::Error {
+    match e {
+        ComfortError::InvalidValue { name, value, rule } => {
+            let name = match name {
+                "dt" => dt_words,
+                "settle" => "--settle",
+                other => other,
+            };
+            anyhow!("{name} {value} is invalid: it {rule}")
+        }
+        e => e.into(),
+    }
 }

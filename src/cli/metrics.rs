@@ -8,7 +8,7 @@ use serde_json::json;
 
 use quarter_car::analysis::comfort::analytic_metrics;
 
-use super::args::{explain, simulated_road};
+use super::args::{comfort_error, explain, simulated_road};
 use super::args::{ParamArgs, RoadArgs, SemiActiveArgs, SimArgs};
 use super::output::{
     metrics_json, modes_json, params_json, print_json, print_metrics, print_modes,
@@ -83,14 +83,8 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             },
         )
     });
-    let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples).map_err(|e| {
-        anyhow!(
-            "{}",
-            e.to_string()
-                .replace("dt =", "the recording's sample step")
-                .replace("settle =", "--settle")
-        )
-    })?;
+    let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples)
+        .map_err(|e| comfort_error(e, "the recording's sample step"))?;
     let duration_s = s.stamp_s[s.len() - 1] - t0;
     if args.json {
         return print_json(&json!({

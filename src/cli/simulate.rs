@@ -12,8 +12,8 @@ use quarter_car::record::metadata::{Iso8608Road, RoadReport, RunMetadata};
 use quarter_car::sim::{self, Settle, SineRun, SineRunResult};
 
 use super::args::{
-    check_dt, check_mode, frequency_grid, road_class_arg, FormatArgs, IntegratorArg, ParamArgs,
-    SuspensionArgs,
+    check_dt, check_mode, comfort_error, frequency_grid, road_class_arg, road_error, FormatArgs,
+    IntegratorArg, ParamArgs, SuspensionArgs,
 };
 use super::output::{metrics_json, mode_json, params_json, print_json, print_metrics};
 
@@ -223,7 +223,10 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
     let mode = args.suspension.mode()?;
     let class = road_class_arg(&args.road_class)?;
     let iso = Iso8608::new(class, args.speed, args.seed).map_err(|e| {
-        anyhow::anyhow!("{}", e.to_string().replace("road_vehicle_speed", "--speed"))
+        road_error(
+            e,
+            &[(quarter_car::road::params::ROAD_VEHICLE_SPEED, "--speed")],
+        )
     })?;
     check_dt(args.dt)?;
     let integrator: Integrator = args.integrator.into();
@@ -243,7 +246,7 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
         );
     }
     let mut metrics =
-        MetricsAccumulator::new(p, args.dt, settle_s).map_err(|e| anyhow::anyhow!("--dt: {e}"))?;
+        MetricsAccumulator::new(p, args.dt, settle_s).map_err(|e| comfort_error(e, "--dt"))?;
     let steps = (args.duration / args.dt).round() as u64;
     let band = iso.frequency_band_hz();
     let road_report = RoadReport::Iso8608(Iso8608Road {

@@ -11,7 +11,7 @@ use quarter_car::model::Integrator;
 use quarter_car::record::metadata::{ChirpRoad, Iso8608Road, RoadReport, RunMetadata};
 use quarter_car::road::{self, Road};
 
-use super::args::{check_dt, check_mode, road_class_arg, ParamArgs, SuspensionArgs};
+use super::args::{check_dt, check_mode, road_class_arg, road_error, ParamArgs, SuspensionArgs};
 use super::output::{params_json, print_json};
 
 /// The road of `simulate-road`.
@@ -111,6 +111,18 @@ pub struct SimulateRoadArgs {
     pub json: bool,
 }
 
+/// The road's parameters this command sets, and its options for them.
+const ROAD_OPTIONS: &[(&str, &str)] = {
+    use quarter_car::road::params::*;
+    &[
+        (ROAD_CHIRP_START_FREQUENCY, "--chirp-start-hz"),
+        (ROAD_CHIRP_END_FREQUENCY, "--chirp-end-hz"),
+        (ROAD_CHIRP_DURATION, "--chirp-duration"),
+        (ROAD_AMPLITUDE, "--amplitude"),
+        (ROAD_VEHICLE_SPEED, "--speed"),
+    ]
+};
+
 /// `quarter-car simulate-road`.
 pub fn run(args: &SimulateRoadArgs) -> Result<()> {
     let p = args.params.params()?;
@@ -143,7 +155,7 @@ pub fn run(args: &SimulateRoadArgs) -> Result<()> {
                 args.amplitude,
                 sweep,
             )
-            .map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
+            .map_err(|e| road_error(e, ROAD_OPTIONS))?;
             (
                 RoadReport::Chirp(ChirpRoad {
                     start_frequency_hz: args.chirp_start_hz,
@@ -158,7 +170,7 @@ pub fn run(args: &SimulateRoadArgs) -> Result<()> {
         RoadArg::Iso8608 => {
             let class = road_class_arg(&args.road_class)?;
             let iso = road::Iso8608::new(class, args.speed, args.seed)
-                .map_err(|e| anyhow::anyhow!("{}", cli_road_names(&e.to_string())))?;
+                .map_err(|e| road_error(e, ROAD_OPTIONS))?;
             let band = iso.frequency_band_hz();
             (
                 RoadReport::Iso8608(Iso8608Road {
@@ -212,19 +224,4 @@ pub fn run(args: &SimulateRoadArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
-}
-
-/// The road module names ROS parameters; this command's options differ.
-fn cli_road_names(message: &str) -> String {
-    let mut text = message.to_string();
-    for (param, option) in [
-        ("road_chirp_start_frequency", "--chirp-start-hz"),
-        ("road_chirp_end_frequency", "--chirp-end-hz"),
-        ("road_chirp_duration", "--chirp-duration"),
-        ("road_amplitude", "--amplitude"),
-        ("road_vehicle_speed", "--speed"),
-    ] {
-        text = text.replace(param, option);
-    }
-    text
 }

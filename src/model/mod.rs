@@ -31,18 +31,93 @@ pub use stepper::{Integrator, Model, Outputs, RoadSpan, State};
 
 use nalgebra::{Matrix4, Vector4};
 
+/// A quantity of the model an error names, as a value: each front end (a CLI option, a ROS
+/// parameter, a parameter-file line) says it in its own words. [`Quantity::name`] (also its
+/// `Display`) is the ROS parameter and message field name of INTERFACE.md.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Quantity {
+    /// m2 [kg].
+    SprungMass,
+    /// m1 [kg].
+    UnsprungMass,
+    /// Ks [N/m].
+    SuspensionStiffness,
+    /// C [N s/m].
+    SuspensionDamping,
+    /// Kw [N/m].
+    TireStiffness,
+    /// The bounce natural frequency of the design rule [Hz].
+    NaturalFrequency,
+    /// The damping ratio of the design rule.
+    DampingRatio,
+    /// A controllable damper's least damping [N s/m].
+    MinDamping,
+    /// A controllable damper's most damping [N s/m].
+    MaxDamping,
+    /// The skyhook laws' sky damping [N s/m].
+    SkyDamping,
+    /// The groundhook law's ground damping [N s/m].
+    GroundDamping,
+}
+
+impl Quantity {
+    /// The five physical parameters, in the order of [`PARAM_NAMES`].
+    pub const PARAMS: [Quantity; 5] = [
+        Quantity::SprungMass,
+        Quantity::UnsprungMass,
+        Quantity::SuspensionStiffness,
+        Quantity::SuspensionDamping,
+        Quantity::TireStiffness,
+    ];
+
+    /// The ROS parameter (and message field) name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::SprungMass => "sprung_mass",
+            Quantity::UnsprungMass => "unsprung_mass",
+            Quantity::SuspensionStiffness => "suspension_stiffness",
+            Quantity::SuspensionDamping => "suspension_damping",
+            Quantity::TireStiffness => "tire_stiffness",
+            Quantity::NaturalFrequency => "natural_frequency",
+            Quantity::DampingRatio => "damping_ratio",
+            Quantity::MinDamping => "min_damping",
+            Quantity::MaxDamping => "max_damping",
+            Quantity::SkyDamping => "sky_damping",
+            Quantity::GroundDamping => "ground_damping",
+        }
+    }
+}
+
+impl std::fmt::Display for Quantity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// What can go wrong building or changing a model. Every variant names the offending value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
     /// A parameter broke its rule.
-    #[error("parameter {name} = {value} is invalid: it {rule}")]
+    #[error("parameter {quantity} = {value} is invalid: it {rule}")]
     InvalidParameter {
-        /// The parameter's name, as in ROS parameters and messages.
-        name: &'static str,
+        /// Which quantity.
+        quantity: Quantity,
         /// The rejected value.
         value: f64,
         /// The rule it broke.
         rule: &'static str,
+    },
+    /// A parameter is below another that bounds it from below.
+    #[error("parameter {quantity} = {value} is invalid: it must be finite and at least {bound} ({bound_value})")]
+    BelowBound {
+        /// Which quantity.
+        quantity: Quantity,
+        /// The rejected value.
+        value: f64,
+        /// The quantity that bounds it.
+        bound: Quantity,
+        /// Its value.
+        bound_value: f64,
     },
     /// A name that is not one of the five physical parameters.
     #[error("unknown parameter {name:?}: expected one of sprung_mass, unsprung_mass, suspension_stiffness, suspension_damping, tire_stiffness")]

@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use super::ModelError;
+use super::{ModelError, Quantity};
 
 /// The paper's sprung mass m2 [kg] (a quarter of the body).
 pub const PAPER_SPRUNG_MASS_KG: f64 = 290.0;
@@ -37,24 +37,24 @@ pub const PARAM_NAMES: [&str; 5] = [
     "tire_stiffness",
 ];
 
-fn check_positive(name: &'static str, value: f64) -> Result<f64, ModelError> {
+fn check_positive(quantity: Quantity, value: f64) -> Result<f64, ModelError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
         Err(ModelError::InvalidParameter {
-            name,
+            quantity,
             value,
             rule: "must be finite and greater than 0",
         })
     }
 }
 
-fn check_non_negative(name: &'static str, value: f64) -> Result<f64, ModelError> {
+fn check_non_negative(quantity: Quantity, value: f64) -> Result<f64, ModelError> {
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
         Err(ModelError::InvalidParameter {
-            name,
+            quantity,
             value,
             rule: "must be finite and at least 0",
         })
@@ -72,17 +72,20 @@ impl Params {
         tire_stiffness_n_per_m: f64,
     ) -> Result<Self, ModelError> {
         Ok(Self {
-            sprung_mass_kg: check_positive("sprung_mass", sprung_mass_kg)?,
-            unsprung_mass_kg: check_positive("unsprung_mass", unsprung_mass_kg)?,
+            sprung_mass_kg: check_positive(Quantity::SprungMass, sprung_mass_kg)?,
+            unsprung_mass_kg: check_positive(Quantity::UnsprungMass, unsprung_mass_kg)?,
             suspension_stiffness_n_per_m: check_positive(
-                "suspension_stiffness",
+                Quantity::SuspensionStiffness,
                 suspension_stiffness_n_per_m,
             )?,
             suspension_damping_n_s_per_m: check_non_negative(
-                "suspension_damping",
+                Quantity::SuspensionDamping,
                 suspension_damping_n_s_per_m,
             )?,
-            tire_stiffness_n_per_m: check_positive("tire_stiffness", tire_stiffness_n_per_m)?,
+            tire_stiffness_n_per_m: check_positive(
+                Quantity::TireStiffness,
+                tire_stiffness_n_per_m,
+            )?,
         })
     }
 
@@ -99,11 +102,11 @@ impl Params {
         natural_frequency_hz: f64,
         damping_ratio: f64,
     ) -> Result<Self, ModelError> {
-        check_positive("sprung_mass", sprung_mass_kg)?;
-        check_positive("unsprung_mass", unsprung_mass_kg)?;
-        check_positive("tire_stiffness", tire_stiffness_n_per_m)?;
-        check_positive("natural_frequency", natural_frequency_hz)?;
-        check_non_negative("damping_ratio", damping_ratio)?;
+        check_positive(Quantity::SprungMass, sprung_mass_kg)?;
+        check_positive(Quantity::UnsprungMass, unsprung_mass_kg)?;
+        check_positive(Quantity::TireStiffness, tire_stiffness_n_per_m)?;
+        check_positive(Quantity::NaturalFrequency, natural_frequency_hz)?;
+        check_non_negative(Quantity::DampingRatio, damping_ratio)?;
         let omega_rad_per_s = 2.0 * PI * natural_frequency_hz;
         let ride_rate_n_per_m = sprung_mass_kg * omega_rad_per_s * omega_rad_per_s;
         if ride_rate_n_per_m >= tire_stiffness_n_per_m {
@@ -420,7 +423,9 @@ mod tests {
             let err = Params::from_array(values).unwrap_err();
             let text = err.to_string();
             assert!(text.contains(name), "{text}");
-            assert!(matches!(err, ModelError::InvalidParameter { name: n, .. } if n == name));
+            assert!(
+                matches!(err, ModelError::InvalidParameter { quantity: q, .. } if q.name() == name)
+            );
         }
         // Zero damping is valid.
         Params::new(290.0, 59.0, 1.0, 0.0, 1.0).unwrap();

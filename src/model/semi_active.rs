@@ -38,7 +38,7 @@
 
 use nalgebra::Vector4;
 
-use super::{Integrator, Model, ModelError, Outputs, Params, RoadSpan, State};
+use super::{Integrator, Model, ModelError, Outputs, Params, Quantity, RoadSpan, State};
 
 /// The bounds of a controllable damper [N s/m].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,16 +54,17 @@ impl DamperBounds {
     pub fn check(&self) -> Result<(), ModelError> {
         if !(self.min_n_s_per_m.is_finite() && self.min_n_s_per_m >= 0.0) {
             return Err(ModelError::InvalidParameter {
-                name: "min_damping",
+                quantity: Quantity::MinDamping,
                 value: self.min_n_s_per_m,
                 rule: "must be finite and at least 0",
             });
         }
         if !(self.max_n_s_per_m.is_finite() && self.max_n_s_per_m >= self.min_n_s_per_m) {
-            return Err(ModelError::InvalidParameter {
-                name: "max_damping",
+            return Err(ModelError::BelowBound {
+                quantity: Quantity::MaxDamping,
                 value: self.max_n_s_per_m,
-                rule: "must be finite and at least min_damping",
+                bound: Quantity::MinDamping,
+                bound_value: self.min_n_s_per_m,
             });
         }
         Ok(())
@@ -124,14 +125,14 @@ impl DamperLaw {
             }
             | DamperLaw::IdealSkyhook {
                 sky_damping_n_s_per_m: v,
-            } => ("sky_damping", v),
+            } => (Quantity::SkyDamping, v),
             DamperLaw::Groundhook {
                 ground_damping_n_s_per_m: v,
-            } => ("ground_damping", v),
+            } => (Quantity::GroundDamping, v),
         };
         if !(v.is_finite() && v >= 0.0) {
             return Err(ModelError::InvalidParameter {
-                name,
+                quantity: name,
                 value: v,
                 rule: "must be finite and at least 0",
             });

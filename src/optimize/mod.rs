@@ -51,34 +51,99 @@ use crate::road::Road;
 pub const GOLDEN_ITERATIONS: usize = 40;
 const INV_PHI: f64 = 0.618_033_988_749_894_8;
 
+/// A setting of the optimiser an error names, as a value: each front end says it in its own
+/// words ([`Setting::name`] is the library's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Setting {
+    /// [`SearchRange::min_ks_n_per_m`].
+    MinStiffness,
+    /// [`SearchRange::max_ks_n_per_m`].
+    MaxStiffness,
+    /// [`SearchRange::min_c_n_s_per_m`].
+    MinDamping,
+    /// [`SearchRange::max_c_n_s_per_m`].
+    MaxDamping,
+    /// [`SearchRange::points_per_axis`].
+    Grid,
+    /// [`Limits::max_rms_working_space_m`].
+    MaxWorkingSpace,
+    /// [`Limits::max_rms_dynamic_tire_load_ratio`].
+    MaxTireLoadRatio,
+    /// The simulation step [s].
+    Dt,
+    /// The time before the metrics count [s].
+    Settle,
+    /// The simulated time [s].
+    Duration,
+    /// The gains a semi-active law is tuned over.
+    Gains,
+}
+
+impl Setting {
+    /// The library's name of the setting.
+    pub fn name(self) -> &'static str {
+        match self {
+            Setting::MinStiffness => "min_suspension_stiffness",
+            Setting::MaxStiffness => "max_suspension_stiffness",
+            Setting::MinDamping => "min_suspension_damping",
+            Setting::MaxDamping => "max_suspension_damping",
+            Setting::Grid => "grid",
+            Setting::MaxWorkingSpace => "max_rms_working_space",
+            Setting::MaxTireLoadRatio => "max_rms_dynamic_tire_load_ratio",
+            Setting::Dt => "dt",
+            Setting::Settle => "settle",
+            Setting::Duration => "duration",
+            Setting::Gains => "gains",
+        }
+    }
+
+    /// What a range bound or a limit is of, in words with its unit.
+    pub fn quantity(self) -> &'static str {
+        match self {
+            Setting::MinStiffness | Setting::MaxStiffness => "suspension stiffness [N/m]",
+            Setting::MinDamping | Setting::MaxDamping => "suspension damping [N s/m]",
+            Setting::MaxWorkingSpace => "RMS working space [m]",
+            Setting::MaxTireLoadRatio => "RMS dynamic tyre load / static load",
+            other => other.name(),
+        }
+    }
+}
+
+impl std::fmt::Display for Setting {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// What can go wrong setting up or running an optimisation. Every variant names the values.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OptimizeError {
     /// A bound or limit is not a positive finite number.
-    #[error("{name} = {value} is invalid: it {rule}")]
+    #[error("{setting} = {value} is invalid: it {rule}")]
     InvalidValue {
-        /// The option's name.
-        name: &'static str,
+        /// Which setting.
+        setting: Setting,
         /// The rejected value.
         value: f64,
         /// The rule it broke.
         rule: &'static str,
     },
     /// A search range holds no design.
-    #[error("the search range of {quantity} is empty: minimum {min} > maximum {max}")]
+    #[error("the search range of {} is empty: minimum {min} > maximum {max}", min_setting.quantity())]
     EmptyRange {
-        /// What the range is of.
-        quantity: &'static str,
+        /// The range's lower bound; the upper is [`Setting::MaxStiffness`] or
+        /// [`Setting::MaxDamping`].
+        min_setting: Setting,
         /// Its minimum.
         min: f64,
         /// Its maximum.
         max: f64,
     },
     /// No design in the range meets one limit.
-    #[error("no design in the search range meets the {limit} limit of {limit_value:.6}: the best, Ks = {ks_n_per_m:.1} N/m and C = {c_n_s_per_m:.1} N s/m, reaches {best_value:.6}, missing it by {miss_percent:.1} %")]
+    #[error("no design in the search range meets the {} limit of {limit_value:.6}: the best, Ks = {ks_n_per_m:.1} N/m and C = {c_n_s_per_m:.1} N s/m, reaches {best_value:.6}, missing it by {miss_percent:.1} %", limit.quantity())]
     LimitUnreachable {
         /// Which limit.
-        limit: &'static str,
+        limit: Setting,
         /// The limit.
         limit_value: f64,
         /// The best value any design reaches.
@@ -122,16 +187,16 @@ pub struct Limits {
 impl Limits {
     fn check(&self) -> Result<(), OptimizeError> {
         for (name, v) in [
-            ("max_rms_working_space", self.max_rms_working_space_m),
+            (Setting::MaxWorkingSpace, self.max_rms_working_space_m),
             (
-                "max_rms_dynamic_tire_load_ratio",
+                Setting::MaxTireLoadRatio,
                 self.max_rms_dynamic_tire_load_ratio,
             ),
         ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(OptimizeError::InvalidValue {
-                        name,
+                        setting: name,
                         value: v,
                         rule: "must be finite and greater than 0",
                     });
@@ -179,14 +244,14 @@ impl SearchRange {
     /// Checks the range: positive finite bounds, minimum at most maximum, at least one point.
     pub fn check(&self) -> Result<(), OptimizeError> {
         for (name, v) in [
-            ("min_suspension_stiffness", self.min_ks_n_per_m),
-            ("max_suspension_stiffness", self.max_ks_n_per_m),
-            ("min_suspension_damping", self.min_c_n_s_per_m),
-            ("max_suspension_damping", self.max_c_n_s_per_m),
+            (Setting::MinStiffness, self.min_ks_n_per_m),
+            (Setting::MaxStiffness, self.max_ks_n_per_m),
+            (Setting::MinDamping, self.min_c_n_s_per_m),
+            (Setting::MaxDamping, self.max_c_n_s_per_m),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(OptimizeError::InvalidValue {
-                    name,
+                    setting: name,
                     value: v,
                     rule: "must be finite and greater than 0",
                 });
@@ -194,21 +259,21 @@ impl SearchRange {
         }
         if self.min_ks_n_per_m > self.max_ks_n_per_m {
             return Err(OptimizeError::EmptyRange {
-                quantity: "suspension stiffness [N/m]",
+                min_setting: Setting::MinStiffness,
                 min: self.min_ks_n_per_m,
                 max: self.max_ks_n_per_m,
             });
         }
         if self.min_c_n_s_per_m > self.max_c_n_s_per_m {
             return Err(OptimizeError::EmptyRange {
-                quantity: "suspension damping [N s/m]",
+                min_setting: Setting::MinDamping,
                 min: self.min_c_n_s_per_m,
                 max: self.max_c_n_s_per_m,
             });
         }
         if self.points_per_axis == 0 {
             return Err(OptimizeError::InvalidValue {
-                name: "grid",
+                setting: Setting::Grid,
                 value: 0.0,
                 rule: "must be at least 1",
             });
@@ -270,21 +335,21 @@ impl SimulatedRoad {
     ) -> Result<Self, OptimizeError> {
         if !(dt_s.is_finite() && dt_s > 0.0) {
             return Err(OptimizeError::InvalidValue {
-                name: "dt",
+                setting: Setting::Dt,
                 value: dt_s,
                 rule: "must be finite and greater than 0",
             });
         }
         if !(settle_s.is_finite() && settle_s >= 0.0) {
             return Err(OptimizeError::InvalidValue {
-                name: "settle",
+                setting: Setting::Settle,
                 value: settle_s,
                 rule: "must be finite and at least 0",
             });
         }
         if !(duration_s.is_finite() && duration_s > settle_s + dt_s) {
             return Err(OptimizeError::InvalidValue {
-                name: "duration",
+                setting: Setting::Duration,
                 value: duration_s,
                 rule: "must be finite and longer than the settle time",
             });
@@ -459,7 +524,7 @@ fn infeasible(designs: &[Design], limits: &Limits) -> OptimizeError {
         if let Some(d) = min_by(&|d| d.metrics.rms_working_space_m) {
             if d.metrics.rms_working_space_m > limit {
                 return OptimizeError::LimitUnreachable {
-                    limit: "RMS working space [m]",
+                    limit: Setting::MaxWorkingSpace,
                     limit_value: limit,
                     best_value: d.metrics.rms_working_space_m,
                     miss_percent: (d.metrics.rms_working_space_m / limit - 1.0) * 100.0,
@@ -473,7 +538,7 @@ fn infeasible(designs: &[Design], limits: &Limits) -> OptimizeError {
         if let Some(d) = min_by(&|d| d.metrics.rms_dynamic_tire_load_ratio) {
             if d.metrics.rms_dynamic_tire_load_ratio > limit {
                 return OptimizeError::LimitUnreachable {
-                    limit: "RMS dynamic tyre load / static load",
+                    limit: Setting::MaxTireLoadRatio,
                     limit_value: limit,
                     best_value: d.metrics.rms_dynamic_tire_load_ratio,
                     miss_percent: (d.metrics.rms_dynamic_tire_load_ratio / limit - 1.0) * 100.0,
@@ -499,7 +564,7 @@ fn infeasible(designs: &[Design], limits: &Limits) -> OptimizeError {
             }
         }
         None => OptimizeError::InvalidValue {
-            name: "grid",
+            setting: Setting::Grid,
             value: 0.0,
             rule: "must be at least 1",
         },
@@ -728,7 +793,7 @@ pub fn tune_semi_active(
         .min_by(|a, b| worst(&a.1).total_cmp(&worst(&b.1)))
         .map(|(g, m)| (*g, *m, false))
         .ok_or(OptimizeError::InvalidValue {
-            name: "gains",
+            setting: Setting::Gains,
             value: 0.0,
             rule: "must not be empty",
         })
@@ -1008,7 +1073,7 @@ mod tests {
                 miss_percent,
                 ..
             } => {
-                assert!(limit.contains("working space"));
+                assert!(limit.quantity().contains("working space"));
                 assert!(*best_value > 1e-4 && *miss_percent > 0.0);
             }
             other => panic!("{other}"),

@@ -16,9 +16,15 @@ use crate::model::{
 };
 use crate::road::{self, Road};
 
+pub mod sweep_lanes;
+
 /// How much of the residual transient, relative to its start, the automatic settle time leaves:
 /// ln(1e8) / slowest decay rate.
 pub const AUTO_SETTLE_RESIDUAL: f64 = 1e-8;
+
+/// The batch sine road rotates a phasor one step at a time and recomputes it exactly with
+/// `sin_cos` at every step number that is a multiple of this ([`run_sine_stepping`]).
+const ANCHOR_STEPS: u64 = 1024;
 
 /// What can go wrong setting up a batch run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -236,7 +242,6 @@ pub fn run_sine_stepping(
     // every ANCHOR_STEPS, so rounding cannot build up: the values agree with
     // Sine::displacement_m to the rounding of sin's own argument, ~1e-12 relative after 100 s); it also gives the fit's basis. The middle of the step is
     // the end rotated back half a step. A third of the cost of three sin calls per step.
-    const ANCHOR_STEPS: u64 = 1024;
     let omega_rad_per_s = 2.0 * PI * f;
     let (half_sin, half_cos) = (0.5 * omega_rad_per_s * h).sin_cos();
     let (step_sin, step_cos) = (omega_rad_per_s * h).sin_cos();
@@ -279,6 +284,19 @@ pub fn run_sine_stepping(
             );
         }
     }
+    sine_result(params, run, &plan, &fit)
+}
+
+/// The result of a sine run planned as `plan` from its fit of the road and the five outputs
+/// (in [`Output::ALL`] order after the road).
+fn sine_result(
+    params: &Params,
+    run: &SineRun,
+    plan: &SinePlan,
+    fit: &SineFitAccumulator<6>,
+) -> Result<SineRunResult, SimError> {
+    let (f, h) = (run.frequency_hz, run.dt_s);
+    let (first_fit_step, last_step) = (plan.settle_steps, plan.total_steps);
     let fits = fit.finish()?;
     let road_fit = fits[0];
     let gains = std::array::from_fn(|i| {
@@ -357,7 +375,9 @@ pub fn least_damped(
 }
 
 /// Runs a stepped-sine sweep: one run from rest per frequency, on all cores. Results come in
-/// the order of `frequencies_hz`.
+/// the order of `frequencies_hz`. A passive sweep with the exact integrator steps four
+/// frequencies at once in SIMD lanes ([`sweep_lanes`]), bit for bit what [`run_sweep_each`]
+/// gives.
 pub fn run_sweep(
     params: &Params,
     template: &SineRun,
@@ -368,6 +388,26 @@ pub fn run_sweep(
 
 /// [`run_sweep`] with the damper `mode` (see [`run_sine_mode`]).
 pub fn run_sweep_mode(
+    params: &Params,
+    mode: &SuspensionMode,
+    template: &SineRun,
+    frequencies_hz: &[f64],
+) -> Result<Vec<SineRunResult>, SimError> {
+    if *mode == SuspensionMode::Passive && template.integrator == Integrator::Exact {
+        return sweep_lanes::run_sweep_lanes(
+            params,
+            template,
+            frequencies_hz,
+            sweep_lanes::Backend::detect(),
+        );
+    }
+    run_sweep_each(params, mode, template, frequencies_hz)
+}
+
+/// [`run_sweep_mode`] one frequency at a time through [`run_sine_mode`] (each on one core,
+/// all cores in parallel): the reference the SIMD lanes are held to, and the path for RK4 and
+/// semi-active dampers.
+pub fn run_sweep_each(
     params: &Params,
     mode: &SuspensionMode,
     template: &SineRun,

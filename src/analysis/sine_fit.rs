@@ -91,6 +91,24 @@ impl<const N: usize> SineFitAccumulator<N> {
         self.count += 1;
     }
 
+    /// The accumulator holding these sums, for a caller that accumulated them itself in the
+    /// order [`SineFitAccumulator::add_with_basis`] does (`sim::sweep_lanes`, many fits at once).
+    pub(crate) fn from_sums(
+        frequency_hz: f64,
+        count: usize,
+        sums: [f64; 5],
+        rhs: [[f64; 3]; N],
+        sum_sq: [f64; N],
+    ) -> Self {
+        Self {
+            omega_rad_per_s: 2.0 * PI * frequency_hz,
+            count,
+            sums,
+            rhs,
+            sum_sq,
+        }
+    }
+
     /// The number of samples added.
     pub fn count(&self) -> usize {
         self.count

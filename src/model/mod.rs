@@ -27,6 +27,7 @@ pub use params::{
 };
 pub use response::{find_peaks, frequency_response, Output, Peak, PeakKind};
 pub use semi_active::{DamperBounds, DamperLaw, SemiActiveModel, Suspension, SuspensionMode};
+pub(crate) use stepper::ExactCoefficients;
 pub use stepper::{Integrator, Model, Outputs, RoadSpan, State};
 
 use nalgebra::{Matrix4, Vector4};

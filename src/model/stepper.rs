@@ -164,6 +164,20 @@ struct Discretisation {
     gamma: Matrix4x3<f64>,
 }
 
+/// The coefficients of one exact step, row-major. [`Model::step`] computes every row of a
+/// matrix-vector product as nalgebra's gemv does, a sum in column order:
+/// `((m[i][0] x0 + m[i][1] x1) + m[i][2] x2) + m[i][3] x3`; the state row is the `phi` row sum
+/// plus the `gamma` row sum, an acceleration the `accel_a` row sum plus `accel_b[i] r_end`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ExactCoefficients {
+    /// x' = phi x + gamma [r_start, r_mid, r_end].
+    pub phi: [[f64; 4]; 4],
+    pub gamma: [[f64; 3]; 4],
+    /// The acceleration rows of x' = A x + B r: [y2'', y1''] = accel_a x + accel_b r.
+    pub accel_a: [[f64; 4]; 2],
+    pub accel_b: [f64; 2],
+}
+
 /// A quarter car stepping at a fixed step. It owns its state; stepping never allocates.
 #[derive(Debug, Clone)]
 pub struct Model {
@@ -207,6 +221,21 @@ impl Model {
             }
         };
         self.outputs(road.end_m)
+    }
+
+    /// The exact discretisation's coefficients, for a stepper that advances many models at once
+    /// with the same operations in the same order (`sim::sweep_lanes`); `None` under RK4.
+    pub(crate) fn exact_coefficients(&self) -> Option<ExactCoefficients> {
+        if self.integrator != Integrator::Exact {
+            return None;
+        }
+        let d = &self.disc;
+        Some(ExactCoefficients {
+            phi: std::array::from_fn(|i| std::array::from_fn(|j| d.phi[(i, j)])),
+            gamma: std::array::from_fn(|i| std::array::from_fn(|j| d.gamma[(i, j)])),
+            accel_a: std::array::from_fn(|i| std::array::from_fn(|j| d.a[(i + 2, j)])),
+            accel_b: std::array::from_fn(|i| d.b[i + 2]),
+        })
     }
 
     /// The outputs of the current state with the road at `road_m`.

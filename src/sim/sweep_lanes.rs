@@ -16,8 +16,9 @@
 //! (every [`super::ANCHOR_STEPS`]) falls on the same step in all of them. The loop runs in
 //! chunks between events (an anchor, a lane's fit window opening, a lane's run ending), so no
 //! lane branches inside a chunk. A chunk where no lane is in its fit window skips the fit; in
-//! the others a lane outside its window adds +0.0 to each sum (its term ANDed with a zero mask),
-//! which leaves the sum unchanged: a sum that starts at +0.0 never becomes -0.0.
+//! the others a lane outside its window has its basis (sin, cos, 1) ANDed to +0.0, so it adds
+//! +0.0 or -0.0 to each sum, which leaves the sum unchanged (a sum that starts at +0.0 is never
+//! -0.0, and x + -0.0 is x for every x).
 
 use std::f64::consts::PI;
 
@@ -355,8 +356,10 @@ fn sample<V: Lanes, const FIT: bool>(
     s.cos_end = cos_end;
     s.road_start_m = road_end_m;
     if FIT {
-        let (sn, cs) = (sin_end, cos_end);
-        let add = |sum: &mut V, term: V| *sum = sum.add(term.and(fit_mask));
+        // Outside its window a lane's basis is +0.0, so each of its terms is +0.0 or -0.0 (its
+        // values are finite: the exact step is stable) and leaves its sums unchanged.
+        let (sn, cs) = (sin_end.and(fit_mask), cos_end.and(fit_mask));
+        let add = |sum: &mut V, term: V| *sum = sum.add(term);
         add(&mut fit.sums[0], sn.mul(sn));
         add(&mut fit.sums[1], sn.mul(cs));
         add(&mut fit.sums[2], cs.mul(cs));
@@ -371,10 +374,11 @@ fn sample<V: Lanes, const FIT: bool>(
             accel[0],
         ];
         for ((rhs, sum_sq), y) in fit.rhs.iter_mut().zip(&mut fit.sum_sq).zip(channels) {
+            let y_in = y.and(fit_mask);
             add(&mut rhs[0], y.mul(sn));
             add(&mut rhs[1], y.mul(cs));
-            add(&mut rhs[2], y);
-            add(sum_sq, y.mul(y));
+            add(&mut rhs[2], y_in);
+            add(sum_sq, y_in.mul(y_in));
         }
     }
 }

@@ -20,6 +20,9 @@ use quarter_car::sim::{run_sweep_each, Settle, SineRun, SineRunResult};
 
 const RUNS: usize = 9;
 
+/// One way of running the whole sweep.
+type SweepPath<'a> = Box<dyn Fn() -> Vec<SineRunResult> + Sync + 'a>;
+
 fn main() {
     let params = Params::paper_base_case();
     let template = SineRun {
@@ -31,7 +34,7 @@ fn main() {
         cycles: 10,
     };
     let frequencies: Vec<f64> = (1..=250).map(|i| i as f64 * 0.1).collect();
-    let paths: Vec<(&str, Box<dyn Fn() -> Vec<SineRunResult> + Sync>)> = vec![
+    let paths: Vec<(&str, SweepPath)> = vec![
         (
             "scalar, one frequency at a time",
             Box::new(|| {

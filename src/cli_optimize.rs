@@ -293,6 +293,10 @@ pub fn mode_json(mode: &SuspensionMode) -> Value {
             };
             json!({ "mode": law.name(), "min_damping_n_s_per_m": bounds.min_n_s_per_m, "max_damping_n_s_per_m": bounds.max_n_s_per_m, key: gain })
         }
+        SuspensionMode::ClosedLoop(quarter_car::model::ClosedLoop::SemiActive { bounds }) => {
+            json!({ "mode": "semi_active", "min_damping_n_s_per_m": bounds.min_n_s_per_m, "max_damping_n_s_per_m": bounds.max_n_s_per_m })
+        }
+        SuspensionMode::ClosedLoop(kind) => json!({ "mode": kind.name() }),
     }
 }
 

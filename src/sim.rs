@@ -350,9 +350,12 @@ pub fn least_damped(
 ) -> Result<Params, crate::model::ModelError> {
     match mode {
         SuspensionMode::Passive => Ok(*params),
-        SuspensionMode::SemiActive { bounds, .. } => {
+        SuspensionMode::SemiActive { bounds, .. }
+        | SuspensionMode::ClosedLoop(crate::model::ClosedLoop::SemiActive { bounds }) => {
             params.with("suspension_damping", bounds.min_n_s_per_m)
         }
+        // With no command a closed loop is the passive car.
+        SuspensionMode::ClosedLoop(_) => Ok(*params),
     }
 }
 

@@ -137,3 +137,42 @@ fn semi_active_stepping_and_mode_switches_do_not_allocate() {
         "semi-active stepping or a mode switch allocated {n} times"
     );
 }
+
+#[test]
+fn closed_loop_stepping_does_not_allocate() {
+    use quarter_car::model::{Actuation, ClosedLoop, DamperBounds, Suspension, SuspensionMode};
+    let p = Params::paper_base_case();
+    let semi = ClosedLoop::SemiActive {
+        bounds: DamperBounds {
+            min_n_s_per_m: 200.0,
+            max_n_s_per_m: 4000.0,
+        },
+    };
+    let mut s = Suspension::new(p, SuspensionMode::Passive, 1e-3, Integrator::Exact).unwrap();
+    let sine = Sine::paper_default();
+    let mut sink: f64 = 0.0;
+    let n = allocations_during(|| {
+        for (i, kind) in [ClosedLoop::Active, semi, ClosedLoop::DamperInLoop]
+            .into_iter()
+            .enumerate()
+        {
+            s.reconfigure(p, SuspensionMode::ClosedLoop(kind)).unwrap();
+            for k in 0..20_000u64 {
+                let u = if k % 3 == 0 {
+                    Actuation::Fallback
+                } else {
+                    Actuation::Command {
+                        force_n: -sink.clamp(-100.0, 100.0),
+                        damping_n_s_per_m: 1000.0,
+                    }
+                };
+                let step = i as u64 * 20_000 + k;
+                sink += s
+                    .step_with(road::span(&sine, step, 1e-3), u)
+                    .sprung_acceleration_m_per_s2;
+            }
+        }
+    });
+    assert!(sink.is_finite());
+    assert_eq!(n, 0, "closed-loop stepping or a switch allocated {n} times");
+}

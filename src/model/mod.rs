@@ -14,12 +14,14 @@
 //!
 //! Units are SI throughout. Displacements are measured from static equilibrium (no gravity).
 
+mod actuated;
 mod modes;
 mod params;
 mod response;
 mod semi_active;
 mod stepper;
 
+pub use actuated::{ActuatedModel, Actuation, ClosedLoop};
 pub use modes::{Mode, Modes};
 pub use params::{
     Params, PAPER_DAMPING_RATIO, PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG,
@@ -73,6 +75,16 @@ pub enum ModelError {
         dt_s: f64,
         /// The largest stable step with that damping [s].
         max_stable_dt_s: f64,
+    },
+    /// An actuator command's field broke its rule (INTERFACE.md "Closing the loop").
+    #[error("actuator command {field} = {value} is invalid: it {rule}")]
+    InvalidCommand {
+        /// The field's name, as in ActuatorCommand.
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The rule it broke.
+        rule: &'static str,
     },
     /// The step is too large for the integrator to stay stable with these parameters.
     #[error("step {dt_s} s is too large for {integrator} with these parameters: it is stable up to {max_stable_dt_s:.6e} s")]

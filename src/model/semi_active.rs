@@ -38,6 +38,7 @@
 
 use nalgebra::Vector4;
 
+use super::{ActuatedModel, Actuation, ClosedLoop};
 use super::{Integrator, Model, ModelError, Outputs, Params, RoadSpan, State};
 
 /// The bounds of a controllable damper [N s/m].
@@ -70,7 +71,7 @@ impl DamperBounds {
     }
 
     #[inline]
-    fn clamp(&self, c: f64) -> f64 {
+    pub(super) fn clamp(&self, c: f64) -> f64 {
         c.clamp(self.min_n_s_per_m, self.max_n_s_per_m)
     }
 }
@@ -349,6 +350,8 @@ pub enum SuspensionMode {
         /// Its least and most damping.
         bounds: DamperBounds,
     },
+    /// A damper closed through actuator commands (a controller or a bench in the loop).
+    ClosedLoop(ClosedLoop),
 }
 
 impl SuspensionMode {
@@ -357,6 +360,7 @@ impl SuspensionMode {
         match self {
             SuspensionMode::Passive => "passive",
             SuspensionMode::SemiActive { law, .. } => law.name(),
+            SuspensionMode::ClosedLoop(kind) => kind.name(),
         }
     }
 
@@ -380,6 +384,7 @@ impl SuspensionMode {
 enum Stepper {
     Passive(Model),
     SemiActive(SemiActiveModel),
+    Actuated(ActuatedModel),
 }
 
 /// A passive or a semi-active quarter car behind one type, so a node or a batch run selects
@@ -407,6 +412,9 @@ impl Suspension {
             SuspensionMode::SemiActive { law, bounds } => {
                 Stepper::SemiActive(SemiActiveModel::new(params, law, bounds, dt_s)?)
             }
+            SuspensionMode::ClosedLoop(kind) => {
+                Stepper::Actuated(ActuatedModel::new(params, kind, dt_s)?)
+            }
         };
         Ok(Self {
             stepper,
@@ -414,12 +422,20 @@ impl Suspension {
         })
     }
 
-    /// Advances one step.
+    /// Advances one step (a closed loop with no command: [`Actuation::Fallback`]).
     #[inline]
     pub fn step(&mut self, road: RoadSpan) -> Outputs {
+        self.step_with(road, Actuation::Fallback)
+    }
+
+    /// Advances one step with the actuator's input held over it (used by the closed-loop
+    /// modes, ignored by the others).
+    #[inline]
+    pub fn step_with(&mut self, road: RoadSpan, u: Actuation) -> Outputs {
         match &mut self.stepper {
             Stepper::Passive(m) => m.step(road),
             Stepper::SemiActive(m) => m.step(road),
+            Stepper::Actuated(m) => m.step(road, u),
         }
     }
 
@@ -451,6 +467,7 @@ impl Suspension {
                 law: m.law(),
                 bounds: m.bounds(),
             },
+            Stepper::Actuated(m) => SuspensionMode::ClosedLoop(m.kind()),
         }
     }
 
@@ -459,6 +476,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.outputs(road_m),
             Stepper::SemiActive(m) => m.outputs(road_m),
+            Stepper::Actuated(m) => m.outputs(road_m),
         }
     }
 
@@ -467,6 +485,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.state(),
             Stepper::SemiActive(m) => m.state(),
+            Stepper::Actuated(m) => m.state(),
         }
     }
 
@@ -475,6 +494,7 @@ impl Suspension {
         match &mut self.stepper {
             Stepper::Passive(m) => m.set_state(state),
             Stepper::SemiActive(m) => m.set_state(state),
+            Stepper::Actuated(m) => m.set_state(state),
         }
     }
 
@@ -483,6 +503,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.dt_s(),
             Stepper::SemiActive(m) => m.dt_s(),
+            Stepper::Actuated(m) => m.dt_s(),
         }
     }
 
@@ -491,6 +512,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.integrator(),
             Stepper::SemiActive(_) => Integrator::Rk4,
+            Stepper::Actuated(m) => m.integrator(),
         }
     }
 
@@ -499,6 +521,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.params(),
             Stepper::SemiActive(m) => m.params(),
+            Stepper::Actuated(m) => m.params(),
         }
     }
 }

@@ -77,7 +77,7 @@ pub struct State {
 }
 
 impl State {
-    fn to_vector(self) -> Vector4<f64> {
+    pub(super) fn to_vector(self) -> Vector4<f64> {
         Vector4::new(
             self.sprung_displacement_m,
             self.unsprung_displacement_m,
@@ -86,7 +86,7 @@ impl State {
         )
     }
 
-    fn from_vector(x: &Vector4<f64>) -> Self {
+    pub(super) fn from_vector(x: &Vector4<f64>) -> Self {
         Self {
             sprung_displacement_m: x[0],
             unsprung_displacement_m: x[1],
@@ -288,7 +288,11 @@ fn rk4_stable(eigenvalues: &[Complex64; 4], dt_s: f64) -> bool {
         .all(|lambda| rk4_amplification(lambda * dt_s) <= 1.0 + 1e-12)
 }
 
-fn check_stability(params: &Params, dt_s: f64, integrator: Integrator) -> Result<(), ModelError> {
+pub(super) fn check_stability(
+    params: &Params,
+    dt_s: f64,
+    integrator: Integrator,
+) -> Result<(), ModelError> {
     if !(dt_s.is_finite() && dt_s > 0.0) {
         return Err(ModelError::InvalidStep { dt_s });
     }
@@ -337,15 +341,43 @@ fn discretise(
     let e = (m * h).exp();
     let phi: Matrix4<f64> = e.fixed_view::<4, 4>(0, 0).into();
     let g: Matrix4x3<f64> = e.fixed_view::<4, 3>(0, 4).into();
-    // [u, u', u''] at the step's start from the road at its start, middle and end.
+    let gamma = g * from_samples(h);
+    Ok(Discretisation { a, b, phi, gamma })
+}
+
+/// [u, u', u''] at a step's start from the road at its start, middle and end (step `h` [s]).
+fn from_samples(h: f64) -> Matrix3<f64> {
     #[rustfmt::skip]
-    let from_samples = Matrix3::new(
+    let m = Matrix3::new(
         1.0,              0.0,               0.0,
         -3.0 / h,         4.0 / h,           -1.0 / h,
         4.0 / (h * h),    -8.0 / (h * h),    4.0 / (h * h),
     );
-    let gamma = g * from_samples;
-    Ok(Discretisation { a, b, phi, gamma })
+    m
+}
+
+/// The exact discretisation of x' = A x + B r + E u over a step `h` [s], with the road
+/// quadratic through its start, middle and end values (as [`Integrator::Exact`]) and the input
+/// u held over the step (zero-order hold): x' = phi x + gamma [r_start, r_mid, r_end] + e_u u.
+/// Returns (phi, gamma, e_u), all from one matrix exponential.
+pub(super) fn exact_with_input(
+    a: &Matrix4<f64>,
+    b: &Vector4<f64>,
+    e: &Vector4<f64>,
+    h: f64,
+) -> (Matrix4<f64>, Matrix4x3<f64>, Vector4<f64>) {
+    // The road chain [u, u', u''] as in `discretise`, plus the held input (derivative 0).
+    let mut m = SMatrix::<f64, 8, 8>::zeros();
+    m.fixed_view_mut::<4, 4>(0, 0).copy_from(a);
+    m.fixed_view_mut::<4, 1>(0, 4).copy_from(b);
+    m[(4, 5)] = 1.0;
+    m[(5, 6)] = 1.0;
+    m.fixed_view_mut::<4, 1>(0, 7).copy_from(e);
+    let x = (m * h).exp();
+    let phi: Matrix4<f64> = x.fixed_view::<4, 4>(0, 0).into();
+    let g: Matrix4x3<f64> = x.fixed_view::<4, 3>(0, 4).into();
+    let e_u: Vector4<f64> = x.fixed_view::<4, 1>(0, 7).into();
+    (phi, g * from_samples(h), e_u)
 }
 
 #[cfg(test)]

@@ -121,6 +121,7 @@ fn node_loop(seconds: u64, spin_us: u64, realtime: bool) -> Row {
         road: RoadSource::default(),
         t0_ns: 0,
         road_timeout_ns: 100_000_000,
+        command_timeout_ns: 50_000_000,
         spin_ns: spin_us * 1000,
         stall: None,
     };

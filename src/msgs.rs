@@ -117,6 +117,25 @@ impl RosType for RoadProfile {
     const TYPE_NAME: &'static str = "RoadProfile";
 }
 
+/// `quarter_car_msgs/ActuatorCommand`: a controller's or a bench's command closing the loop
+/// (INTERFACE.md "Closing the loop").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ActuatorCommand {
+    /// stamp: when the command was made (ROS time); frame_id: free.
+    pub header: Header,
+    /// The `step` of the state this command answers (0: not known).
+    pub step: u64,
+    /// Force between the masses [N]: +force on the body, -force on the wheel.
+    pub force: f64,
+    /// Damping coefficient for a controllable damper [N s/m].
+    pub damping: f64,
+}
+impl Message for ActuatorCommand {}
+impl RosType for ActuatorCommand {
+    const PACKAGE: &'static str = PACKAGE;
+    const TYPE_NAME: &'static str = "ActuatorCommand";
+}
+
 /// `quarter_car_msgs/SuspensionParams`: a whole parameter set, applied atomically.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SuspensionParams {
@@ -337,6 +356,16 @@ mod tests {
         check(&RoadProfile {
             header: header(),
             displacement: 0.25,
+        });
+    }
+
+    #[test]
+    fn actuator_command_matches_msg_file() {
+        check(&ActuatorCommand {
+            header: header(),
+            step: 3,
+            force: 0.5,
+            damping: 0.25,
         });
     }
 

@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 # msg/ is a symlink to the repository's msg/ folder, the only copy of the
 # message definitions (INTERFACE.md fixes their fields).
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ActuatorCommand.msg"
   "msg/QuarterCarState.msg"
   "msg/RoadProfile.msg"
   "msg/SuspensionParams.msg"

@@ -50,6 +50,7 @@
 //!
 //! Units: SI; rates in Hz, times in s on the command line, ns inside.
 
+pub mod actuator;
 pub mod params_file;
 pub mod ros_args;
 
@@ -1019,6 +1020,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         road: ros.store.road(),
         t0_ns: now_ns(),
         road_timeout_ns: (args.road_timeout_s * 1e9) as i64,
+        command_timeout_ns: (ros.store.command_timeout_s() * 1e9) as i64,
         spin_ns: args.spin_us * 1000,
         stall: None,
     };

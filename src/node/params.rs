@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 
 use ros2_client::parameters::{raw, ParameterValue};
 
-use crate::model::{DamperBounds, DamperLaw, Params, SuspensionMode, PARAM_NAMES};
+use crate::model::{ClosedLoop, DamperBounds, DamperLaw, Params, SuspensionMode, PARAM_NAMES};
 use crate::road::{RoadParameterDefault, RoadSource, ROAD_PARAMETERS};
 
 pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
@@ -22,8 +22,16 @@ pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
 /// The built-in clock switch.
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
-/// The damper mode: `passive`, `skyhook` or `groundhook`.
+/// The damper mode: `passive`, `skyhook`, `groundhook`, or a closed loop: `active`,
+/// `semi_active`, `damper_in_loop` (INTERFACE.md "Closing the loop").
 pub const SUSPENSION_MODE: &str = "suspension_mode";
+
+/// Age [s] (ROS time) beyond which the latest actuator command is stale and the closed loop
+/// falls back to the passive car.
+pub const COMMAND_TIMEOUT: &str = "command_timeout";
+
+/// `command_timeout`'s default [s] (INTERFACE.md).
+pub const COMMAND_TIMEOUT_DEFAULT_S: f64 = 0.05;
 
 /// Whether `name` is `suspension_mode` or one of the damper's parameters.
 pub fn is_damper_parameter(name: &str) -> bool {
@@ -114,7 +122,7 @@ fn decls() -> Vec<Decl> {
     out.push(Decl {
         name: SUSPENSION_MODE,
         kind: Kind::Str,
-        description: "damper: passive (constant suspension_damping), skyhook or groundhook (a controllable damper between min_damping and max_damping, stepped by RK4; suspension_damping unused); switching keeps the state".into(),
+        description: "damper: passive (constant suspension_damping), skyhook or groundhook (a controllable damper between min_damping and max_damping, stepped by RK4; suspension_damping unused), or closed through ~/actuator_command: active (C plus the command's force), semi_active (the command's damping clipped to [min_damping, max_damping]) or damper_in_loop (the command's force as the whole damper force); switching keeps the state".into(),
         read_only: false,
         default: ParameterValue::String("passive".into()),
     });
@@ -127,6 +135,13 @@ fn decls() -> Vec<Decl> {
             default: ParameterValue::Double(v),
         });
     }
+    out.push(Decl {
+        name: COMMAND_TIMEOUT,
+        kind: Kind::Double,
+        description: "age [s] (ROS time, from the command's stamp) beyond which the latest actuator command is stale: the closed loop falls back to the passive car (force 0, or the damper suspension_damping); > 0; never stale under --clock lock-step".into(),
+        read_only: false,
+        default: ParameterValue::Double(COMMAND_TIMEOUT_DEFAULT_S),
+    });
     out.push(Decl {
         name: USE_SIM_TIME,
         kind: Kind::Bool,
@@ -168,6 +183,8 @@ pub struct Change {
     pub mode: Option<SuspensionMode>,
     /// New road, when a road parameter changed.
     pub road: Option<RoadSource>,
+    /// New `command_timeout` [s], when it changed.
+    pub command_timeout_s: Option<f64>,
     /// The parameters as stored after the change (for `/parameter_events`).
     pub changed: Vec<(String, ParameterValue)>,
 }
@@ -247,8 +264,11 @@ impl ParamStore {
             Some(ParameterValue::String(s)) if s == "passive" => Ok(SuspensionMode::Passive),
             Some(ParameterValue::String(s)) if s == "skyhook" => Ok(SuspensionMode::SemiActive { law: sky, bounds }),
             Some(ParameterValue::String(s)) if s == "groundhook" => Ok(SuspensionMode::SemiActive { law: ground, bounds }),
+            Some(ParameterValue::String(s)) if s == "active" => Ok(ClosedLoop::Active.into()),
+            Some(ParameterValue::String(s)) if s == "semi_active" => Ok(ClosedLoop::SemiActive { bounds }.into()),
+            Some(ParameterValue::String(s)) if s == "damper_in_loop" => Ok(ClosedLoop::DamperInLoop.into()),
             other => Err(format!(
-                "parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook or groundhook",
+                "parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook, groundhook, active, semi_active or damper_in_loop",
                 show(other.unwrap_or(&ParameterValue::NotSet))
             )),
         }
@@ -261,6 +281,11 @@ impl ParamStore {
 
     fn road_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<RoadSource, String> {
         RoadSource::from_parameters(|name| values.get(name).cloned()).map_err(|e| e.to_string())
+    }
+
+    /// `command_timeout` [s].
+    pub fn command_timeout_s(&self) -> f64 {
+        self.double(COMMAND_TIMEOUT)
     }
 
     /// Whether `use_sim_time` is set.
@@ -393,10 +418,21 @@ impl ParamStore {
         } else {
             None
         };
+        let command_timeout_s = match changed.iter().find(|(n, _)| n == COMMAND_TIMEOUT) {
+            Some((_, ParameterValue::Double(t))) if t.is_finite() && *t > 0.0 => Some(*t),
+            Some((_, v)) => {
+                return Err(format!(
+                    "parameter {COMMAND_TIMEOUT} = {} is invalid: it must be finite and greater than 0",
+                    show(v)
+                ))
+            }
+            None => None,
+        };
         Ok(Change {
             params,
             mode,
             road,
+            command_timeout_s,
             changed,
         })
     }

@@ -497,6 +497,7 @@ mod tests {
             road,
             t0_ns: 0,
             road_timeout_ns: 100_000_000,
+            command_timeout_ns: 50_000_000,
             spin_ns: 0,
             stall: None,
         };

@@ -22,9 +22,11 @@ use std::sync::Arc;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
 
-use crate::model::{Integrator, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode};
+use crate::model::{Actuation, Integrator, ModelError, Outputs, Params, RoadSpan, Suspension};
+use crate::model::SuspensionMode;
 use crate::road::{RoadSource, SampleRejection};
 
+use super::actuator::{CommandIn, Commands};
 use super::ring::{Consumer, Producer};
 use super::sched::{OverrunPolicy, Schedule};
 use super::stats::Stats;
@@ -70,6 +72,8 @@ pub enum Command {
     /// Switch between `wall` and `sim` (`use_sim_time` set at run time): the step count goes
     /// on; from the next step, stepping and stamps follow the new clock.
     Clock(ClockMode),
+    /// A new `command_timeout` [ns].
+    CommandTimeout(i64),
 }
 
 /// A timed input.
@@ -87,6 +91,8 @@ pub enum Input {
         /// Time [ns].
         t_ns: i64,
     },
+    /// An actuator command (checked finite for the mode by the sender; [`super::actuator`]).
+    Actuator(CommandIn),
     /// An input of a replayed recording (`run --replay`, [`super::replay_feed`]), taken in at
     /// the start of step `take_at` (the loop's step count before it), not earlier: the inputs
     /// reach the model at the steps the recorded run took them at. Queued in order of
@@ -140,6 +146,8 @@ pub struct LoopConfig {
     pub t0_ns: i64,
     /// A topic road older than this is held and reported stale [ns].
     pub road_timeout_ns: i64,
+    /// An actuator command older than this is stale: the closed loop falls back [ns].
+    pub command_timeout_ns: i64,
     /// Busy-wait this long before each deadline instead of sleeping [ns] (0 = sleep only).
     pub spin_ns: u64,
     /// Test instrumentation: after every `n`-th step, sleep `ns` (a forced overrun). `None`
@@ -185,7 +193,15 @@ pub struct Loop {
     held: Option<(u64, Replayed)>,
     /// Whether a replay feeds the loop (a replayed input has been seen).
     replaying: bool,
+    /// The closed loop's commands.
+    commands: Commands,
+    /// Lock-step closed loop with a topic road: samples taken, not yet stepped over (allocated
+    /// once).
+    lockstep_roads: std::collections::VecDeque<(i64, f64)>,
 }
+
+/// Road samples a lock-step closed loop holds while it waits for a command.
+const LOCKSTEP_ROAD_BACKLOG: usize = 1024;
 
 /// Builds the loop (allocating everything it needs) or says why the parameters do not run.
 pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
@@ -212,6 +228,8 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         lockstep_prev_r: None,
         held: None,
         replaying: false,
+        commands: Commands::default(),
+        lockstep_roads: std::collections::VecDeque::with_capacity(LOCKSTEP_ROAD_BACKLOG),
     })
 }
 
@@ -270,9 +288,15 @@ impl Loop {
                     self.record_params(applied, p);
                 }
                 Command::Suspension(p, mode) => {
+                    let before = self.model.mode();
                     let applied = self.model.reconfigure(p, mode);
+                    if applied.is_ok() && before.name() != mode.name() {
+                        // A force is no damping: the new mode starts from its fallback.
+                        self.commands.clear();
+                    }
                     self.record_params(applied, p);
                 }
+                Command::CommandTimeout(ns) => self.cfg.command_timeout_ns = ns,
                 Command::Road(r) => {
                     let old = std::mem::replace(&mut self.road, r);
                     if let Err(old) = self.io.garbage.try_push(old) {
@@ -320,6 +344,7 @@ impl Loop {
                     self.t0_ns.get_or_insert(t_ns - taken_ns);
                     clock = Some(t_ns);
                 }
+                Input::Actuator(c) => self.take_command(c),
                 Input::Replayed { take_at, what } => {
                     self.replaying = true;
                     if take_at > self.step {
@@ -362,6 +387,18 @@ impl Loop {
             }
             Replayed::End => {}
         }
+    }
+
+    fn closed_loop(&self) -> bool {
+        matches!(self.model.mode(), SuspensionMode::ClosedLoop(_))
+    }
+
+    /// Takes an actuator command in (it applies from the next step on).
+    fn take_command(&mut self, c: CommandIn) {
+        let closed = self.closed_loop();
+        let _ = self
+            .commands
+            .take(c, self.step, closed, &self.io.stats.commands);
     }
 
     /// Takes a road sample into the road's buffer (and the recording).
@@ -410,7 +447,20 @@ impl Loop {
     }
 
     fn advance(&mut self, span: RoadSpan, stamp_ns: i64, due: Instant, wait_for_room: bool) {
-        let out = self.model.step(span);
+        let lock_step = self.cfg.mode == ClockMode::LockStep;
+        let u = if self.closed_loop() {
+            let start_ns = stamp_ns - self.cfg.period_ns as i64;
+            self.commands.actuation(
+                self.step + 1,
+                start_ns,
+                self.cfg.command_timeout_ns,
+                lock_step,
+                &self.io.stats.commands,
+            )
+        } else {
+            Actuation::Fallback
+        };
+        let out = self.model.step_with(span, u);
         self.step += 1;
         self.io.stats.steps.inc();
         let out = if out.is_finite() {
@@ -584,6 +634,9 @@ impl Loop {
     }
 
     fn run_lockstep(&mut self) {
+        if self.closed_loop() {
+            return self.run_lockstep_closed();
+        }
         while !self.done() {
             self.apply_commands();
             let mut any = false;
@@ -616,6 +669,98 @@ impl Loop {
             }
             if !any {
                 self.wait_for_input();
+            }
+        }
+    }
+}
+
+impl Loop {
+    /// Hands a sample to the publisher (dropped and counted when its queue is full).
+    fn publish(&mut self, s: Sample) {
+        if self.io.samples.try_push(s).is_err() {
+            self.io.stats.output_drops.inc();
+        }
+        self.io.publisher.unpark();
+    }
+
+    /// The lock-step closed loop (INTERFACE.md): the state at rest goes out as step 0; step
+    /// k+1 is computed once the command answering step k has come (and, with a topic road, a
+    /// road sample); while waiting the awaited state goes out again once a second (a repeat,
+    /// never a gap). Stamps are `step * period` from 0, or the road sample's stamp.
+    fn run_lockstep_closed(&mut self) {
+        let p = self.cfg.period_ns as i64;
+        let dt_s = self.cfg.period_ns as f64 * 1e-9;
+        let topic_road = self.road.sampled_mut().is_some();
+        let r0 = if topic_road {
+            0.0
+        } else {
+            crate::road::span(&*self.road, self.step, dt_s).start_m
+        };
+        let mut last = Sample {
+            step: self.step,
+            stamp_ns: self.step as i64 * p,
+            outputs: self.model.outputs(self.lockstep_prev_r.unwrap_or(r0)),
+            due: Instant::now(),
+        };
+        self.publish(last);
+        let mut sent = Instant::now();
+        while !self.done() {
+            self.apply_commands();
+            if !self.closed_loop() {
+                return; // refused by the node; a switch out of the loop ends its stepping
+            }
+            while let Some(i) = self.io.inputs.try_pop() {
+                match i {
+                    Input::Actuator(c) => self.take_command(c),
+                    Input::Road { stamp_ns, r_m } if topic_road => {
+                        if self.lockstep_roads.len() < LOCKSTEP_ROAD_BACKLOG {
+                            self.io.stats.road_accepted.inc();
+                            self.lockstep_roads.push_back((stamp_ns, r_m));
+                        } else {
+                            self.io.stats.road_dropped_buffer_full.inc();
+                        }
+                    }
+                    Input::Road { .. } => self.io.stats.road_ignored.inc(),
+                    _ => {}
+                }
+            }
+            let answered = self.commands.latest_step() == Some(self.step);
+            let road = if topic_road {
+                self.lockstep_roads.front().copied()
+            } else {
+                Some((0, 0.0))
+            };
+            match (answered, road) {
+                (true, Some((stamp_ns, r_m))) => {
+                    let (span, stamp_ns) = if topic_road {
+                        self.lockstep_roads.pop_front();
+                        let start = self.lockstep_prev_r.unwrap_or(r_m);
+                        self.lockstep_prev_r = Some(r_m);
+                        let span = RoadSpan {
+                            start_m: start,
+                            mid_m: 0.5 * (start + r_m),
+                            end_m: r_m,
+                        };
+                        (span, stamp_ns)
+                    } else {
+                        let span = crate::road::span(&*self.road, self.step, dt_s);
+                        (span, (self.step as i64 + 1) * p)
+                    };
+                    self.advance(span, stamp_ns, Instant::now(), false);
+                    last = Sample {
+                        step: self.step,
+                        stamp_ns,
+                        outputs: self.model.outputs(span.end_m),
+                        due: Instant::now(),
+                    };
+                    sent = Instant::now();
+                }
+                _ if sent.elapsed() >= Duration::from_secs(1) => {
+                    last.due = Instant::now();
+                    self.publish(last);
+                    sent = Instant::now();
+                }
+                _ => self.wait_for_input(),
             }
         }
     }
@@ -870,6 +1015,7 @@ mod tests {
             road: RoadSource::default(),
             t0_ns: 0,
             road_timeout_ns: 100_000_000,
+            command_timeout_ns: 50_000_000,
             spin_ns: 0,
             stall: None,
         }

@@ -292,6 +292,8 @@ pub struct Stats {
     pub record_drops: Counter,
     /// Replayed inputs taken in after the step they were recorded at (the feeder fell behind).
     pub replay_late_inputs: Counter,
+    /// The closed loop's actuator commands.
+    pub commands: super::actuator::CommandStats,
 }
 
 /// A snapshot of the statistics, for printing and `/diagnostics`.

@@ -70,6 +70,13 @@ pub const ROAD_PROFILE: Schema = Schema {
     dependencies: &[HEADER, TIME],
 };
 
+/// `quarter_car_msgs/msg/ActuatorCommand`.
+pub const ACTUATOR_COMMAND: Schema = Schema {
+    name: "quarter_car_msgs/msg/ActuatorCommand",
+    text: include_str!("../../msg/ActuatorCommand.msg"),
+    dependencies: &[HEADER, TIME],
+};
+
 /// `quarter_car_msgs/msg/SuspensionParams`.
 pub const SUSPENSION_PARAMS: Schema = Schema {
     name: "quarter_car_msgs/msg/SuspensionParams",
@@ -107,10 +114,11 @@ pub const PARAMETER_EVENT: Schema = Schema {
 };
 
 /// Every schema this program writes.
-pub const ALL: [Schema; 5] = [
+pub const ALL: [Schema; 6] = [
     QUARTER_CAR_STATE,
     ROAD_PROFILE,
     SUSPENSION_PARAMS,
+    ACTUATOR_COMMAND,
     DIAGNOSTIC_ARRAY,
     PARAMETER_EVENT,
 ];

@@ -1,6 +1,6 @@
 """Cyclone DDS (Python `cyclonedds`) IDL of every type the quarter-car peers speak.
 
-- quarter_car_msgs/msg: QuarterCarState, RoadProfile, SuspensionParams, field for
+- quarter_car_msgs/msg: QuarterCarState, RoadProfile, SuspensionParams, ActuatorCommand, field for
   field as INTERFACE.md and msg/*.msg lay them out (CDR is positional);
 - std_msgs/Header and builtin_interfaces/Time, which they contain;
 - rcl_interfaces/msg types of the parameter services, and the request/response of
@@ -67,6 +67,15 @@ class QuarterCarState(IdlStruct, typename="quarter_car_msgs::msg::dds_::QuarterC
 class RoadProfile(IdlStruct, typename="quarter_car_msgs::msg::dds_::RoadProfile_"):
     header: Header = field(default_factory=Header)
     displacement: float64 = 0.0
+
+
+@final
+@dataclass
+class ActuatorCommand(IdlStruct, typename="quarter_car_msgs::msg::dds_::ActuatorCommand_"):
+    header: Header = field(default_factory=Header)
+    step: uint64 = 0
+    force: float64 = 0.0
+    damping: float64 = 0.0
 
 
 @final

@@ -111,7 +111,11 @@ impl StepHistogram {
             for (i, c) in counts.iter().enumerate() {
                 seen += c;
                 if seen >= rank {
-                    return if i == DELAY_BUCKETS - 1 { max } else { i as u64 };
+                    return if i == DELAY_BUCKETS - 1 {
+                        max
+                    } else {
+                        i as u64
+                    };
                 }
             }
             max
@@ -164,6 +168,8 @@ pub struct CommandStats {
     pub taken: Counter,
     /// Steps computed with the fallback because the latest command was stale.
     pub stale_steps: Counter,
+    /// Stale episodes: the latest command went stale (counted by the loop when it does).
+    pub stale_episodes: Counter,
     /// Set by the loop while the latest command is stale.
     pub stale: AtomicBool,
     /// Delays [steps].
@@ -173,6 +179,8 @@ pub struct CommandStats {
     /// The step answered by the latest command the loop refused, and the loop's last computed
     /// step then (for the ROS thread's report).
     pub last_refused: (AtomicU64, AtomicU64),
+    /// When the latest states were published (by the publisher thread).
+    pub publish_times: PublishTimes,
 }
 
 /// A snapshot of the closed loop's statistics (totals, or one period).
@@ -194,6 +202,8 @@ pub struct CommandReport {
     pub commands_dropped_queue_full: u64,
     /// Steps computed with the fallback: the latest command was stale.
     pub command_stale_steps: u64,
+    /// Times the latest command went stale.
+    pub command_stale_episodes: u64,
     /// Delay [steps] p50.
     pub command_delay_p50_steps: u64,
     /// Delay [steps] p99.
@@ -224,6 +234,7 @@ pub struct CommandMarks {
     ignored: u64,
     dropped: u64,
     stale_steps: u64,
+    stale_episodes: u64,
     delay: [u64; DELAY_BUCKETS],
     round_trip: HistogramMark,
 }
@@ -233,13 +244,13 @@ fn us(ns: u64) -> f64 {
 }
 
 impl CommandStats {
-    #[allow(clippy::too_many_arguments)]
     fn report_of(
-        counts: [u64; 7],
+        counts: [u64; 8],
         delay: DelaySummary,
         round_trip: PeriodQuantiles,
     ) -> CommandReport {
-        let [received, invalid, future, out_of_order, ignored, dropped, stale_steps] = counts;
+        let [received, invalid, future, out_of_order, ignored, dropped, stale_steps, episodes] =
+            counts;
         CommandReport {
             commands_received: received,
             commands_rejected: invalid + future + out_of_order + ignored,
@@ -249,6 +260,7 @@ impl CommandStats {
             commands_ignored_not_closed_loop: ignored,
             commands_dropped_queue_full: dropped,
             command_stale_steps: stale_steps,
+            command_stale_episodes: episodes,
             command_delay_p50_steps: delay.p50_steps,
             command_delay_p99_steps: delay.p99_steps,
             command_delay_max_steps: delay.max_steps,
@@ -261,7 +273,7 @@ impl CommandStats {
         }
     }
 
-    fn counts(&self) -> [u64; 7] {
+    fn counts(&self) -> [u64; 8] {
         [
             self.received.get(),
             self.rejected_invalid.get(),
@@ -270,6 +282,7 @@ impl CommandStats {
             self.ignored_not_closed_loop.get(),
             self.dropped_queue_full.get(),
             self.stale_steps.get(),
+            self.stale_episodes.get(),
         ]
     }
 
@@ -296,8 +309,9 @@ impl CommandStats {
             &mut marks.ignored,
             &mut marks.dropped,
             &mut marks.stale_steps,
+            &mut marks.stale_episodes,
         ];
-        let mut delta = [0; 7];
+        let mut delta = [0; 8];
         for ((d, b), n) in delta.iter_mut().zip(before).zip(now) {
             *d = n - *b;
             *b = n;
@@ -314,6 +328,15 @@ impl CommandStats {
 pub struct PublishTimes {
     base: Instant,
     slots: Box<[(AtomicU64, AtomicU64)]>,
+}
+
+/// States whose publication times are kept: 4 s at 1 kHz.
+const PUBLISH_TIMES: usize = 4096;
+
+impl Default for PublishTimes {
+    fn default() -> Self {
+        Self::new(PUBLISH_TIMES)
+    }
 }
 
 impl PublishTimes {
@@ -335,7 +358,10 @@ impl PublishTimes {
     pub fn published(&self, step: u64, at: Instant) {
         let (s, t) = self.slot(step);
         s.store(u64::MAX, Relaxed);
-        t.store(at.saturating_duration_since(self.base).as_nanos() as u64, Relaxed);
+        t.store(
+            at.saturating_duration_since(self.base).as_nanos() as u64,
+            Relaxed,
+        );
         s.store(step, Relaxed);
     }
 
@@ -422,7 +448,9 @@ impl Commands {
         };
         if !lock_step && start_ns.saturating_sub(c.stamp_ns) > timeout_ns {
             stats.stale_steps.inc();
-            stats.stale.store(true, Relaxed);
+            if !stats.stale.swap(true, Relaxed) {
+                stats.stale_episodes.inc();
+            }
             return Actuation::Fallback;
         }
         stats.stale.store(false, Relaxed);
@@ -468,7 +496,10 @@ mod tests {
         assert_eq!(c.actuation(2, 1_000, 50, false, &stats), want);
         assert_eq!(c.actuation(3, 1_050, 50, false, &stats), want);
         // Older than the timeout at the step's start: the fallback, counted.
-        assert_eq!(c.actuation(4, 1_051, 50, false, &stats), Actuation::Fallback);
+        assert_eq!(
+            c.actuation(4, 1_051, 50, false, &stats),
+            Actuation::Fallback
+        );
         assert!(stats.stale.load(Relaxed));
         // Never stale in lock-step.
         assert_eq!(c.actuation(4, 9_999, 50, true, &stats), want);
@@ -482,7 +513,10 @@ mod tests {
     fn future_and_out_of_order_commands_are_refused_and_counted() {
         let stats = CommandStats::default();
         let mut c = Commands::default();
-        assert_eq!(c.take(cmd(6, 0, 1.0), 5, true, &stats), Err(Refusal::Future));
+        assert_eq!(
+            c.take(cmd(6, 0, 1.0), 5, true, &stats),
+            Err(Refusal::Future)
+        );
         c.take(cmd(5, 0, 1.0), 5, true, &stats).unwrap();
         assert_eq!(
             c.take(cmd(4, 0, 1.0), 5, true, &stats),

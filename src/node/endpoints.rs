@@ -15,7 +15,8 @@ use rustdds::mio1;
 use super::plan::RunPlan;
 use super::services;
 use crate::msgs::{
-    Clock, DiagnosticArray, QuarterCarState, RoadProfile, RosType, SuspensionParams,
+    ActuatorCommand, Clock, DiagnosticArray, QuarterCarState, RoadProfile, RosType,
+    SuspensionParams,
 };
 
 /// History depth of the node's road_profile reader (2 s at 500 Hz, 25 ms of a 40 kHz flood).
@@ -78,6 +79,8 @@ pub(super) struct Resolved {
     pub(super) state_name: String,
     pub(super) road_name: String,
     pub(super) sp_name: String,
+    /// Full name of `~/actuator_command`.
+    pub(super) actuator_name: String,
     pub(super) get_parameters_name: String,
 }
 
@@ -88,6 +91,7 @@ pub(super) struct Polled {
     pub(super) road_sub: Subscription<RoadProfile>,
     pub(super) sp_sub: Subscription<SuspensionParams>,
     pub(super) clock_sub: Subscription<Clock>,
+    pub(super) actuator_sub: Subscription<ActuatorCommand>,
     pub(super) fastrtps: services::ParamServers,
     pub(super) cyclone: services::ParamServers,
     pub(super) diag_pub: Publisher<DiagnosticArray>,
@@ -157,6 +161,18 @@ impl Endpoints {
         let mut sp_sub: Subscription<SuspensionParams> = node
             .create_subscription(&sp_topic, None)
             .map_err(|e| anyhow!("subscription {sp_name}: {e:?}"))?;
+        // Like the road's reader, the node's own actuator reader keeps more than the contract's
+        // keep-last 10, so a stall of the ROS thread loses no command uncounted inside DDS.
+        let actuator_name = resolve("~/actuator_command")?;
+        let actuator_topic = node
+            .create_topic(&name(&actuator_name)?, ActuatorCommand::type_name(), &qos)
+            .map_err(|e| anyhow!("topic {actuator_name}: {e:?}"))?;
+        let actuator_reader_qos = qos.clone().history(History::KeepLast {
+            depth: ROAD_READER_DEPTH,
+        });
+        let mut actuator_sub: Subscription<ActuatorCommand> = node
+            .create_subscription(&actuator_topic, Some(actuator_reader_qos))
+            .map_err(|e| anyhow!("subscription {actuator_name}: {e:?}"))?;
         let clock_qos = QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
         let clock_topic = node
             .create_topic(&name("/clock")?, Clock::type_name(), &clock_qos)
@@ -193,7 +209,8 @@ impl Endpoints {
             reg.register(&mut road_sub, Token(0), Interest::READABLE)?;
             reg.register(&mut sp_sub, Token(1), Interest::READABLE)?;
             reg.register(&mut clock_sub, Token(2), Interest::READABLE)?;
-            let next = fastrtps.register(reg, 3)?;
+            reg.register(&mut actuator_sub, Token(3), Interest::READABLE)?;
+            let next = fastrtps.register(reg, 4)?;
             cyclone.register(reg, next)?;
         }
         Ok(Self {
@@ -205,6 +222,7 @@ impl Endpoints {
                 road_sub,
                 sp_sub,
                 clock_sub,
+                actuator_sub,
                 fastrtps,
                 cyclone,
                 diag_pub,
@@ -218,6 +236,7 @@ impl Endpoints {
                 state_name,
                 road_name,
                 sp_name,
+                actuator_name,
                 get_parameters_name,
             },
         })

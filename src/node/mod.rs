@@ -323,6 +323,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         events: ep.events,
         service_errors: 0,
         record: ros_record,
+        state_name: ep.resolved.state_name.clone(),
     };
     log_start(
         &ros,

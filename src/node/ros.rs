@@ -16,6 +16,7 @@ use ros2_client::rcl_interfaces as rcl;
 use ros2_client::rosout;
 use rustdds::mio1;
 
+use super::actuator::CommandIn;
 use super::endpoints::{Polled, Resolved};
 use super::params::{self, Change, ParamStore};
 use super::rt::{ClockMode, Command, Input};
@@ -23,7 +24,8 @@ use super::stats::{self, Stats};
 use super::{os, ring, ros_args, services};
 use crate::model::{Integrator, Model, Params, SuspensionMode};
 use crate::msgs::{
-    Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, RoadProfile, SuspensionParams,
+    ActuatorCommand, Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, RoadProfile,
+    SuspensionParams,
 };
 
 pub(super) fn now_ns() -> i64 {
@@ -53,6 +55,8 @@ pub(super) struct Ros {
     pub(super) events: Publisher<raw::ParameterEvent>,
     pub(super) service_errors: u64,
     pub(super) record: Option<ring::Producer<crate::record::RecordItem>>,
+    /// Full name of `~/state` (a lock-step loop starts once it has a subscriber).
+    pub(super) state_name: String,
 }
 
 impl Ros {
@@ -147,6 +151,71 @@ impl Ros {
         }
     }
 
+    /// An actuator command: checked for the mode that runs (INTERFACE.md "Closing the loop"),
+    /// its round trip measured, then queued for the loop, which applies it from its next step
+    /// on. A stamp of 0 (a controller that leaves the header empty) counts from its receipt.
+    pub(super) fn on_actuator(&mut self, msg: ActuatorCommand) {
+        let cs = &self.stats.commands;
+        cs.received.inc();
+        let received = Instant::now();
+        let (step, force, damping) = (msg.step, msg.force, msg.damping);
+        let SuspensionMode::ClosedLoop(kind) = self.store.suspension_mode() else {
+            cs.ignored_not_closed_loop.inc();
+            let mode = self.store.suspension_mode().name();
+            self.report_once("command_not_closed_loop", || format!("actuator_command for step {step} ignored: suspension_mode is {mode}, not active, semi_active or damper_in_loop"));
+            return;
+        };
+        if let Err(e) = kind.check_command(force, damping) {
+            cs.rejected_invalid.inc();
+            self.report_once("command_invalid", || format!("actuator_command for step {step} refused: {e}; the loop keeps the last good command"));
+            return;
+        }
+        if step != 0 {
+            if let Some(ns) = cs.publish_times.since(step, received) {
+                cs.round_trip.record(ns);
+            }
+        }
+        let stamp_ns = match msg.header.stamp.to_nanos() {
+            0 => match self.mode {
+                ClockMode::Sim => self.last_clock_ns.unwrap_or(0),
+                _ => now_ns(),
+            },
+            t => t,
+        };
+        let c = CommandIn {
+            stamp_ns,
+            step,
+            force_n: force,
+            damping_n_s_per_m: damping,
+        };
+        if self.inputs.try_push(Input::Actuator(c)).is_err() {
+            self.stats.commands.dropped_queue_full.inc();
+            self.report_once("command_flood", || format!("actuator_command messages arrive faster than the loop takes them: input queue of {INPUT_QUEUE} full, command for step {step} dropped"));
+            return;
+        }
+        if matches!(self.mode, ClockMode::LockStep) {
+            self.wake_loop();
+        }
+    }
+
+    /// Reports once each kind of command the loop refused (it counts them; this thread names
+    /// the first of each).
+    pub(super) fn report_loop_refusals(&mut self, seen: &mut [u64; 2]) {
+        let cs = &self.stats.commands;
+        let now = [cs.rejected_future.get(), cs.rejected_out_of_order.get()];
+        let (answered, computed) = (
+            cs.last_refused.0.load(Ordering::Relaxed),
+            cs.last_refused.1.load(Ordering::Relaxed),
+        );
+        if now[0] > seen[0] {
+            self.report_once("command_future", || format!("actuator_command for step {answered} refused: the loop has computed only up to step {computed} (a command answers a state it has seen)"));
+        }
+        if now[1] > seen[1] {
+            self.report_once("command_out_of_order", || format!("actuator_command for step {answered} refused: out of order, the loop already took a command answering a later state"));
+        }
+        *seen = now;
+    }
+
     pub(super) fn on_clock(&mut self, msg: Clock) {
         self.stats.clock_msgs.inc();
         let t = msg.clock.to_nanos();
@@ -197,7 +266,8 @@ impl Ros {
         let clock = self.clock_switch(&change)?;
         let needed = change.params.is_some() as usize
             + change.road.is_some() as usize
-            + clock.is_some() as usize;
+            + clock.is_some() as usize
+            + change.command_timeout_s.is_some() as usize;
         if self.commands.capacity() - self.commands.len() < needed {
             return Err("the loop's command queue is full: try again".into());
         }
@@ -220,6 +290,11 @@ impl Ros {
         }
         if let Some(r) = change.road.clone() {
             let _ = self.commands.try_push(Command::Road(Box::new(r)));
+        }
+        if let Some(t) = change.command_timeout_s {
+            let _ = self
+                .commands
+                .try_push(Command::CommandTimeout((t * 1e9) as i64));
         }
         self.announce(&change);
         Ok(())
@@ -543,6 +618,9 @@ pub(super) fn ros_thread(
     // gets no reply, whether the node ever learnt of that peer's endpoints.
     let mut discovered = (0, 0);
     let mut stale_road = StaleRoadWarnings::default();
+    let mut stale_command = StaleCommandWarnings::default();
+    let mut refusals_seen = [0u64; 2];
+    let mut subscribed = SubscriberWatch::default();
     let started = Instant::now();
     let mut poll_timeout = Duration::from_millis(50);
     loop {
@@ -556,6 +634,11 @@ pub(super) fn ros_thread(
         drain(&io.road_sub, |m| ros.on_road(m));
         drain(&io.clock_sub, |m| ros.on_clock(m));
         drain(&io.sp_sub, |m| ros.on_suspension_params(m));
+        drain(&io.actuator_sub, |m| ros.on_actuator(m));
+        ros.report_loop_refusals(&mut refusals_seen);
+        if !subscribed.signalled() {
+            subscribed.update(ros);
+        }
         while ros.garbage.try_pop().is_some() {}
         // A replayed parameter set is announced once the loop has stepped with it.
         while let Some(&(take_at, p)) = replay_params.front() {
@@ -578,6 +661,8 @@ pub(super) fn ros_thread(
 
         let stale = road_stale.load(Ordering::Relaxed);
         stale_road.update(stale, ros);
+        let command_stale = stats.commands.stale.load(Ordering::Relaxed);
+        stale_command.update(command_stale, ros);
         let now = Instant::now();
         if now >= next_diag {
             next_diag += diag_period;
@@ -615,7 +700,7 @@ pub(super) fn ros_thread(
                 }
             }
             let (period, report) = periods.next(&stats);
-            let msg = diagnostics_message(&ros.fqn, stale, &period, &report);
+            let msg = diagnostics_message(&ros.fqn, stale, command_stale, &period, &report);
             if let Some(r) = ros.record.as_mut() {
                 let item = crate::record::RecordItem::Diagnostics {
                     stamp_ns: now_ns().max(0) as u64,
@@ -665,22 +750,91 @@ impl StaleRoadWarnings {
     }
 }
 
-/// One /diagnostics message: the period's statistics beside the totals; WARN while the road is
-/// stale or when the period had overruns or dropped samples.
+/// A lock-step loop publishes its first state once `~/state` has a subscriber: this watches
+/// for one (discovered, then given a moment to match) and tells the loop.
+#[derive(Default)]
+pub(super) struct SubscriberWatch {
+    seen: Option<Instant>,
+    signalled: bool,
+}
+
+impl SubscriberWatch {
+    /// Discovered is not yet matched: the loop is told this long after.
+    const MATCH_GRACE: Duration = Duration::from_millis(200);
+
+    fn signalled(&self) -> bool {
+        self.signalled
+    }
+
+    fn update(&mut self, ros: &mut Ros) {
+        if ros.mode != ClockMode::LockStep {
+            return;
+        }
+        match self.seen {
+            None if ros.node.subscription_count(&ros.state_name) > 0 => {
+                self.seen = Some(Instant::now())
+            }
+            Some(t) if t.elapsed() >= Self::MATCH_GRACE => {
+                if ros.commands.try_push(Command::StateSubscribed).is_ok() {
+                    self.signalled = true;
+                    ros.wake_loop();
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Stale actuator commands: one line per episode (the first, then at most one every 10 s,
+/// numbered, so a controller that stutters does not flood the log); /diagnostics shows the
+/// state every period and counts the episodes.
+#[derive(Default)]
+pub(super) struct StaleCommandWarnings {
+    was_stale: bool,
+    last_warning: Option<Instant>,
+}
+
+impl StaleCommandWarnings {
+    fn update(&mut self, stale: bool, ros: &Ros) {
+        if stale == self.was_stale {
+            return;
+        }
+        self.was_stale = stale;
+        if stale
+            && self
+                .last_warning
+                .is_none_or(|t: Instant| t.elapsed() >= Duration::from_secs(10))
+        {
+            self.last_warning = Some(Instant::now());
+            let episode = ros.stats.commands.stale_episodes.get();
+            let timeout = ros.store.command_timeout_s();
+            ros.log(
+                LogLevel::Warn,
+                &format!("actuator_command stopped coming: the latest is older than command_timeout ({timeout} s), the car runs passive until the next (stale episode {episode})"),
+            );
+        }
+    }
+}
+
+/// One /diagnostics message: the period's statistics beside the totals; WARN while the road or
+/// the actuator command is stale or when the period had overruns or dropped samples.
 pub(super) fn diagnostics_message(
     fqn: &str,
     stale: bool,
+    command_stale: bool,
     period: &stats::PeriodReport,
     report: &stats::Report,
 ) -> DiagnosticArray {
     let worse = period.period_overruns > 0 || period.period_output_drops > 0;
-    let level = if stale || worse {
+    let level = if stale || command_stale || worse {
         DiagnosticStatus::WARN
     } else {
         DiagnosticStatus::OK
     };
     let message = if stale {
         "road samples stale".to_string()
+    } else if command_stale {
+        "actuator commands stale: running passive".to_string()
     } else if worse {
         "overruns or dropped samples in the last period".to_string()
     } else {
@@ -698,6 +852,11 @@ pub(super) fn diagnostics_message(
             hardware_id: fqn.to_string(),
             values: stats::pairs(period)
                 .into_iter()
+                .chain(
+                    stats::pairs(&period.commands)
+                        .into_iter()
+                        .map(|(k, v)| (format!("period_{k}"), v)),
+                )
                 .chain(report.pairs())
                 .map(|(key, value)| KeyValue { key, value })
                 .collect(),

@@ -23,7 +23,7 @@ use std::thread::Thread;
 use std::time::{Duration, Instant};
 
 use crate::model::{Actuation, Integrator, ModelError, Outputs, Params, RoadSpan, Suspension};
-use crate::model::SuspensionMode;
+use crate::model::{ClosedLoop, SuspensionMode};
 use crate::road::{RoadSource, SampleRejection};
 
 use super::actuator::{CommandIn, Commands};
@@ -74,6 +74,8 @@ pub enum Command {
     Clock(ClockMode),
     /// A new `command_timeout` [ns].
     CommandTimeout(i64),
+    /// `~/state` has a subscriber: a lock-step closed loop may publish its first state.
+    StateSubscribed,
 }
 
 /// A timed input.
@@ -198,6 +200,10 @@ pub struct Loop {
     /// Lock-step closed loop with a topic road: samples taken, not yet stepped over (allocated
     /// once).
     lockstep_roads: std::collections::VecDeque<(i64, f64)>,
+    /// The stamp of the latest state computed (the time a command taken now first applies).
+    last_stamp_ns: i64,
+    /// `~/state` has a subscriber ([`Command::StateSubscribed`]).
+    subscribed: bool,
 }
 
 /// Road samples a lock-step closed loop holds while it waits for a command.
@@ -230,6 +236,8 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         replaying: false,
         commands: Commands::default(),
         lockstep_roads: std::collections::VecDeque::with_capacity(LOCKSTEP_ROAD_BACKLOG),
+        last_stamp_ns: t0_ns.unwrap_or(0),
+        subscribed: false,
     })
 }
 
@@ -290,13 +298,18 @@ impl Loop {
                 Command::Suspension(p, mode) => {
                     let before = self.model.mode();
                     let applied = self.model.reconfigure(p, mode);
-                    if applied.is_ok() && before.name() != mode.name() {
+                    let switched = applied.is_ok() && before.name() != mode.name();
+                    if switched {
                         // A force is no damping: the new mode starts from its fallback.
                         self.commands.clear();
                     }
                     self.record_params(applied, p);
+                    if switched {
+                        self.record_mode();
+                    }
                 }
                 Command::CommandTimeout(ns) => self.cfg.command_timeout_ns = ns,
+                Command::StateSubscribed => self.subscribed = true,
                 Command::Road(r) => {
                     let old = std::mem::replace(&mut self.road, r);
                     if let Err(old) = self.io.garbage.try_push(old) {
@@ -325,6 +338,16 @@ impl Loop {
                 values: p.to_array(),
             });
         }
+    }
+
+    /// Records the damper mode the steps from the next one on run with.
+    fn record_mode(&mut self) {
+        let item = crate::record::RecordItem::Mode {
+            stamp_ns: self.last_stamp_ns.max(0) as u64,
+            from_step: self.step + 1,
+            mode: self.model.mode().name(),
+        };
+        self.record(item);
     }
 
     /// Takes road samples into the buffer; returns the clock time of the newest `/clock`.
@@ -389,16 +412,30 @@ impl Loop {
         }
     }
 
-    fn closed_loop(&self) -> bool {
-        matches!(self.model.mode(), SuspensionMode::ClosedLoop(_))
+    fn closed_loop(&self) -> Option<ClosedLoop> {
+        match self.model.mode() {
+            SuspensionMode::ClosedLoop(k) => Some(k),
+            _ => None,
+        }
     }
 
-    /// Takes an actuator command in (it applies from the next step on).
+    /// Takes an actuator command in (it applies from the next step on) and records it, at the
+    /// stamp of the latest state: the start of the step it first applies to.
     fn take_command(&mut self, c: CommandIn) {
-        let closed = self.closed_loop();
-        let _ = self
+        let kind = self.closed_loop();
+        let taken = self
             .commands
-            .take(c, self.step, closed, &self.io.stats.commands);
+            .take(c, self.step, kind.is_some(), &self.io.stats.commands);
+        if taken.is_ok() {
+            let item = crate::record::RecordItem::Command {
+                taken_ns: self.last_stamp_ns.max(0) as u64,
+                stamp_ns: c.stamp_ns,
+                step: c.step,
+                force_n: c.force_n,
+                damping_n_s_per_m: c.damping_n_s_per_m,
+            };
+            self.record(item);
+        }
     }
 
     /// Takes a road sample into the road's buffer (and the recording).
@@ -446,9 +483,16 @@ impl Loop {
         crate::road::span(&*self.road, self.step, dt_s)
     }
 
-    fn advance(&mut self, span: RoadSpan, stamp_ns: i64, due: Instant, wait_for_room: bool) {
+    /// One step over `span`, ending at `stamp_ns`: recorded, published; returns the state.
+    fn advance(
+        &mut self,
+        span: RoadSpan,
+        stamp_ns: i64,
+        due: Instant,
+        wait_for_room: bool,
+    ) -> Outputs {
         let lock_step = self.cfg.mode == ClockMode::LockStep;
-        let u = if self.closed_loop() {
+        let u = if self.closed_loop().is_some() {
             let start_ns = stamp_ns - self.cfg.period_ns as i64;
             self.commands.actuation(
                 self.step + 1,
@@ -458,10 +502,12 @@ impl Loop {
                 &self.io.stats.commands,
             )
         } else {
+            self.io.stats.commands.stale.store(false, Ordering::Relaxed);
             Actuation::Fallback
         };
         let out = self.model.step_with(span, u);
         self.step += 1;
+        self.last_stamp_ns = stamp_ns;
         self.io.stats.steps.inc();
         let out = if out.is_finite() {
             self.last_good = self.model.state();
@@ -510,6 +556,7 @@ impl Loop {
                 .max(self.io.samples.len() as u64);
             self.io.publisher.unpark();
         }
+        out
     }
 
     /// One step at the model's next time slot (wall, sim and fast modes).
@@ -518,7 +565,7 @@ impl Loop {
         let p = self.cfg.period_ns as i64;
         let t_start = t0 + self.step as i64 * p;
         let span = self.span_now();
-        self.advance(span, t_start + p, due, wait_for_room);
+        let _ = self.advance(span, t_start + p, due, wait_for_room);
     }
 
     /// Runs until stopped or `max_steps`. (Dropping the loop afterwards frees its buffers: do
@@ -529,10 +576,12 @@ impl Loop {
         }
         let initial = self.model.params().to_array();
         let stamp_ns = self.t0_ns.unwrap_or(0).max(0) as u64;
+        self.last_stamp_ns = stamp_ns as i64;
         self.record(crate::record::RecordItem::Params {
             stamp_ns,
             values: initial,
         });
+        self.record_mode();
         // The wall and sim loops also return when a command switches between them.
         while !self.done() {
             match self.cfg.mode {
@@ -634,11 +683,14 @@ impl Loop {
     }
 
     fn run_lockstep(&mut self) {
-        if self.closed_loop() {
+        if self.closed_loop().is_some() {
             return self.run_lockstep_closed();
         }
         while !self.done() {
             self.apply_commands();
+            if self.closed_loop().is_some() {
+                return; // switched into a closed loop: its lock-step rule from the next step
+            }
             let mut any = false;
             while let Some(i) = self.io.inputs.try_pop() {
                 // A replayed lock-step run queues each parameter set just before the sample
@@ -651,6 +703,9 @@ impl Loop {
                     let applied = self.model.set_params(p);
                     self.record_params(applied, p);
                 }
+                if let Input::Actuator(c) = i {
+                    self.take_command(c); // not a closed loop: refused and counted
+                }
                 if let Input::Road { stamp_ns, r_m } = i {
                     any = true;
                     self.io.stats.road_accepted.inc();
@@ -661,7 +716,7 @@ impl Loop {
                         mid_m: 0.5 * (start + r_m),
                         end_m: r_m,
                     };
-                    self.advance(span, stamp_ns, Instant::now(), false);
+                    let _ = self.advance(span, stamp_ns, Instant::now(), false);
                     if self.done() {
                         break;
                     }
@@ -683,31 +738,36 @@ impl Loop {
         self.io.publisher.unpark();
     }
 
-    /// The lock-step closed loop (INTERFACE.md): the state at rest goes out as step 0; step
-    /// k+1 is computed once the command answering step k has come (and, with a topic road, a
-    /// road sample); while waiting the awaited state goes out again once a second (a repeat,
-    /// never a gap). Stamps are `step * period` from 0, or the road sample's stamp.
+    /// The lock-step closed loop (INTERFACE.md): once `~/state` has a subscriber the latest
+    /// state goes out (the state at rest as step 0); step k+1 is computed once the command
+    /// answering step k has come (and, with a topic road, a road sample); while waiting the
+    /// awaited state goes out again once a second (a repeat, never a gap). Stamps are
+    /// `step * period` from 0, or the road sample's stamp. Returns when the mode is switched
+    /// out of the closed loop (the open lock-step rule goes on from the same step).
     fn run_lockstep_closed(&mut self) {
         let p = self.cfg.period_ns as i64;
         let dt_s = self.cfg.period_ns as f64 * 1e-9;
         let topic_road = self.road.sampled_mut().is_some();
-        let r0 = if topic_road {
-            0.0
-        } else {
-            crate::road::span(&*self.road, self.step, dt_s).start_m
+        let r_now = match self.lockstep_prev_r {
+            Some(r) => r,
+            None if topic_road => 0.0,
+            None => crate::road::span(&*self.road, self.step, dt_s).start_m,
         };
-        let mut last = Sample {
+        let mut awaited = Sample {
             step: self.step,
-            stamp_ns: self.step as i64 * p,
-            outputs: self.model.outputs(self.lockstep_prev_r.unwrap_or(r0)),
+            stamp_ns: if topic_road {
+                self.last_stamp_ns
+            } else {
+                self.step as i64 * p
+            },
+            outputs: self.model.outputs(r_now),
             due: Instant::now(),
         };
-        self.publish(last);
-        let mut sent = Instant::now();
+        let mut sent: Option<Instant> = None;
         while !self.done() {
             self.apply_commands();
-            if !self.closed_loop() {
-                return; // refused by the node; a switch out of the loop ends its stepping
+            if self.closed_loop().is_none() {
+                return;
             }
             while let Some(i) = self.io.inputs.try_pop() {
                 match i {
@@ -724,6 +784,10 @@ impl Loop {
                     _ => {}
                 }
             }
+            if !self.subscribed {
+                self.wait_for_input();
+                continue;
+            }
             let answered = self.commands.latest_step() == Some(self.step);
             let road = if topic_road {
                 self.lockstep_roads.front().copied()
@@ -731,7 +795,7 @@ impl Loop {
                 Some((0, 0.0))
             };
             match (answered, road) {
-                (true, Some((stamp_ns, r_m))) => {
+                (true, Some((road_stamp_ns, r_m))) => {
                     let (span, stamp_ns) = if topic_road {
                         self.lockstep_roads.pop_front();
                         let start = self.lockstep_prev_r.unwrap_or(r_m);
@@ -741,30 +805,37 @@ impl Loop {
                             mid_m: 0.5 * (start + r_m),
                             end_m: r_m,
                         };
-                        (span, stamp_ns)
+                        (span, road_stamp_ns)
                     } else {
                         let span = crate::road::span(&*self.road, self.step, dt_s);
                         (span, (self.step as i64 + 1) * p)
                     };
-                    self.advance(span, stamp_ns, Instant::now(), false);
-                    last = Sample {
+                    let now = Instant::now();
+                    let outputs = self.advance(span, stamp_ns, now, false);
+                    awaited = Sample {
                         step: self.step,
                         stamp_ns,
-                        outputs: self.model.outputs(span.end_m),
-                        due: Instant::now(),
+                        outputs,
+                        due: now,
                     };
-                    sent = Instant::now();
+                    if !self.step.is_multiple_of(self.cfg.publish_every) {
+                        self.publish(awaited); // the controller answers every state
+                    }
+                    sent = Some(now);
                 }
-                _ if sent.elapsed() >= Duration::from_secs(1) => {
-                    last.due = Instant::now();
-                    self.publish(last);
-                    sent = Instant::now();
+                _ if sent.is_none_or(|t| t.elapsed() >= LOCKSTEP_REPEAT) => {
+                    awaited.due = Instant::now();
+                    self.publish(awaited);
+                    sent = Some(awaited.due);
                 }
                 _ => self.wait_for_input(),
             }
         }
     }
 }
+
+/// A lock-step closed loop waiting for a command publishes the awaited state again this often.
+const LOCKSTEP_REPEAT: Duration = Duration::from_secs(1);
 
 /// Absolute sleeps on CLOCK_MONOTONIC (the clock `Instant` reads on Linux), so a deadline is
 /// never computed from a stale "now".

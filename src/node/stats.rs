@@ -357,6 +357,9 @@ pub struct Report {
     pub record_drops: u64,
     /// Replayed inputs taken in late (`run --replay`).
     pub replay_late_inputs: u64,
+    /// The closed loop's actuator commands.
+    #[serde(flatten)]
+    pub commands: super::actuator::CommandReport,
 }
 
 fn us(ns: u64) -> f64 {
@@ -396,6 +399,7 @@ impl Stats {
             non_finite_steps: self.non_finite_steps.get(),
             record_drops: self.record_drops.get(),
             replay_late_inputs: self.replay_late_inputs.get(),
+            commands: self.commands.report(),
         }
     }
 }
@@ -439,6 +443,10 @@ pub struct PeriodReport {
     pub period_publish_latency_max_us: f64,
     /// Items dropped on the way to the recorder.
     pub period_record_drops: u64,
+    /// The closed loop's actuator commands in the period (keys prefixed `period_` on
+    /// `/diagnostics`).
+    #[serde(skip)]
+    pub commands: super::actuator::CommandReport,
 }
 
 /// What the publishing thread keeps to cut the statistics into periods.
@@ -446,6 +454,7 @@ pub struct PeriodStats {
     wake: HistogramMark,
     work: HistogramMark,
     publish: HistogramMark,
+    commands: super::actuator::CommandMarks,
     last: Report,
     since: Instant,
 }
@@ -457,6 +466,7 @@ impl PeriodStats {
             wake: HistogramMark::default(),
             work: HistogramMark::default(),
             publish: HistogramMark::default(),
+            commands: Default::default(),
             last: stats.report(),
             since: Instant::now(),
         }
@@ -489,6 +499,7 @@ impl PeriodStats {
             period_publish_latency_p99_us: us(publish.p99_ns),
             period_publish_latency_max_us: us(publish.max_ns),
             period_record_drops: total.record_drops - last.record_drops,
+            commands: stats.commands.period(&mut self.commands),
         };
         self.since = now;
         (period, total)

@@ -51,6 +51,11 @@ pub(super) fn publisher_loop(
                 match publisher.publish(msg.clone()) {
                     Ok(()) => {
                         stats.published.inc();
+                        // For the round trip to the command that answers this state.
+                        stats
+                            .commands
+                            .publish_times
+                            .published(s.step, Instant::now());
                         break;
                     }
                     Err(_) if retry_when_full && first_try.elapsed() < RETRY_FOR => {
@@ -130,6 +135,7 @@ pub(super) fn spawn_recorder(
         state: ep.state_name.clone(),
         road_profile: ep.road_name.clone(),
         suspension_params: ep.sp_name.clone(),
+        actuator_command: ep.actuator_name.clone(),
     };
     let mut meta = std::collections::BTreeMap::new();
     meta.insert(

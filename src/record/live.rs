@@ -3,7 +3,7 @@
 //! [`LiveRecording::write`]; this module owns the file.
 //!
 //! Topics, resolved by the node (INTERFACE.md): `<node>/state`, `<node>/road_profile`,
-//! `<node>/suspension_params`, `/parameter_events`, `/diagnostics`. A SuspensionParams message is
+//! `<node>/suspension_params`, `<node>/actuator_command`, `/parameter_events`, `/diagnostics`. A SuspensionParams message is
 //! written for the initial set and for every change.
 //!
 //! Disk full or any other write error: said once (the returned error of the first failing
@@ -20,7 +20,9 @@ use ros2_client::parameters::raw::ParameterEvent;
 use super::schema;
 use super::{ChannelId, Qos, RecordError, Recorder, RecordingSummary};
 use crate::model::Outputs;
-use crate::msgs::{DiagnosticArray, Header, QuarterCarState, RoadProfile, SuspensionParams};
+use crate::msgs::{
+    ActuatorCommand, DiagnosticArray, Header, QuarterCarState, RoadProfile, SuspensionParams,
+};
 
 /// One thing to record. Times in ns of ROS time (the node's clock: system or /clock, or
 /// simulation time in batch and lock-step runs).
@@ -51,6 +53,32 @@ pub enum RecordItem {
         /// The five values, in the order of [`crate::model::PARAM_NAMES`].
         values: [f64; 5],
     },
+    /// An actuator command the loop took in (INTERFACE.md "Closing the loop"). Written on
+    /// `<node>/actuator_command` with log_time the stamp of the latest state when it was taken
+    /// (so it applies from the step after that state on) and publish_time its own stamp; its
+    /// frame_id is not kept.
+    Command {
+        /// The stamp of the latest state computed when it was taken [ns].
+        taken_ns: u64,
+        /// The command's stamp [ns].
+        stamp_ns: i64,
+        /// The step of the state it answers.
+        step: u64,
+        /// Force [N].
+        force_n: f64,
+        /// Damping [N s/m].
+        damping_n_s_per_m: f64,
+    },
+    /// The damper mode from a step on (at the start and after each switch): a `suspension_mode`
+    /// metadata record with `mode`, `from_step` and `stamp_ns`.
+    Mode {
+        /// The stamp of the latest state before the switch [ns].
+        stamp_ns: u64,
+        /// The first step run in this mode.
+        from_step: u64,
+        /// The `suspension_mode` value.
+        mode: &'static str,
+    },
     /// A message the node published on /parameter_events.
     ParameterEvent {
         /// When it was published [ns].
@@ -78,6 +106,8 @@ pub struct LiveTopics {
     pub road_profile: String,
     /// Parameter set topic, e.g. `/quarter_car/suspension_params`.
     pub suspension_params: String,
+    /// Actuator command topic, e.g. `/quarter_car/actuator_command`.
+    pub actuator_command: String,
 }
 
 impl LiveTopics {
@@ -93,6 +123,7 @@ impl LiveTopics {
             state: format!("{fully_qualified_name}/state"),
             road_profile: format!("{fully_qualified_name}/road_profile"),
             suspension_params: format!("{fully_qualified_name}/suspension_params"),
+            actuator_command: format!("{fully_qualified_name}/actuator_command"),
         }
     }
 }
@@ -119,6 +150,7 @@ pub struct LiveRecording {
     state: ChannelId,
     road: ChannelId,
     params: ChannelId,
+    commands: ChannelId,
     events: ChannelId,
     diagnostics: ChannelId,
     written: u64,
@@ -146,6 +178,11 @@ impl LiveRecording {
             &schema::SUSPENSION_PARAMS,
             Qos::DEFAULT,
         )?;
+        let commands = recorder.add_channel(
+            &topics.actuator_command,
+            &schema::ACTUATOR_COMMAND,
+            Qos::DEFAULT,
+        )?;
         let events = recorder.add_channel(
             "/parameter_events",
             &schema::PARAMETER_EVENT,
@@ -165,6 +202,7 @@ impl LiveRecording {
             state,
             road,
             params,
+            commands,
             events,
             diagnostics,
             written: 0,
@@ -221,6 +259,33 @@ impl LiveRecording {
                 };
                 recorder.write(self.params, *stamp_ns, *stamp_ns, &msg)
             }
+            RecordItem::Command {
+                taken_ns,
+                stamp_ns,
+                step,
+                force_n,
+                damping_n_s_per_m,
+            } => {
+                let msg = ActuatorCommand {
+                    header: Header::new(Time::from_nanos(*stamp_ns), ""),
+                    step: *step,
+                    force: *force_n,
+                    damping: *damping_n_s_per_m,
+                };
+                recorder.write(self.commands, *taken_ns, (*stamp_ns).max(0) as u64, &msg)
+            }
+            RecordItem::Mode {
+                stamp_ns,
+                from_step,
+                mode,
+            } => recorder.write_metadata(
+                "suspension_mode",
+                BTreeMap::from([
+                    ("mode".to_string(), mode.to_string()),
+                    ("from_step".to_string(), from_step.to_string()),
+                    ("stamp_ns".to_string(), stamp_ns.to_string()),
+                ]),
+            ),
             RecordItem::ParameterEvent { stamp_ns, event } => {
                 recorder.write(self.events, *stamp_ns, *stamp_ns, event)
             }

@@ -16,8 +16,9 @@ excitation from the controller side, for a run on a flat road).
 
 The same script serves `--clock lock-step` (the node waits for each answer, so the run is the
 same whatever the speed of this script) and the wall clock (the node steps on; an answer
-applies to the step after it arrives). --answer-until N stops answering after state N (the
-node then falls back to the passive car after command_timeout) while it goes on listening.
+applies to the step after it arrives). --answer-first N answers only the first N states (the
+node then falls back to the passive car after command_timeout) and goes on listening. A state
+received again (lock-step repeats the awaited state once a second) is answered again.
 Prints the comfort and road-holding figures (rms body acceleration, rms tyre deflection), the
 states' steps and gaps, and a digest of every state (equal digests, equal runs).
 """
@@ -54,7 +55,7 @@ def main() -> int:
     ap.add_argument("--test-frequency", type=float, default=1.0, help="its frequency [Hz]")
     ap.add_argument("--dt", type=float, default=0.001, help="the node's step [s]")
     ap.add_argument("--states", type=int, default=5000, help="states to receive")
-    ap.add_argument("--answer-until", type=int, help="answer no state after this step")
+    ap.add_argument("--answer-first", type=int, help="answer only the first N states")
     ap.add_argument("--timeout", type=float, default=10.0, help="longest wait for a state [s]")
     ap.add_argument("--seed", type=int, default=1, help="noise seed")
     ap.add_argument("--json", action="store_true", help="print one JSON document")
@@ -88,8 +89,9 @@ def main() -> int:
     def on_state(s):
         if done.is_set():
             return
-        states.append(s)
-        if args.answer_until is None or s.step <= args.answer_until:
+        if not (states and s.step <= states[-1].step):  # else a repeat: answer it again
+            states.append(s)
+        if args.answer_first is None or len(states) <= args.answer_first:
             force, damping = law(s)
             msg = ActuatorCommand()
             msg.header.stamp = node.get_clock().now().to_msg()

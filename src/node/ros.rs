@@ -214,6 +214,9 @@ impl Ros {
             self.report_once("command_out_of_order", || format!("actuator_command for step {answered} refused: out of order, the loop already took a command answering a later state"));
         }
         *seen = now;
+        if self.stats.non_finite_steps.get() > 0 {
+            self.report_once("non_finite_state", || "the state went non-finite (a runaway input, say a huge actuator force): the loop holds the last finite state and counts such steps (non_finite_steps)".into());
+        }
     }
 
     pub(super) fn on_clock(&mut self, msg: Clock) {

@@ -104,7 +104,11 @@ def main() -> int:
         if len(states) >= args.states:
             done.set()
 
-    node.create_subscription(QuarterCarState, f"{args.node}/state", on_state, qos)
+    # The topic's QoS is keep-last 10; this reader keeps more (history depth is local), so a
+    # burst of states (the node catching up after a late wake-up) is not lost here.
+    state_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+    node.create_subscription(QuarterCarState, f"{args.node}/state", on_state, state_qos)
     spin = threading.Thread(target=executor.spin, daemon=True)
     spin.start()
     try:

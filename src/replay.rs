@@ -9,7 +9,7 @@
 //! interpolated by the same [`SampledRoad`] the node uses.
 
 use crate::model::{
-    Integrator, Model, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode,
+    Actuation, Integrator, Model, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode,
 };
 use crate::road::{self, Road, RoadSource, SampleRejection, SampledRoad};
 use crate::sim::{self, SimError, SineRun};
@@ -57,6 +57,26 @@ pub struct NodeRun {
     pub param_changes: Vec<(i64, Params)>,
     /// The damper the node started with (`suspension_mode` and its settings).
     pub mode: SuspensionMode,
+    /// The actuator commands the loop took, in order (a closed-loop run; empty otherwise).
+    pub commands: Vec<RecordedCommand>,
+    /// `command_timeout` [ns] of the run.
+    pub command_timeout_ns: i64,
+}
+
+/// An actuator command as a node recording holds it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RecordedCommand {
+    /// When the loop took it in: the stamp of the latest state then [ns] (it applies from the
+    /// next step on).
+    pub taken_ns: i64,
+    /// Its stamp [ns] (for the staleness).
+    pub stamp_ns: i64,
+    /// The step of the state it answers.
+    pub step: u64,
+    /// Force [N].
+    pub force_n: f64,
+    /// Damping [N s/m].
+    pub damping_n_s_per_m: f64,
 }
 
 /// What went wrong.
@@ -180,7 +200,8 @@ fn replay_node(
     let mut road = run.road.clone();
     let mut report = ReplayReport::default();
     let mut last_good = model.state();
-    let (mut next_sample, mut next_params) = (0usize, 0usize);
+    let (mut next_sample, mut next_params, mut next_command) = (0usize, 0usize, 0usize);
+    let mut command: Option<RecordedCommand> = None;
     let mut prev_r: Option<f64> = None;
     let steps = if lock_step {
         run.samples.len() as u64
@@ -195,7 +216,13 @@ fn replay_node(
             model.set_params(run.param_changes[next_params].1)?;
             next_params += 1;
         }
-        let span = if lock_step {
+        // A closed loop in lock-step on a generated road steps over the generator's road (the
+        // open lock-step, and a `topic` road, over the samples).
+        let generated =
+            matches!(run.mode, SuspensionMode::ClosedLoop(_)) && road.sampled_mut().is_none();
+        let span = if lock_step && generated {
+            road::span(&road, k, dt_s)
+        } else if lock_step {
             let (_, _, r_m) = run.samples[k as usize];
             let start = prev_r.unwrap_or(r_m);
             prev_r = Some(r_m);
@@ -225,7 +252,29 @@ fn replay_node(
             }
             road::span(&road, k, dt_s)
         };
-        let mut out = model.step(span);
+        // The command taken before this step, held until stale (the loop's rule).
+        // The stamp of the latest state before this step (the loop's time a command is taken).
+        let start_ns = match (lock_step, k) {
+            (false, _) => run.t0_ns + k as i64 * p,
+            (true, 0) => 0,
+            (true, _) => run.samples[k as usize - 1].1,
+        };
+        while next_command < run.commands.len() && run.commands[next_command].taken_ns <= start_ns {
+            command = Some(run.commands[next_command]);
+            next_command += 1;
+        }
+        let u = match command {
+            Some(c)
+                if lock_step || start_ns.saturating_sub(c.stamp_ns) <= run.command_timeout_ns =>
+            {
+                Actuation::Command {
+                    force_n: c.force_n,
+                    damping_n_s_per_m: c.damping_n_s_per_m,
+                }
+            }
+            _ => Actuation::Fallback,
+        };
+        let mut out = model.step_with(span, u);
         if out.is_finite() {
             last_good = model.state();
         } else {
@@ -551,6 +600,22 @@ fn node_run(
             );
         }
     }
+    let commands = crate::record::optional(rec.actuator_commands(None))?
+        .map(|(_, c)| c)
+        .unwrap_or_default()
+        .iter()
+        .map(|t| RecordedCommand {
+            taken_ns: t.log_time_ns as i64,
+            stamp_ns: t.message.header.stamp.to_nanos(),
+            step: t.message.step,
+            force_n: t.message.force,
+            damping_n_s_per_m: t.message.damping,
+        })
+        .collect();
+    let command_timeout_ns = match map.get(crate::node::params::COMMAND_TIMEOUT) {
+        Some(ParameterValue::Double(t)) => (t * 1e9) as i64,
+        _ => (crate::node::params::COMMAND_TIMEOUT_DEFAULT_S * 1e9) as i64,
+    };
     let kind = road.kind();
     let mode = crate::node::params::suspension_mode_of(&map)
         .map_err(|e| anyhow!("{path}: the recorded damper settings: {e}"))?;
@@ -562,6 +627,8 @@ fn node_run(
         samples,
         param_changes,
         mode,
+        commands,
+        command_timeout_ns,
     };
     let description = format!(
         "the node's run (road {kind:?}, clock {}, period {period_ns} ns)",

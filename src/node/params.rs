@@ -420,10 +420,12 @@ impl ParamStore {
         };
         let command_timeout_s = match changed.iter().find(|(n, _)| n == COMMAND_TIMEOUT) {
             Some((_, ParameterValue::Double(t))) if t.is_finite() && *t > 0.0 => Some(*t),
-            Some((_, v)) => return Err(format!(
+            Some((_, v)) => {
+                return Err(format!(
                 "parameter {COMMAND_TIMEOUT} = {} is invalid: it must be finite and greater than 0",
                 show(v)
-            )),
+            ))
+            }
             None => None,
         };
         Ok(Change {

@@ -38,6 +38,7 @@ use std::time::{Duration, Instant};
 use anyhow::bail;
 use ros2_client::ParameterValue;
 
+use super::actuator::CommandIn;
 use super::ring::Producer;
 use super::rt::{ClockMode, Input, Replayed};
 use crate::model::{Params, PARAM_NAMES};
@@ -170,6 +171,18 @@ impl Plan {
                 .iter()
                 .map(|&(k, set)| (k, Replayed::Params(set))),
         );
+        // A command taken after state n (its log_time that state's stamp) at step count n.
+        tagged.extend(run.commands.iter().map(|c| {
+            (
+                step_at(c.taken_ns),
+                Replayed::Command(CommandIn {
+                    stamp_ns: c.stamp_ns - run.t0_ns,
+                    step: c.step,
+                    force_n: c.force_n,
+                    damping_n_s_per_m: c.damping_n_s_per_m,
+                }),
+            )
+        }));
         tagged.sort_by_key(|&(k, _)| k); // stable: samples keep their order
         let mut items: Vec<Input> = tagged
             .into_iter()
@@ -409,6 +422,8 @@ mod tests {
             .with("suspension_damping", 1503.7)
             .unwrap();
         let run = NodeRun {
+            commands: vec![],
+            command_timeout_ns: 50_000_000,
             road: RoadSource::default(),
             t0_ns: t0,
             period_ns: p as u64,
@@ -461,6 +476,8 @@ mod tests {
             .with("suspension_damping", 1503.7)
             .unwrap();
         let run = NodeRun {
+            commands: vec![],
+            command_timeout_ns: 50_000_000,
             road: road.clone(),
             t0_ns: t0,
             period_ns: p as u64,

@@ -157,6 +157,14 @@ impl Ros {
     pub(super) fn on_actuator(&mut self, msg: ActuatorCommand) {
         let cs = &self.stats.commands;
         cs.received.inc();
+        if self.replaying {
+            cs.ignored_not_closed_loop.inc();
+            self.report_once("command_replaying", || {
+                "actuator_command messages are ignored: the commands come from the replayed recording"
+                    .into()
+            });
+            return;
+        }
         let received = Instant::now();
         let (step, force, damping) = (msg.step, msg.force, msg.damping);
         let SuspensionMode::ClosedLoop(kind) = self.store.suspension_mode() else {

@@ -120,6 +120,9 @@ pub enum Replayed {
     },
     /// A parameter set (already validated).
     Params(Params),
+    /// An actuator command, its stamp relative to the loop's start (so its age at each step is
+    /// the recorded run's).
+    Command(CommandIn),
     /// The end of the recording (queued with `take_at` = `u64::MAX`, so it is held for good and
     /// shows the feed is ahead).
     End,
@@ -407,6 +410,10 @@ impl Loop {
             Replayed::Params(p) => {
                 let applied = self.model.set_params(p);
                 self.record_params(applied, p);
+            }
+            Replayed::Command(c) => {
+                let stamp_ns = self.t0_ns.unwrap_or(0) + c.stamp_ns;
+                self.take_command(CommandIn { stamp_ns, ..c });
             }
             Replayed::End => {}
         }
@@ -1057,6 +1064,91 @@ mod tests {
             "the replaced road came back to be freed"
         );
         assert_eq!(drain(&mut samples).len(), 400);
+        assert_eq!(allocations, 0, "the loop thread allocated or freed");
+    }
+
+    /// Waits (with a deadline) for the next sample of a running loop.
+    fn next_sample(c: &mut Consumer<Sample>) -> Sample {
+        let until = Instant::now() + Duration::from_secs(10);
+        loop {
+            if let Some(s) = c.try_pop() {
+                return s;
+            }
+            assert!(Instant::now() < until, "no sample within 10 s");
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+
+    fn command(step: u64, force_n: f64) -> Input {
+        Input::Actuator(CommandIn {
+            stamp_ns: 0,
+            step,
+            force_n,
+            damping_n_s_per_m: 0.0,
+        })
+    }
+
+    #[test]
+    fn lock_step_closed_loop_steps_on_each_answer_repeats_while_waiting_and_never_allocates() {
+        let stats = Arc::new(Stats::default());
+        let (mut cmd_tx, commands) = ring(16);
+        let (mut in_tx, inputs) = ring(64);
+        let (samples_tx, mut samples) = ring(1000);
+        let mut c = cfg(ClockMode::LockStep, 4);
+        c.suspension = crate::model::ClosedLoop::Active.into();
+        let mut l = build(c, test_io(commands, inputs, samples_tx, &stats)).unwrap();
+        let h = std::thread::spawn(move || {
+            counting::ON.with(|on| on.set(true));
+            l.run();
+            counting::ON.with(|on| on.set(false));
+            counting::COUNT.with(|c| c.get())
+        });
+        // Nothing goes out before ~/state has a subscriber.
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(samples.try_pop().is_none());
+        cmd_tx.try_push(Command::StateSubscribed).unwrap();
+        let s0 = next_sample(&mut samples);
+        assert_eq!(
+            (s0.step, s0.stamp_ns, s0.outputs.sprung_displacement_m),
+            (0, 0, 0.0)
+        );
+        // A command for a future step is refused; the loop waits for the answer to 0 and
+        // publishes state 0 again (a repeat, once a second).
+        in_tx.try_push(command(3, 1.0)).unwrap();
+        let again = next_sample(&mut samples);
+        assert_eq!(again.step, 0);
+        let mut model = Suspension::new(
+            Params::paper_base_case(),
+            crate::model::ClosedLoop::Active.into(),
+            1e-3,
+            Integrator::Exact,
+        )
+        .unwrap();
+        let road = RoadSource::default();
+        for k in 0..4u64 {
+            let force_n = 100.0 * (k as f64 + 1.0);
+            in_tx.try_push(command(k, force_n)).unwrap();
+            let s = next_sample(&mut samples);
+            let want = model.step_with(
+                crate::road::span(&road, k, 1e-3),
+                Actuation::Command {
+                    force_n,
+                    damping_n_s_per_m: 0.0,
+                },
+            );
+            assert_eq!((s.step, s.stamp_ns), (k + 1, (k as i64 + 1) * 1_000_000));
+            assert_eq!(s.outputs, want, "step {}", k + 1);
+        }
+        let allocations = h.join().unwrap();
+        let cs = stats.commands.report();
+        assert_eq!(
+            (
+                cs.commands_rejected_future,
+                cs.command_delay_one_step,
+                cs.command_stale_steps
+            ),
+            (1, 4, 0)
+        );
         assert_eq!(allocations, 0, "the loop thread allocated or freed");
     }
 

@@ -497,6 +497,16 @@ impl Recording {
         Ok((channel, samples))
     }
 
+    /// The actuator commands of an ActuatorCommand topic (a closed-loop node recording).
+    pub fn actuator_commands(
+        &self,
+        topic: Option<&str>,
+    ) -> Result<(ChannelSummary, Vec<Timed<crate::msgs::ActuatorCommand>>), RecordError> {
+        let channel = self.find_channel(schema::ACTUATOR_COMMAND.name, topic)?;
+        let commands = self.decode_channel(channel.id)?;
+        Ok((channel, commands))
+    }
+
     /// The parameter sets of a SuspensionParams topic.
     pub fn parameter_sets(
         &self,

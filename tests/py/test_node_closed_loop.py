@@ -10,6 +10,7 @@ analytic passive response (`quarter-car response`).
 import json
 import math
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -30,7 +31,7 @@ E = np.array([0.0, 0.0, 1.0 / M2, -1.0 / M1])
 
 
 def node_args(*extra, clock=None, ros=()):
-    args = ["run", "--json", *extra]
+    args = ["run", "--json", *map(str, extra)]
     if clock:
         args += ["--clock", clock]
     args += ["--ros-args"]
@@ -153,6 +154,21 @@ def test_wall_clock_closed_loop_at_1khz_then_stale_fallback_matches_its_recorded
     modes = [m for m in read_metadata(rec) if m[0] == "suspension_mode"]
     assert modes and modes[0][1]["mode"] == mode and modes[0][1]["from_step"] == "1", modes
 
+    # Replayed, batch and on the node (an open loop fed the recorded commands at their steps):
+    # the same states bit for bit, fallback included.
+    batch = subprocess.run([str(qc_peers.qc_bin()), "replay", str(rec), "--json"],
+                           capture_output=True, text=True, check=True)
+    b = json.loads(batch.stdout)
+    assert b["compared_states"] == len(states) and b["bit_identical_states"] == len(states), b
+    again = tmp_path / "again.mcap"
+    res = qc_peers.run_in_netns([str(qc_peers.qc_bin()), "run", "--replay", str(rec), "--clock",
+                                 "fast", "--record", str(again), "--json"], timeout_s=120,
+                                env=qc_peers.peer_env())
+    assert res.returncode == 0 and res.json["replay_late_inputs"] == 0, res.describe()
+    replayed = {m.step: (m.sprung_displacement, m.unsprung_velocity)
+                for _, m in recorded(again, "/quarter_car/state")}
+    assert replayed == {m.step: (m.sprung_displacement, m.unsprung_velocity) for _, m in states}
+
 
 def read_metadata(path):
     from mcap.reader import make_reader
@@ -205,3 +221,19 @@ def test_bad_commands_are_refused_counted_reported_once_and_the_rate_holds():
                    "out of order", "not active, semi_active or damper_in_loop",
                    "the state went non-finite"):
         assert log.count(reason) == 1, (reason, log[-3000:])
+
+
+def test_cyclone_controller_closes_the_loop_at_1khz_without_a_gap_or_a_lost_command():
+    res = qc_peers.run_peer("peers/closed_loop_cyclone.py", "5", timeout_s=120)
+    print(res.describe())
+    assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    out, rep = res.json, res.json["report"]
+    print(json.dumps({k: v for k, v in rep.items() if k.startswith("command")}))
+    assert out["states"] >= 4000 and out["step_gaps"] == 0, out
+    assert rep["commands_received"] == out["commands_sent"], rep
+    assert rep["commands_rejected"] == 0 and rep["non_finite_steps"] == 0, rep
+    measured = rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
+        + rep["command_delay_more_steps"]
+    # Every command is applied once, one step late or more (how many are one step late is
+    # the machine's business: BENCHMARKS.md has the figures).
+    assert measured >= 0.9 * out["commands_sent"] and rep["command_delay_p50_steps"] >= 1, rep

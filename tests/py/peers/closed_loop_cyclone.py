@@ -1,0 +1,59 @@
+"""Peer: a Cyclone DDS controller (what an rclpy node on rmw_cyclonedds speaks) closing the loop
+with a node on the wall clock: each state taken as it arrives (a WaitSet, no polling sleep) is
+answered at once with the skyhook force -c_sky y2' for its step.
+
+    closed_loop_cyclone.py SECONDS [NODE_ARG...]
+
+Prints one JSON line: states taken, their gaps, commands sent, and the node's report at exit.
+"""
+
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import qc_peers  # noqa: E402
+
+
+def main() -> None:
+    qc_peers.assert_loopback_only()
+    from cyclonedds.core import ReadCondition, SampleState, ViewState, InstanceState, WaitSet
+    from cyclonedds.util import duration
+
+    seconds = float(sys.argv[1])
+    node_args = sys.argv[2:] or ["run", "--json", "--ros-args", "-p", "suspension_mode:=active"]
+    T = qc_peers.cyclone_types()
+    out: dict = {"ok": False}
+    c_sky = 2500.0
+    with qc_peers.NodeProcess(*node_args) as node:
+        dp = qc_peers.cyclone_participant()
+        reader = qc_peers.cyclone_reader(dp, "/quarter_car/state", T.QuarterCarState,
+                                         qc_peers.ros_qos(depth=100))
+        writer = qc_peers.cyclone_writer(dp, "/quarter_car/actuator_command", T.ActuatorCommand)
+        ws = WaitSet(dp)
+        ws.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
+        steps, sent = [], 0
+        t_end = None
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < (t_end or deadline):
+            ws.wait(duration(milliseconds=100))
+            for s in qc_peers.take_samples(reader, 64):
+                if t_end is None:
+                    t_end = time.monotonic() + seconds
+                steps.append(s.step)
+                now = time.time_ns()
+                h = T.Header(stamp=T.Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000))
+                writer.write(T.ActuatorCommand(header=h, step=s.step,
+                                               force=-c_sky * s.sprung_velocity))
+                sent += 1
+        node.stop()
+        out.update(states=len(steps), step_gaps=qc_peers.step_gaps(steps), commands_sent=sent,
+                   node_rc=node.returncode, node_stderr=node.stderr[-3000:],
+                   report=qc_peers.last_json_line(node.stdout))
+        out["ok"] = True
+    qc_peers.emit(out)
+
+
+if __name__ == "__main__":
+    main()

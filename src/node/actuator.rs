@@ -166,6 +166,9 @@ pub struct CommandStats {
     pub dropped_queue_full: Counter,
     /// Commands taken in by the loop.
     pub taken: Counter,
+    /// Taken, then replaced by a later one before any step applied them (two answers within
+    /// one step).
+    pub superseded: Counter,
     /// Steps computed with the fallback because the latest command was stale.
     pub stale_steps: Counter,
     /// Stale episodes: the latest command went stale (counted by the loop when it does).
@@ -200,6 +203,8 @@ pub struct CommandReport {
     pub commands_ignored_not_closed_loop: u64,
     /// Commands dropped, input queue full.
     pub commands_dropped_queue_full: u64,
+    /// Commands replaced by a later one before any step applied them.
+    pub commands_superseded: u64,
     /// Steps computed with the fallback: the latest command was stale.
     pub command_stale_steps: u64,
     /// Times the latest command went stale.
@@ -235,6 +240,7 @@ pub struct CommandMarks {
     dropped: u64,
     stale_steps: u64,
     stale_episodes: u64,
+    superseded: u64,
     delay: [u64; DELAY_BUCKETS],
     round_trip: HistogramMark,
 }
@@ -245,11 +251,11 @@ fn us(ns: u64) -> f64 {
 
 impl CommandStats {
     fn report_of(
-        counts: [u64; 8],
+        counts: [u64; 9],
         delay: DelaySummary,
         round_trip: PeriodQuantiles,
     ) -> CommandReport {
-        let [received, invalid, future, out_of_order, ignored, dropped, stale_steps, episodes] =
+        let [received, invalid, future, out_of_order, ignored, dropped, stale_steps, episodes, superseded] =
             counts;
         CommandReport {
             commands_received: received,
@@ -259,6 +265,7 @@ impl CommandStats {
             commands_rejected_out_of_order: out_of_order,
             commands_ignored_not_closed_loop: ignored,
             commands_dropped_queue_full: dropped,
+            commands_superseded: superseded,
             command_stale_steps: stale_steps,
             command_stale_episodes: episodes,
             command_delay_p50_steps: delay.p50_steps,
@@ -273,7 +280,7 @@ impl CommandStats {
         }
     }
 
-    fn counts(&self) -> [u64; 8] {
+    fn counts(&self) -> [u64; 9] {
         [
             self.received.get(),
             self.rejected_invalid.get(),
@@ -283,6 +290,7 @@ impl CommandStats {
             self.dropped_queue_full.get(),
             self.stale_steps.get(),
             self.stale_episodes.get(),
+            self.superseded.get(),
         ]
     }
 
@@ -310,8 +318,9 @@ impl CommandStats {
             &mut marks.dropped,
             &mut marks.stale_steps,
             &mut marks.stale_episodes,
+            &mut marks.superseded,
         ];
-        let mut delta = [0; 8];
+        let mut delta = [0; 9];
         for ((d, b), n) in delta.iter_mut().zip(before).zip(now) {
             *d = n - *b;
             *b = n;
@@ -422,6 +431,9 @@ impl Commands {
             return Err(r);
         }
         stats.taken.inc();
+        if self.latest.is_some() && !self.measured {
+            stats.superseded.inc();
+        }
         self.latest = Some(c);
         self.measured = false;
         Ok(())
@@ -444,6 +456,7 @@ impl Commands {
         stats: &CommandStats,
     ) -> Actuation {
         let Some(c) = self.latest else {
+            stats.stale.store(false, Relaxed); // none yet (or forgotten by a switch): not stale
             return Actuation::Fallback;
         };
         if !lock_step && start_ns.saturating_sub(c.stamp_ns) > timeout_ns {

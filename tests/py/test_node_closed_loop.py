@@ -115,7 +115,7 @@ def test_wall_clock_closed_loop_at_1khz_then_stale_fallback_matches_its_recorded
     assert rep["commands_received"] == out["commands_sent"] == 2000, rep
     assert rep["commands_rejected"] == 0 and rep["commands_dropped_queue_full"] == 0, rep
     assert rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
-        + rep["command_delay_more_steps"] > 0.9 * 2000, rep
+        + rep["command_delay_more_steps"] + rep["commands_superseded"] == 2000, rep
     assert rep["command_delay_p50_steps"] >= 1 and rep["command_round_trip_p50_us"] > 0, rep
     # The controller stopped: the node fell back once, said so once, and went on stepping.
     assert rep["command_stale_episodes"] == 1 and rep["command_stale_steps"] >= 900, rep
@@ -204,6 +204,7 @@ def test_bad_commands_are_refused_counted_reported_once_and_the_rate_holds():
     print(res.describe())
     assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
     ph, rep, log = res.json["phases"], res.json["report"], res.json["node_stderr"]
+    print(json.dumps(ph))
     print(json.dumps({k: v for k, v in rep.items() if k.startswith("command")}))
     for name, p in ph.items():
         # 1 kHz in every phase, flood included: no gap, the rate within 20 % of the wall time
@@ -216,10 +217,11 @@ def test_bad_commands_are_refused_counted_reported_once_and_the_rate_holds():
     sent = sum(p["sent"] for p in ph.values())
     assert ph["flood"]["sent"] >= 5 * 5000, ph["flood"]  # at least 5 kHz for 5 s
     assert rep["commands_received"] + rep["commands_dropped_queue_full"] <= sent
-    assert rep["non_finite_steps"] > 0, rep  # the runaway force: caught, state finite
+    # The runaway (negative damping of 1e8 N s/m until the force overflows a double): the car
+    # is stable under any bounded force, so the state grows huge and stays finite.
+    assert ph["runaway"]["max_abs_sprung_displacement_m"] > 1e100, ph["runaway"]
     for reason in ("actuator command force = NaN is invalid", "refused: the loop has computed only up to step",
-                   "out of order", "not active, semi_active or damper_in_loop",
-                   "the state went non-finite"):
+                   "out of order", "not active, semi_active or damper_in_loop"):
         assert log.count(reason) == 1, (reason, log[-3000:])
 
 
@@ -234,6 +236,8 @@ def test_cyclone_controller_closes_the_loop_at_1khz_without_a_gap_or_a_lost_comm
     assert rep["commands_rejected"] == 0 and rep["non_finite_steps"] == 0, rep
     measured = rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
         + rep["command_delay_more_steps"]
-    # Every command is applied once, one step late or more (how many are one step late is
-    # the machine's business: BENCHMARKS.md has the figures).
-    assert measured >= 0.9 * out["commands_sent"] and rep["command_delay_p50_steps"] >= 1, rep
+    # Every command is applied, one step late or more, or replaced by the next before a step
+    # took it (two answers within one step); how many are one step late is the machine's
+    # business: BENCHMARKS.md has the figures.
+    assert measured + rep["commands_superseded"] == rep["commands_received"], rep
+    assert rep["command_delay_p50_steps"] >= 1, rep

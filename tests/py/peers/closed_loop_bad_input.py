@@ -2,8 +2,8 @@
 
 A Cyclone reader counts the states (the rate, gaps) in each phase; a Cyclone writer sends:
 non-finite forces, a step in the future, one out of order, a flood (as fast as the writer
-goes, 5 s), commands while the mode is passive, a negative damping in semi_active, a force so
-large that the state runs away. Each phase waits for the node to have counted it. Prints one
+goes, 5 s), commands while the mode is passive, a negative damping in semi_active, a negative damping of
+1e8 N s/m (the state runs away). Each phase waits for the node to have counted it. Prints one
 JSON line: per phase the states received and their gaps, what was sent, and the node's report.
 """
 
@@ -36,7 +36,7 @@ def main() -> None:
 
         def on_states(batch, _arrival):
             with lock:
-                seen.extend((s.step, s.sprung_displacement) for s in batch)
+                seen.extend((s.step, s.sprung_displacement, s.sprung_velocity) for s in batch)
 
         def latest_step():
             with lock:
@@ -60,11 +60,12 @@ def main() -> None:
                 with lock:
                     got = seen[start:]
                 wall = time.monotonic() - t0
-                steps = [s for s, _ in got]
+                steps = [s for s, _, _ in got]
                 out["phases"][name] = {
                     "sent": sent, "states": len(got), "wall_s": wall,
                     "step_gaps": qc_peers.step_gaps(steps),
-                    "finite": all(math.isfinite(y) for _, y in got)}
+                    "finite": all(math.isfinite(y) for _, y, _ in got),
+                    "max_abs_sprung_displacement_m": max((abs(y) for _, y, _ in got), default=0.0)}
 
             def good():
                 for _ in range(200):
@@ -120,10 +121,15 @@ def main() -> None:
             def runaway():
                 qc_peers.rclpy_set_parameters(n, "/quarter_car", {"suspension_mode": "active"})
                 time.sleep(0.1)
-                for _ in range(100):
-                    command(latest_step(), force=1e300)
+                # Negative damping of 1e8 N s/m on the body: the state grows 300-fold a step
+                # until it overflows (a constant force, however large, only deflects the car).
+                for _ in range(400):
+                    with lock:
+                        step, _, v2 = seen[-1]
+                    if math.isfinite(1e8 * v2):
+                        command(step, force=1e8 * v2 if v2 != 0.0 else 1.0)
                     time.sleep(0.002)
-                return 100
+                return 400
             phase("runaway", runaway)
         node.stop()
         out["node_rc"] = node.returncode

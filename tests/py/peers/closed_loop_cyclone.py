@@ -2,9 +2,11 @@
 with a node on the wall clock: each state taken as it arrives (a WaitSet, no polling sleep) is
 answered at once with the skyhook force -c_sky y2' for its step.
 
-    closed_loop_cyclone.py SECONDS [NODE_ARG...]
+    closed_loop_cyclone.py SECONDS [--open] [NODE_ARG...]
 
-Prints one JSON line: states taken, their gaps, commands sent, and the node's report at exit.
+--open: read the states without answering (the open loop, for the CPU beside it). Prints one
+JSON line: states taken, their gaps, commands sent, the node's CPU over the run [% of one
+core], and the node's report at exit.
 """
 
 import sys
@@ -16,13 +18,21 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import qc_peers  # noqa: E402
 
 
+def cpu_s(pid: int) -> float:
+    """CPU time (user + system) of process `pid` [s]."""
+    import os
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def main() -> None:
     qc_peers.assert_loopback_only()
     from cyclonedds.core import ReadCondition, SampleState, ViewState, InstanceState, WaitSet
     from cyclonedds.util import duration
 
     seconds = float(sys.argv[1])
-    node_args = sys.argv[2:] or ["run", "--json", "--ros-args", "-p", "suspension_mode:=active"]
+    answer = not (len(sys.argv) > 2 and sys.argv[2] == "--open")
+    node_args = sys.argv[3 if not answer else 2:] or ["run", "--json", "--ros-args", "-p", "suspension_mode:=active"]
     T = qc_peers.cyclone_types()
     out: dict = {"ok": False}
     c_sky = 2500.0
@@ -34,7 +44,7 @@ def main() -> None:
         ws = WaitSet(dp)
         ws.attach(ReadCondition(reader, SampleState.Any | ViewState.Any | InstanceState.Any))
         steps, sent = [], 0
-        t_end = None
+        t_end, cpu0 = None, None
         deadline = time.monotonic() + 30.0
         while time.monotonic() < (t_end or deadline):
             ws.wait(duration(milliseconds=100))
@@ -44,10 +54,15 @@ def main() -> None:
                 steps.append(s.step)
                 now = time.time_ns()
                 h = T.Header(stamp=T.Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000))
-                writer.write(T.ActuatorCommand(header=h, step=s.step,
-                                               force=-c_sky * s.sprung_velocity))
-                sent += 1
+                if answer:
+                    writer.write(T.ActuatorCommand(header=h, step=s.step,
+                                                   force=-c_sky * s.sprung_velocity))
+                    sent += 1
+            if t_end is not None and cpu0 is None:
+                cpu0 = (cpu_s(node.proc.pid), time.monotonic())
+        cpu1 = (cpu_s(node.proc.pid), time.monotonic())
         node.stop()
+        out["node_cpu_percent"] = 100 * (cpu1[0] - cpu0[0]) / (cpu1[1] - cpu0[1])
         out.update(states=len(steps), step_gaps=qc_peers.step_gaps(steps), commands_sent=sent,
                    node_rc=node.returncode, node_stderr=node.stderr[-3000:],
                    report=qc_peers.last_json_line(node.stdout))

@@ -19,6 +19,7 @@ pub mod model;
 pub mod msgs;
 pub mod node;
 pub mod optimize;
+pub mod param_value;
 pub mod record;
 pub mod replay;
 pub mod road;

@@ -443,6 +443,31 @@ fn recorded_mode(json: Option<&str>) -> anyhow::Result<SuspensionMode> {
     Ok(SuspensionMode::SemiActive { law, bounds })
 }
 
+/// The damper a node recording's start-up parameters select (those not given keep their
+/// defaults; a double may be given as an integer).
+fn recorded_damper(
+    parameters: &std::collections::BTreeMap<String, ros2_client::ParameterValue>,
+) -> anyhow::Result<SuspensionMode> {
+    use crate::model::SUSPENSION_MODE;
+    use ros2_client::ParameterValue;
+    let word = match parameters.get(SUSPENSION_MODE) {
+        Some(ParameterValue::String(s)) => s.as_str(),
+        None => "passive",
+        Some(other) => anyhow::bail!("{SUSPENSION_MODE} = {other:?} is not a word"),
+    };
+    let value = |name: &str| match parameters.get(name) {
+        Some(ParameterValue::Double(d)) => Some(*d),
+        Some(ParameterValue::Integer(i)) => Some(*i as f64),
+        Some(_) => Some(f64::NAN),
+        None => None,
+    };
+    crate::model::damper_mode(word, value)?.ok_or_else(|| {
+        anyhow::anyhow!(
+            "parameter {SUSPENSION_MODE} = {word:?} is invalid: it must be passive, skyhook or groundhook"
+        )
+    })
+}
+
 /// The live node's run, as its recording tells it: road source and step from the metadata,
 /// road samples and parameter sets with the times the loop took them in, and the start-up
 /// parameters.
@@ -490,8 +515,10 @@ fn node_run(
         .iter()
         .filter_map(|(k, v)| to_value(v).map(|v| (k.clone(), v)))
         .collect();
-    let road = RoadSource::from_parameter_map(&map)
-        .map_err(|e| anyhow!("{path}: the recorded road settings: {e}"))?;
+    let road = RoadSource::from_parameters(|name| {
+        map.get(name).and_then(crate::param_value::road_setting)
+    })
+    .map_err(|e| anyhow!("{path}: the recorded road settings: {e}"))?;
     let (_, states) = rec.states(None)?;
     let (Some(&first_step), Some(&first_stamp), Some(&last_step)) = (
         states.step.first(),
@@ -536,9 +563,8 @@ fn node_run(
     if let Ok(channel) = rec.channel_by_topic("/parameter_events") {
         let events =
             rec.decode_channel::<ros2_client::parameters::raw::ParameterEvent>(channel.id)?;
-        let not_replayed = |name: &str| {
-            name.starts_with("road_") || crate::node::params::is_damper_parameter(name)
-        };
+        let not_replayed =
+            |name: &str| name.starts_with("road_") || crate::model::is_damper_parameter(name);
         if let Some(e) = events.iter().find(|e| {
             e.message
                 .changed_parameters
@@ -552,8 +578,8 @@ fn node_run(
         }
     }
     let kind = road.kind();
-    let mode = crate::node::params::suspension_mode_of(&map)
-        .map_err(|e| anyhow!("{path}: the recorded damper settings: {e}"))?;
+    let mode =
+        recorded_damper(&map).map_err(|e| anyhow!("{path}: the recorded damper settings: {e}"))?;
     let run = NodeRun {
         road,
         t0_ns,

@@ -9,6 +9,7 @@
 
 use std::f64::consts::PI;
 
+pub use crate::analysis::wrap_deg;
 use crate::analysis::{SineFitAccumulator, SineFitError};
 use crate::model::{
     frequency_response, Integrator, Model, ModelError, Modes, Output, Outputs, Params, RoadSpan,
@@ -115,16 +116,6 @@ pub struct SineRunResult {
     pub steps: u64,
     /// One measurement per output, in [`Output::ALL`] order.
     pub gains: [GainMeasurement; 5],
-}
-
-/// Wraps an angle into (-180, 180] degrees.
-pub fn wrap_deg(angle_deg: f64) -> f64 {
-    let wrapped = angle_deg - 360.0 * (angle_deg / 360.0).round();
-    if wrapped <= -180.0 {
-        wrapped + 360.0
-    } else {
-        wrapped
-    }
 }
 
 /// The automatic settle time [s] for a parameter set.

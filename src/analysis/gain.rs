@@ -35,7 +35,7 @@ use std::f64::consts::PI;
 use num_complex::Complex64;
 use serde_json::Value;
 
-use super::SineFitAccumulator;
+use super::{wrap_deg, SineFitAccumulator};
 use crate::model::{frequency_response, Modes, Output, Params};
 use crate::record::{Recording, StateSeries};
 
@@ -186,7 +186,7 @@ impl Estimate {
 
     /// Phase error [deg], wrapped into (-180, 180].
     pub fn phase_error_deg(&self) -> f64 {
-        crate::sim::wrap_deg(self.phase_deg - self.analytic_phase_deg)
+        wrap_deg(self.phase_deg - self.analytic_phase_deg)
     }
 }
 
@@ -377,10 +377,6 @@ fn stride(step: &[u64]) -> u64 {
         .max_by_key(|(_, c)| *c)
         .map(|(d, _)| d)
         .unwrap_or(1)
-}
-
-fn wrap_deg(angle_deg: f64) -> f64 {
-    crate::sim::wrap_deg(angle_deg)
 }
 
 fn estimate(

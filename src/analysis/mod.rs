@@ -2,7 +2,7 @@
 
 mod sine_fit;
 
-pub use sine_fit::{fit_sine, SineFit, SineFitAccumulator, SineFitError};
+pub use sine_fit::{fit_sine, wrap_deg, SineFit, SineFitAccumulator, SineFitError};
 pub mod comfort;
 pub mod gain;
 pub mod plot;

@@ -161,6 +161,16 @@ pub fn fit_sine(
     Ok(fit)
 }
 
+/// Wraps an angle into (-180, 180] degrees.
+pub fn wrap_deg(angle_deg: f64) -> f64 {
+    let wrapped = angle_deg - 360.0 * (angle_deg / 360.0).round();
+    if wrapped <= -180.0 {
+        wrapped + 360.0
+    } else {
+        wrapped
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -14,12 +14,14 @@
 //!
 //! Units are SI throughout. Displacements are measured from static equilibrium (no gravity).
 
+mod damper_parameters;
 mod modes;
 mod params;
 mod response;
 mod semi_active;
 mod stepper;
 
+pub use damper_parameters::{damper_mode, is_damper_parameter, DAMPER_PARAMETERS, SUSPENSION_MODE};
 pub use modes::{Mode, Modes};
 pub use params::{
     Params, PAPER_DAMPING_RATIO, PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG,

@@ -52,6 +52,7 @@
 
 pub mod names;
 pub mod params_file;
+mod rcl_scalar;
 pub mod ros_args;
 
 pub mod os;

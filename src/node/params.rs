@@ -14,7 +14,8 @@ use std::collections::BTreeMap;
 
 use ros2_client::parameters::{raw, ParameterValue};
 
-use crate::model::{DamperBounds, DamperLaw, Params, SuspensionMode, PARAM_NAMES};
+use crate::model::{damper_mode, Params, SuspensionMode, DAMPER_PARAMETERS, PARAM_NAMES};
+use crate::param_value::road_setting;
 use crate::road::{RoadParameterDefault, RoadSource, ROAD_PARAMETERS};
 
 pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
@@ -22,38 +23,17 @@ pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
 /// The built-in clock switch.
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
-/// The damper mode: `passive`, `skyhook` or `groundhook`.
-pub const SUSPENSION_MODE: &str = "suspension_mode";
+pub use crate::model::{is_damper_parameter, SUSPENSION_MODE};
 
-/// Whether `name` is `suspension_mode` or one of the damper's parameters.
-pub fn is_damper_parameter(name: &str) -> bool {
-    name == SUSPENSION_MODE || DAMPER_PARAMETERS.iter().any(|(n, _, _)| *n == name)
+/// A road parameter's default as a ROS parameter value.
+fn parameter_value(default: RoadParameterDefault) -> ParameterValue {
+    match default {
+        RoadParameterDefault::Double(v) => ParameterValue::Double(v),
+        RoadParameterDefault::Integer(v) => ParameterValue::Integer(v),
+        RoadParameterDefault::String(v) => ParameterValue::String(v.to_owned()),
+        RoadParameterDefault::DoubleArray(v) => ParameterValue::DoubleArray(v.to_vec()),
+    }
 }
-
-/// The damper mode a node's parameters select (those not given keep their defaults), as a
-/// recording's parameter metadata gives them.
-pub fn suspension_mode_of(
-    parameters: &BTreeMap<String, ParameterValue>,
-) -> Result<SuspensionMode, String> {
-    let updates: Vec<(String, ParameterValue)> = parameters
-        .iter()
-        .filter(|(n, _)| is_damper_parameter(n))
-        .map(|(n, v)| (n.clone(), v.clone()))
-        .collect();
-    let mut store = ParamStore::new();
-    let change = store.prepare(&updates, true, &|_, _| Ok(()))?;
-    store.commit(&change);
-    Ok(store.suspension_mode())
-}
-
-/// The semi-active damper's parameters, their defaults (those of `metrics` and `optimize`)
-/// and descriptions; their names are the ones the model's errors use.
-const DAMPER_PARAMETERS: [(&str, f64, &str); 4] = [
-    ("min_damping", 300.0, "c_min, least damping of the controllable damper [N s/m] (skyhook, groundhook); >= 0"),
-    ("max_damping", 5000.0, "c_max, most damping of the controllable damper [N s/m] (skyhook, groundhook); >= min_damping, RK4-stable at the node's step"),
-    ("sky_damping", 2500.0, "c_sky, ideal damping from the body to the sky [N s/m] of the skyhook law; >= 0"),
-    ("ground_damping", 2500.0, "c_gnd, ideal damping from the wheel to the ground [N s/m] of the groundhook law; >= 0"),
-];
 
 /// The declared kind of a parameter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -108,7 +88,7 @@ fn decls() -> Vec<Decl> {
             kind,
             description: r.description.to_string(),
             read_only: false,
-            default: r.default.to_parameter_value(),
+            default: parameter_value(r.default),
         });
     }
     out.push(Decl {
@@ -226,32 +206,22 @@ impl ParamStore {
     /// The mode the values select. Every damper value is checked, whatever the mode, so a
     /// later switch finds valid values.
     fn mode_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<SuspensionMode, String> {
+        let word = match values.get(SUSPENSION_MODE) {
+            Some(ParameterValue::String(s)) => s.as_str(),
+            _ => "",
+        };
         let double = |name: &str| match values.get(name) {
-            Some(ParameterValue::Double(d)) => *d,
-            _ => f64::NAN,
+            Some(ParameterValue::Double(d)) => Some(*d),
+            _ => Some(f64::NAN),
         };
-        let bounds = DamperBounds {
-            min_n_s_per_m: double("min_damping"),
-            max_n_s_per_m: double("max_damping"),
-        };
-        let sky = DamperLaw::Skyhook {
-            sky_damping_n_s_per_m: double("sky_damping"),
-        };
-        let ground = DamperLaw::Groundhook {
-            ground_damping_n_s_per_m: double("ground_damping"),
-        };
-        for check in [bounds.check(), sky.check(), ground.check()] {
-            check.map_err(|e| e.to_string())?;
-        }
-        match values.get(SUSPENSION_MODE) {
-            Some(ParameterValue::String(s)) if s == "passive" => Ok(SuspensionMode::Passive),
-            Some(ParameterValue::String(s)) if s == "skyhook" => Ok(SuspensionMode::SemiActive { law: sky, bounds }),
-            Some(ParameterValue::String(s)) if s == "groundhook" => Ok(SuspensionMode::SemiActive { law: ground, bounds }),
-            other => Err(format!(
-                "parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook or groundhook",
-                show(other.unwrap_or(&ParameterValue::NotSet))
-            )),
-        }
+        damper_mode(word, double)
+            .map_err(|e| e.to_string())?
+            .ok_or_else(|| {
+                format!(
+                    "parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook or groundhook",
+                    show(values.get(SUSPENSION_MODE).unwrap_or(&ParameterValue::NotSet))
+                )
+            })
     }
 
     /// The road now.
@@ -260,7 +230,8 @@ impl ParamStore {
     }
 
     fn road_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<RoadSource, String> {
-        RoadSource::from_parameters(|name| values.get(name).cloned()).map_err(|e| e.to_string())
+        RoadSource::from_parameters(|name| values.get(name).and_then(road_setting))
+            .map_err(|e| e.to_string())
     }
 
     /// Whether `use_sim_time` is set.

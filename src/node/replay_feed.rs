@@ -444,7 +444,7 @@ mod tests {
         let p = 1_000_000i64;
         let t0 = 7_000_000_000;
         let road = RoadSource::from_parameters(|n| {
-            (n == "road_source").then(|| ParameterValue::String("topic".into()))
+            (n == "road_source").then(|| crate::road::RoadSetting::String("topic".into()))
         })
         .unwrap();
         // A sample every 2 steps, stamped 20 ms ahead, taken as it came; a new set at state 700.

@@ -3,98 +3,34 @@
 //!
 //! `try_push` fails at once when the queue is full (the caller counts the drop); `try_pop`
 //! returns `None` when it is empty. Each side also sees the current depth.
-
-use std::cell::UnsafeCell;
-use std::mem::MaybeUninit;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Arc;
-
-struct Shared<T> {
-    slots: Box<[UnsafeCell<MaybeUninit<T>>]>,
-    /// Next slot to read; written only by the consumer.
-    head: AtomicUsize,
-    /// Next slot to write; written only by the producer.
-    tail: AtomicUsize,
-}
-
-// SAFETY: a slot is accessed by exactly one side at a time, handed over by the release/acquire
-// pair on `tail` (producer to consumer) and `head` (consumer to producer).
-unsafe impl<T: Send> Sync for Shared<T> {}
-unsafe impl<T: Send> Send for Shared<T> {}
-
-impl<T> Shared<T> {
-    fn capacity(&self) -> usize {
-        self.slots.len()
-    }
-    fn len(&self) -> usize {
-        let tail = self.tail.load(Ordering::Acquire);
-        let head = self.head.load(Ordering::Acquire);
-        tail.wrapping_sub(head)
-    }
-}
-
-impl<T> Drop for Shared<T> {
-    fn drop(&mut self) {
-        let head = *self.head.get_mut();
-        let tail = *self.tail.get_mut();
-        let cap = self.capacity();
-        let mut i = head;
-        while i != tail {
-            // SAFETY: slots between head and tail hold initialised values nobody else owns.
-            unsafe { (*self.slots[i % cap].get()).assume_init_drop() };
-            i = i.wrapping_add(1);
-        }
-    }
-}
+//!
+//! A thin face on [`rtrb`] (a realtime-safe SPSC ring buffer, the one audio code uses), so the
+//! rest of the node reads `try_push`/`try_pop`/`len` whatever queue is behind them.
 
 /// The writing end.
-pub struct Producer<T> {
-    shared: Arc<Shared<T>>,
-}
+pub struct Producer<T>(rtrb::Producer<T>);
 
 /// The reading end.
-pub struct Consumer<T> {
-    shared: Arc<Shared<T>>,
-}
+pub struct Consumer<T>(rtrb::Consumer<T>);
 
 /// A queue holding up to `capacity` items (at least 1).
 pub fn ring<T: Send>(capacity: usize) -> (Producer<T>, Consumer<T>) {
-    let capacity = capacity.max(1);
-    let slots = (0..capacity)
-        .map(|_| UnsafeCell::new(MaybeUninit::uninit()))
-        .collect();
-    let shared = Arc::new(Shared {
-        slots,
-        head: AtomicUsize::new(0),
-        tail: AtomicUsize::new(0),
-    });
-    (
-        Producer {
-            shared: Arc::clone(&shared),
-        },
-        Consumer { shared },
-    )
+    let (p, c) = rtrb::RingBuffer::new(capacity.max(1));
+    (Producer(p), Consumer(c))
 }
 
 impl<T: Send> Producer<T> {
     /// Appends `value`, or hands it back when the queue is full.
     #[inline]
     pub fn try_push(&mut self, value: T) -> Result<(), T> {
-        let s = &*self.shared;
-        let tail = s.tail.load(Ordering::Relaxed);
-        let head = s.head.load(Ordering::Acquire);
-        if tail.wrapping_sub(head) >= s.capacity() {
-            return Err(value);
-        }
-        // SAFETY: the slot at tail is free (the consumer is past it) and only we write it.
-        unsafe { (*s.slots[tail % s.capacity()].get()).write(value) };
-        s.tail.store(tail.wrapping_add(1), Ordering::Release);
-        Ok(())
+        self.0
+            .push(value)
+            .map_err(|rtrb::PushError::Full(value)| value)
     }
 
     /// Items queued now.
     pub fn len(&self) -> usize {
-        self.shared.len()
+        self.capacity() - self.0.slots()
     }
 
     /// Whether the queue is empty now.
@@ -104,7 +40,7 @@ impl<T: Send> Producer<T> {
 
     /// The capacity.
     pub fn capacity(&self) -> usize {
-        self.shared.capacity()
+        self.0.buffer().capacity()
     }
 }
 
@@ -112,26 +48,17 @@ impl<T: Send> Consumer<T> {
     /// Takes the oldest item, if any.
     #[inline]
     pub fn try_pop(&mut self) -> Option<T> {
-        let s = &*self.shared;
-        let head = s.head.load(Ordering::Relaxed);
-        let tail = s.tail.load(Ordering::Acquire);
-        if head == tail {
-            return None;
-        }
-        // SAFETY: the slot at head was written and released by the producer; only we read it.
-        let value = unsafe { (*s.slots[head % s.capacity()].get()).assume_init_read() };
-        s.head.store(head.wrapping_add(1), Ordering::Release);
-        Some(value)
+        self.0.pop().ok()
     }
 
     /// Items queued now.
     pub fn len(&self) -> usize {
-        self.shared.len()
+        self.0.slots()
     }
 
     /// Whether the queue is empty now.
     pub fn is_empty(&self) -> bool {
-        self.len() == 0
+        self.0.is_empty()
     }
 }
 

@@ -751,7 +751,7 @@ mod tests {
         let (garbage, mut garbage_rx) = ring(4);
         let mut c = cfg(ClockMode::Wall, 400);
         c.road = RoadSource::from_parameters(|n| {
-            (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))
+            (n == "road_source").then(|| crate::road::RoadSetting::String("topic".into()))
         })
         .unwrap();
         let io = LoopIo {
@@ -1017,7 +1017,7 @@ mod tests {
         let (samples_tx, mut samples) = ring(16);
         let mut c = cfg(ClockMode::LockStep, 3);
         c.road = RoadSource::from_parameters(|n| {
-            (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))
+            (n == "road_source").then(|| crate::road::RoadSetting::String("topic".into()))
         })
         .unwrap();
         let io = test_io(commands, inputs, samples_tx, &stats);

@@ -33,7 +33,9 @@ pub use iso8608::{
     ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M, ISO8608_OCTAVES,
     ISO8608_REFERENCE_SPATIAL_FREQUENCY_CYCLES_PER_M, ISO8608_TERMS, ISO8608_TERMS_PER_OCTAVE,
 };
-pub use params::{road_parameter, RoadParameter, RoadParameterDefault, ROAD_PARAMETERS};
+pub use params::{
+    road_parameter, RoadParameter, RoadParameterDefault, RoadSetting, ROAD_PARAMETERS,
+};
 pub use sampled::{SampleRejection, SampledRoad};
 pub use sine::Sine;
 pub use source::RoadSource;

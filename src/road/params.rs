@@ -1,7 +1,7 @@
-//! The ROS parameters that choose and configure the road, as one static table
-//! ([`ROAD_PARAMETERS`]) the node declares and describes them from.
-
-use ros2_client::ParameterValue;
+//! The parameters that choose and configure the road, as one static table
+//! ([`ROAD_PARAMETERS`]) the node declares and describes them from as ROS parameters, and the
+//! road's own value type for them ([`RoadSetting`]; the node converts ROS parameter values to
+//! it, so the road does not depend on the middleware).
 
 /// `road_source` (string, default `sine`): which road drives the model.
 pub const ROAD_SOURCE: &str = "road_source";
@@ -54,7 +54,27 @@ pub const DEFAULT_SWEEP_FREQUENCIES_HZ: &[f64] = &[
     0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 9.0, 10.0, 12.0, 15.0, 20.0,
 ];
 
-/// A parameter's default value (a `const`-friendly mirror of [`ParameterValue`]).
+/// A road parameter's value as the road reads it. The types a road parameter can have, and
+/// the others (a bool, say) so that a wrong type is refused with the value it had.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RoadSetting {
+    /// A double.
+    Double(f64),
+    /// An integer (taken for a double when it converts exactly).
+    Integer(i64),
+    /// A string.
+    String(String),
+    /// A double array.
+    DoubleArray(Vec<f64>),
+    /// An integer array (taken for a double array when each converts exactly).
+    IntegerArray(Vec<i64>),
+    /// A bool (no road parameter is one).
+    Boolean(bool),
+    /// A value of a type no road parameter has, as its text (type and value).
+    Other(String),
+}
+
+/// A parameter's default value (a `const`-friendly [`RoadSetting`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum RoadParameterDefault {
     /// A double.
@@ -68,13 +88,13 @@ pub enum RoadParameterDefault {
 }
 
 impl RoadParameterDefault {
-    /// The default as a ROS parameter value.
-    pub fn to_parameter_value(self) -> ParameterValue {
+    /// The default as a setting.
+    pub fn to_setting(self) -> RoadSetting {
         match self {
-            RoadParameterDefault::Double(v) => ParameterValue::Double(v),
-            RoadParameterDefault::Integer(v) => ParameterValue::Integer(v),
-            RoadParameterDefault::String(v) => ParameterValue::String(v.to_owned()),
-            RoadParameterDefault::DoubleArray(v) => ParameterValue::DoubleArray(v.to_vec()),
+            RoadParameterDefault::Double(v) => RoadSetting::Double(v),
+            RoadParameterDefault::Integer(v) => RoadSetting::Integer(v),
+            RoadParameterDefault::String(v) => RoadSetting::String(v.to_owned()),
+            RoadParameterDefault::DoubleArray(v) => RoadSetting::DoubleArray(v.to_vec()),
         }
     }
 

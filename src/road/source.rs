@@ -1,8 +1,6 @@
-//! [`RoadSource`]: every road behind one type, chosen and configured by ROS parameters.
+//! [`RoadSource`]: every road behind one type, chosen and configured by the road parameters.
 
 use std::collections::BTreeMap;
-
-use ros2_client::ParameterValue;
 
 use super::error::{non_negative, positive};
 use super::params::*;
@@ -12,7 +10,7 @@ use super::{
 };
 
 /// The road driving the model: one of the generators, samples from the `road_profile` topic, or
-/// a flat road. Built from ROS parameters by [`RoadSource::from_parameters`].
+/// a flat road. Built from the road parameters by [`RoadSource::from_parameters`].
 #[derive(Debug, Clone, PartialEq)]
 pub enum RoadSource {
     /// A flat road, r = 0 (`road_source = zero`).
@@ -60,22 +58,21 @@ impl Default for RoadSource {
 impl RoadSource {
     /// The road chosen by `road_source` and configured by the other road parameters
     /// ([`ROAD_PARAMETERS`]); `lookup` gives a parameter's value by name, `None` (or
-    /// [`ParameterValue::NotSet`]) for the default. Only the parameters of the chosen road are
+    /// for the default. Only the parameters of the chosen road are
     /// read and checked. A double parameter also takes an integer value (converted exactly).
     ///
     /// ```
-    /// use quarter_car::road::{Road, RoadSource};
-    /// use ros2_client::ParameterValue;
+    /// use quarter_car::road::{Road, RoadSetting, RoadSource};
     /// let road = RoadSource::from_parameters(|name| match name {
-    ///     "road_source" => Some(ParameterValue::String("step".into())),
-    ///     "road_step_height" => Some(ParameterValue::Double(0.1)),
+    ///     "road_source" => Some(RoadSetting::String("step".into())),
+    ///     "road_step_height" => Some(RoadSetting::Double(0.1)),
     ///     _ => None,
     /// })
     /// .unwrap();
     /// assert_eq!(road.displacement_m(2.0), 0.1);
     /// ```
     pub fn from_parameters(
-        lookup: impl Fn(&str) -> Option<ParameterValue>,
+        lookup: impl Fn(&str) -> Option<RoadSetting>,
     ) -> Result<Self, RoadError> {
         let p = Lookup(&lookup);
         let source = p.string(ROAD_SOURCE)?;
@@ -175,7 +172,7 @@ impl RoadSource {
 
     /// As [`RoadSource::from_parameters`], from a map of parameter values by name.
     pub fn from_parameter_map(
-        parameters: &BTreeMap<String, ParameterValue>,
+        parameters: &BTreeMap<String, RoadSetting>,
     ) -> Result<Self, RoadError> {
         Self::from_parameters(|name| parameters.get(name).cloned())
     }
@@ -212,44 +209,41 @@ impl RoadSource {
 }
 
 /// Typed reads of the road parameters, falling back to the table's defaults.
-struct Lookup<'a, F: Fn(&str) -> Option<ParameterValue>>(&'a F);
+struct Lookup<'a, F: Fn(&str) -> Option<RoadSetting>>(&'a F);
 
-impl<F: Fn(&str) -> Option<ParameterValue>> Lookup<'_, F> {
-    fn value(&self, name: &'static str) -> ParameterValue {
-        match (self.0)(name) {
-            Some(ParameterValue::NotSet) | None => road_parameter(name)
-                .map(|p| p.default.to_parameter_value())
-                .unwrap_or(ParameterValue::NotSet),
-            Some(v) => v,
-        }
+impl<F: Fn(&str) -> Option<RoadSetting>> Lookup<'_, F> {
+    fn value(&self, name: &'static str) -> Option<RoadSetting> {
+        (self.0)(name).or_else(|| road_parameter(name).map(|p| p.default.to_setting()))
     }
 
     fn double(&self, name: &'static str) -> Result<f64, RoadError> {
         match self.value(name) {
-            ParameterValue::Double(v) => Ok(v),
-            ParameterValue::Integer(i) => exact_f64(name, i),
+            Some(RoadSetting::Double(v)) => Ok(v),
+            Some(RoadSetting::Integer(i)) => exact_f64(name, i),
             other => Err(wrong_type(name, "double", &other)),
         }
     }
 
     fn integer(&self, name: &'static str) -> Result<i64, RoadError> {
         match self.value(name) {
-            ParameterValue::Integer(i) => Ok(i),
+            Some(RoadSetting::Integer(i)) => Ok(i),
             other => Err(wrong_type(name, "integer", &other)),
         }
     }
 
     fn string(&self, name: &'static str) -> Result<String, RoadError> {
         match self.value(name) {
-            ParameterValue::String(s) => Ok(s),
+            Some(RoadSetting::String(s)) => Ok(s),
             other => Err(wrong_type(name, "string", &other)),
         }
     }
 
     fn double_array(&self, name: &'static str) -> Result<Vec<f64>, RoadError> {
         match self.value(name) {
-            ParameterValue::DoubleArray(v) => Ok(v),
-            ParameterValue::IntegerArray(v) => v.into_iter().map(|i| exact_f64(name, i)).collect(),
+            Some(RoadSetting::DoubleArray(v)) => Ok(v),
+            Some(RoadSetting::IntegerArray(v)) => {
+                v.into_iter().map(|i| exact_f64(name, i)).collect()
+            }
             other => Err(wrong_type(name, "double array", &other)),
         }
     }
@@ -269,11 +263,16 @@ fn exact_f64(name: &'static str, i: i64) -> Result<f64, RoadError> {
     }
 }
 
-fn wrong_type(name: &'static str, expected: &'static str, got: &ParameterValue) -> RoadError {
+fn wrong_type(name: &'static str, expected: &'static str, got: &Option<RoadSetting>) -> RoadError {
+    let got = match got {
+        Some(RoadSetting::Other(text)) => text.clone(),
+        Some(v) => format!("{v:?}"),
+        None => "NotSet".to_string(),
+    };
     RoadError::WrongType {
         name,
         expected,
-        got: format!("{got:?}"),
+        got,
     }
 }
 
@@ -281,16 +280,16 @@ fn wrong_type(name: &'static str, expected: &'static str, got: &ParameterValue) 
 mod tests {
     use super::*;
 
-    fn build(pairs: &[(&str, ParameterValue)]) -> Result<RoadSource, RoadError> {
-        let map: BTreeMap<String, ParameterValue> = pairs
+    fn build(pairs: &[(&str, RoadSetting)]) -> Result<RoadSource, RoadError> {
+        let map: BTreeMap<String, RoadSetting> = pairs
             .iter()
             .map(|(k, v)| (k.to_string(), v.clone()))
             .collect();
         RoadSource::from_parameters(|name| map.get(name).cloned())
     }
 
-    fn s(v: &str) -> ParameterValue {
-        ParameterValue::String(v.to_owned())
+    fn s(v: &str) -> RoadSetting {
+        RoadSetting::String(v.to_owned())
     }
 
     #[test]
@@ -305,7 +304,8 @@ mod tests {
         );
         assert_eq!(road, RoadSource::default());
         assert!((road.displacement_m(0.25) - 0.02).abs() < 1e-15);
-        let road = build(&[(ROAD_SOURCE, ParameterValue::NotSet)]).unwrap();
+        // A parameter not set (the node passes ROS's NotSet as None) takes its default.
+        let road = RoadSource::from_parameters(|_| None).unwrap();
         assert_eq!(road.kind(), "sine");
     }
 
@@ -329,8 +329,8 @@ mod tests {
     fn parameters_configure_the_road() {
         let road = build(&[
             (ROAD_SOURCE, s("sine")),
-            (ROAD_AMPLITUDE, ParameterValue::Double(0.05)),
-            (ROAD_FREQUENCY, ParameterValue::Integer(2)),
+            (ROAD_AMPLITUDE, RoadSetting::Double(0.05)),
+            (ROAD_FREQUENCY, RoadSetting::Integer(2)),
         ])
         .unwrap();
         assert_eq!(
@@ -344,9 +344,9 @@ mod tests {
             (ROAD_SOURCE, s("sweep")),
             (
                 ROAD_SWEEP_FREQUENCIES,
-                ParameterValue::IntegerArray(vec![1, 2, 4]),
+                RoadSetting::IntegerArray(vec![1, 2, 4]),
             ),
-            (ROAD_SWEEP_DWELL, ParameterValue::Double(3.0)),
+            (ROAD_SWEEP_DWELL, RoadSetting::Double(3.0)),
         ])
         .unwrap();
         match &road {
@@ -363,8 +363,8 @@ mod tests {
         let road = build(&[
             (ROAD_SOURCE, s("iso8608")),
             (ROAD_ISO8608_CLASS, s("e")),
-            (ROAD_SEED, ParameterValue::Integer(99)),
-            (ROAD_VEHICLE_SPEED, ParameterValue::Double(15.0)),
+            (ROAD_SEED, RoadSetting::Integer(99)),
+            (ROAD_VEHICLE_SPEED, RoadSetting::Double(15.0)),
         ])
         .unwrap();
         assert_eq!(
@@ -377,22 +377,22 @@ mod tests {
 
     #[test]
     fn errors_name_the_parameter_and_the_value() {
-        let cases: Vec<(Vec<(&str, ParameterValue)>, &str)> = vec![
+        let cases: Vec<(Vec<(&str, RoadSetting)>, &str)> = vec![
             (vec![(ROAD_SOURCE, s("gravel"))], "road_source = \"gravel\""),
             (
-                vec![(ROAD_SOURCE, ParameterValue::Integer(3))],
+                vec![(ROAD_SOURCE, RoadSetting::Integer(3))],
                 "road_source has the wrong type: expected string, got Integer(3)",
             ),
             (
-                vec![(ROAD_AMPLITUDE, ParameterValue::Double(-1.0))],
+                vec![(ROAD_AMPLITUDE, RoadSetting::Double(-1.0))],
                 "road_amplitude = -1",
             ),
             (
-                vec![(ROAD_FREQUENCY, ParameterValue::Boolean(true))],
+                vec![(ROAD_FREQUENCY, RoadSetting::Boolean(true))],
                 "road_frequency has the wrong type",
             ),
             (
-                vec![(ROAD_FREQUENCY, ParameterValue::Integer(i64::MAX))],
+                vec![(ROAD_FREQUENCY, RoadSetting::Integer(i64::MAX))],
                 "road_frequency = 9223372036854775807",
             ),
             (
@@ -410,21 +410,21 @@ mod tests {
             (
                 vec![
                     (ROAD_SOURCE, s("iso8608")),
-                    (ROAD_SEED, ParameterValue::Integer(-5)),
+                    (ROAD_SEED, RoadSetting::Integer(-5)),
                 ],
                 "road_seed = -5",
             ),
             (
                 vec![
                     (ROAD_SOURCE, s("topic")),
-                    (ROAD_TOPIC_CAPACITY, ParameterValue::Integer(0)),
+                    (ROAD_TOPIC_CAPACITY, RoadSetting::Integer(0)),
                 ],
                 "road_topic_capacity = 0",
             ),
             (
                 vec![
                     (ROAD_SOURCE, s("sweep")),
-                    (ROAD_SWEEP_FREQUENCIES, ParameterValue::DoubleArray(vec![])),
+                    (ROAD_SWEEP_FREQUENCIES, RoadSetting::DoubleArray(vec![])),
                 ],
                 "road_sweep_frequencies is an empty list",
             ),
@@ -439,7 +439,7 @@ mod tests {
         // Parameters of other roads are not checked.
         assert!(build(&[
             (ROAD_SOURCE, s("step")),
-            (ROAD_AMPLITUDE, ParameterValue::Double(-1.0))
+            (ROAD_AMPLITUDE, RoadSetting::Double(-1.0))
         ])
         .is_ok());
     }
@@ -454,15 +454,14 @@ mod tests {
         for p in ROAD_PARAMETERS {
             assert!(p.name.starts_with("road_"));
             assert!(!p.description.is_empty());
-            assert_eq!(
-                p.default.to_parameter_value().to_parameter_type(),
-                match p.default.type_name() {
-                    "double" => ros2_client::parameters::ParameterType::Double,
-                    "integer" => ros2_client::parameters::ParameterType::Integer,
-                    "string" => ros2_client::parameters::ParameterType::String,
-                    _ => ros2_client::parameters::ParameterType::DoubleArray,
-                }
+            let typed = matches!(
+                (p.default.to_setting(), p.default.type_name()),
+                (RoadSetting::Double(_), "double")
+                    | (RoadSetting::Integer(_), "integer")
+                    | (RoadSetting::String(_), "string")
+                    | (RoadSetting::DoubleArray(_), "double_array")
             );
+            assert!(typed, "{}", p.name);
         }
         assert_eq!(
             road_parameter("road_amplitude").unwrap().default,

@@ -53,6 +53,7 @@
 pub mod actuator;
 pub mod names;
 pub mod params_file;
+mod rcl_scalar;
 pub mod ros_args;
 
 pub mod os;

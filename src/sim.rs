@@ -9,6 +9,7 @@
 
 use std::f64::consts::PI;
 
+pub use crate::analysis::wrap_deg;
 use crate::analysis::{SineFitAccumulator, SineFitError};
 use crate::model::{
     frequency_response, Integrator, Model, ModelError, Modes, Output, Outputs, Params, RoadSpan,
@@ -16,9 +17,15 @@ use crate::model::{
 };
 use crate::road::{self, Road};
 
+pub mod sweep_lanes;
+
 /// How much of the residual transient, relative to its start, the automatic settle time leaves:
 /// ln(1e8) / slowest decay rate.
 pub const AUTO_SETTLE_RESIDUAL: f64 = 1e-8;
+
+/// The batch sine road rotates a phasor one step at a time and recomputes it exactly with
+/// `sin_cos` at every step number that is a multiple of this ([`run_sine_stepping`]).
+const ANCHOR_STEPS: u64 = 1024;
 
 /// What can go wrong setting up a batch run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -115,16 +122,6 @@ pub struct SineRunResult {
     pub steps: u64,
     /// One measurement per output, in [`Output::ALL`] order.
     pub gains: [GainMeasurement; 5],
-}
-
-/// Wraps an angle into (-180, 180] degrees.
-pub fn wrap_deg(angle_deg: f64) -> f64 {
-    let wrapped = angle_deg - 360.0 * (angle_deg / 360.0).round();
-    if wrapped <= -180.0 {
-        wrapped + 360.0
-    } else {
-        wrapped
-    }
 }
 
 /// The automatic settle time [s] for a parameter set.
@@ -247,7 +244,6 @@ pub fn run_sine_stepping(
     // every ANCHOR_STEPS, so rounding cannot build up: the values agree with
     // Sine::displacement_m to the rounding of sin's own argument, ~1e-12 relative after 100 s); it also gives the fit's basis. The middle of the step is
     // the end rotated back half a step. A third of the cost of three sin calls per step.
-    const ANCHOR_STEPS: u64 = 1024;
     let omega_rad_per_s = 2.0 * PI * f;
     let (half_sin, half_cos) = (0.5 * omega_rad_per_s * h).sin_cos();
     let (step_sin, step_cos) = (omega_rad_per_s * h).sin_cos();
@@ -290,6 +286,19 @@ pub fn run_sine_stepping(
             );
         }
     }
+    sine_result(params, run, &plan, &fit)
+}
+
+/// The result of a sine run planned as `plan` from its fit of the road and the five outputs
+/// (in [`Output::ALL`] order after the road).
+fn sine_result(
+    params: &Params,
+    run: &SineRun,
+    plan: &SinePlan,
+    fit: &SineFitAccumulator<6>,
+) -> Result<SineRunResult, SimError> {
+    let (f, h) = (run.frequency_hz, run.dt_s);
+    let (first_fit_step, last_step) = (plan.settle_steps, plan.total_steps);
     let fits = fit.finish()?;
     let road_fit = fits[0];
     let gains = std::array::from_fn(|i| {
@@ -342,15 +351,40 @@ pub fn least_damped(
 ) -> Result<Params, crate::model::ModelError> {
     match mode {
         SuspensionMode::Passive => Ok(*params),
-        SuspensionMode::SemiActive { bounds, .. } => {
+        SuspensionMode::SemiActive { bounds, .. }
+        | SuspensionMode::ClosedLoop(crate::model::ClosedLoop::SemiActive { bounds }) => {
             params.with("suspension_damping", bounds.min_n_s_per_m)
         }
+        // With no command a closed loop is the passive car.
+        SuspensionMode::ClosedLoop(_) => Ok(*params),
     }
 }
 
 /// Runs a stepped-sine sweep with the damper `mode`: one [`run_sine`] from rest per frequency, on
-/// all cores. Results come in the order of `frequencies_hz`.
+/// all cores. Results come in the order of `frequencies_hz`. A passive sweep with the exact
+/// integrator steps four frequencies at once in SIMD lanes ([`sweep_lanes`]), bit for bit what
+/// [`run_sweep_each`] gives.
 pub fn run_sweep(
+    params: &Params,
+    mode: &SuspensionMode,
+    template: &SineRun,
+    frequencies_hz: &[f64],
+) -> Result<Vec<SineRunResult>, SimError> {
+    if *mode == SuspensionMode::Passive && template.integrator == Integrator::Exact {
+        return sweep_lanes::run_sweep_lanes(
+            params,
+            template,
+            frequencies_hz,
+            sweep_lanes::Backend::detect(),
+        );
+    }
+    run_sweep_each(params, mode, template, frequencies_hz)
+}
+
+/// [`run_sweep`] one frequency at a time through [`run_sine`] (each on one core,
+/// all cores in parallel): the reference the SIMD lanes are held to, and the path for RK4 and
+/// semi-active dampers.
+pub fn run_sweep_each(
     params: &Params,
     mode: &SuspensionMode,
     template: &SineRun,

@@ -151,7 +151,7 @@ pub fn model_error(e: ModelError) -> anyhow::Error {
         } => anyhow!(
             "--max-damping = {damping_n_s_per_m} N s/m is too large: RK4 at --dt {dt_s} s is unstable with it (and these masses and stiffnesses); at this damping it is stable up to {max_stable_dt_s:.6e} s"
         ),
-        e @ ModelError::UnknownParameter { .. } => e.into(),
+        e @ (ModelError::UnknownParameter { .. } | ModelError::InvalidCommand { .. }) => e.into(),
     }
 }
 

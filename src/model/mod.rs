@@ -14,12 +14,16 @@
 //!
 //! Units are SI throughout. Displacements are measured from static equilibrium (no gravity).
 
+mod actuated;
+mod damper_parameters;
 mod modes;
 mod params;
 mod response;
 mod semi_active;
 mod stepper;
 
+pub use actuated::{ActuatedModel, Actuation, ClosedLoop};
+pub use damper_parameters::{damper_mode, is_damper_parameter, DAMPER_PARAMETERS, SUSPENSION_MODE};
 pub use modes::{Mode, Modes};
 pub use params::{
     Params, PAPER_DAMPING_RATIO, PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG,
@@ -27,6 +31,7 @@ pub use params::{
 };
 pub use response::{find_peaks, frequency_response, Output, Peak, PeakKind};
 pub use semi_active::{DamperBounds, DamperLaw, SemiActiveModel, Suspension, SuspensionMode};
+pub(crate) use stepper::ExactCoefficients;
 pub use stepper::{Integrator, Model, Outputs, RoadSpan, State};
 
 use nalgebra::{Matrix4, Vector4};
@@ -148,6 +153,16 @@ pub enum ModelError {
         dt_s: f64,
         /// The largest stable step with that damping [s].
         max_stable_dt_s: f64,
+    },
+    /// An actuator command's field broke its rule (INTERFACE.md "Closing the loop").
+    #[error("actuator command {field} = {value} is invalid: it {rule}")]
+    InvalidCommand {
+        /// The field's name, as in ActuatorCommand.
+        field: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The rule it broke.
+        rule: &'static str,
     },
     /// The step is too large for the integrator to stay stable with these parameters.
     #[error("step {dt_s} s is too large for {integrator} with these parameters: it is stable up to {max_stable_dt_s:.6e} s")]

@@ -38,6 +38,7 @@
 
 use nalgebra::Vector4;
 
+use super::{ActuatedModel, Actuation, ClosedLoop};
 use super::{Integrator, Model, ModelError, Outputs, Params, Quantity, RoadSpan, State};
 
 /// The bounds of a controllable damper [N s/m].
@@ -71,7 +72,7 @@ impl DamperBounds {
     }
 
     #[inline]
-    fn clamp(&self, c: f64) -> f64 {
+    pub(super) fn clamp(&self, c: f64) -> f64 {
         c.clamp(self.min_n_s_per_m, self.max_n_s_per_m)
     }
 }
@@ -350,6 +351,8 @@ pub enum SuspensionMode {
         /// Its least and most damping.
         bounds: DamperBounds,
     },
+    /// A damper closed through actuator commands (a controller or a bench in the loop).
+    ClosedLoop(ClosedLoop),
 }
 
 impl SuspensionMode {
@@ -358,6 +361,7 @@ impl SuspensionMode {
         match self {
             SuspensionMode::Passive => "passive",
             SuspensionMode::SemiActive { law, .. } => law.name(),
+            SuspensionMode::ClosedLoop(kind) => kind.name(),
         }
     }
 
@@ -381,6 +385,7 @@ impl SuspensionMode {
 enum Stepper {
     Passive(Model),
     SemiActive(SemiActiveModel),
+    Actuated(ActuatedModel),
 }
 
 /// A passive or a semi-active quarter car behind one type, so a node or a batch run selects
@@ -408,6 +413,9 @@ impl Suspension {
             SuspensionMode::SemiActive { law, bounds } => {
                 Stepper::SemiActive(SemiActiveModel::new(params, law, bounds, dt_s)?)
             }
+            SuspensionMode::ClosedLoop(kind) => {
+                Stepper::Actuated(ActuatedModel::new(params, kind, dt_s)?)
+            }
         };
         Ok(Self {
             stepper,
@@ -415,12 +423,20 @@ impl Suspension {
         })
     }
 
-    /// Advances one step.
+    /// Advances one step (a closed loop with no command: [`Actuation::Fallback`]).
     #[inline]
     pub fn step(&mut self, road: RoadSpan) -> Outputs {
+        self.step_with(road, Actuation::Fallback)
+    }
+
+    /// Advances one step with the actuator's input held over it (used by the closed-loop
+    /// modes, ignored by the others).
+    #[inline]
+    pub fn step_with(&mut self, road: RoadSpan, u: Actuation) -> Outputs {
         match &mut self.stepper {
             Stepper::Passive(m) => m.step(road),
             Stepper::SemiActive(m) => m.step(road),
+            Stepper::Actuated(m) => m.step(road, u),
         }
     }
 
@@ -452,6 +468,7 @@ impl Suspension {
                 law: m.law(),
                 bounds: m.bounds(),
             },
+            Stepper::Actuated(m) => SuspensionMode::ClosedLoop(m.kind()),
         }
     }
 
@@ -460,6 +477,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.outputs(road_m),
             Stepper::SemiActive(m) => m.outputs(road_m),
+            Stepper::Actuated(m) => m.outputs(road_m),
         }
     }
 
@@ -468,6 +486,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.state(),
             Stepper::SemiActive(m) => m.state(),
+            Stepper::Actuated(m) => m.state(),
         }
     }
 
@@ -476,6 +495,7 @@ impl Suspension {
         match &mut self.stepper {
             Stepper::Passive(m) => m.set_state(state),
             Stepper::SemiActive(m) => m.set_state(state),
+            Stepper::Actuated(m) => m.set_state(state),
         }
     }
 
@@ -484,6 +504,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.dt_s(),
             Stepper::SemiActive(m) => m.dt_s(),
+            Stepper::Actuated(m) => m.dt_s(),
         }
     }
 
@@ -492,6 +513,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.integrator(),
             Stepper::SemiActive(_) => Integrator::Rk4,
+            Stepper::Actuated(m) => m.integrator(),
         }
     }
 
@@ -500,6 +522,7 @@ impl Suspension {
         match &self.stepper {
             Stepper::Passive(m) => m.params(),
             Stepper::SemiActive(m) => m.params(),
+            Stepper::Actuated(m) => m.params(),
         }
     }
 }

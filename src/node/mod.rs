@@ -50,8 +50,10 @@
 //!
 //! Units: SI; rates in Hz, times in s on the command line, ns inside.
 
+pub mod actuator;
 pub mod names;
 pub mod params_file;
+mod rcl_scalar;
 pub mod ros_args;
 
 pub mod os;
@@ -322,6 +324,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         events: ep.events,
         service_errors: 0,
         record: ros_record,
+        state_name: ep.resolved.state_name.clone(),
     };
     log_start(
         &ros,
@@ -353,6 +356,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         road: ros.store.road(),
         t0_ns: now_ns(),
         road_timeout_ns: (args.road_timeout_s * 1e9) as i64,
+        command_timeout_ns: (ros.store.command_timeout_s() * 1e9) as i64,
         spin_ns: args.spin_us * 1000,
         stall: None,
     };

@@ -203,6 +203,10 @@ impl DamperReport {
             sky_damping_n_s_per_m: None,
             ground_damping_n_s_per_m: None,
         };
+        if let SuspensionMode::ClosedLoop(crate::model::ClosedLoop::SemiActive { bounds }) = mode {
+            r.min_damping_n_s_per_m = Some(bounds.min_n_s_per_m);
+            r.max_damping_n_s_per_m = Some(bounds.max_n_s_per_m);
+        }
         if let SuspensionMode::SemiActive { law, bounds } = mode {
             r.min_damping_n_s_per_m = Some(bounds.min_n_s_per_m);
             r.max_damping_n_s_per_m = Some(bounds.max_n_s_per_m);

@@ -14,7 +14,7 @@ use quarter_car::analysis::plot::{Curve, Plot, Scale};
 use quarter_car::model::{frequency_response, Output};
 use quarter_car::record::Recording;
 
-use super::output::{params_json, print_json};
+use super::output::{params_json, print_csv, print_json};
 
 /// The estimator of `analyze`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -25,6 +25,20 @@ pub enum MethodArg {
     Sine,
     /// H1 from averaged spectra, with the coherence.
     H1,
+}
+
+/// One estimate: a row of `--csv` and of the H1 table alike.
+#[derive(Debug, serde::Serialize)]
+struct EstimateRow {
+    frequency_hz: f64,
+    output: &'static str,
+    gain: f64,
+    analytic_gain: f64,
+    relative_gain_error: f64,
+    phase_deg: f64,
+    analytic_phase_deg: f64,
+    phase_error_deg: f64,
+    coherence: Option<f64>,
 }
 
 /// `quarter-car analyze`.
@@ -286,32 +300,26 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         return print_json(&doc);
     }
     let mut out = std::io::stdout().lock();
-    let rows = || {
-        Output::ALL
-            .iter()
-            .flat_map(|&o| a.estimates(o))
-            .collect::<Vec<_>>()
-    };
+    // Every estimate, by frequency: the rows of --csv and of the H1 table.
+    let mut rows: Vec<EstimateRow> = Output::ALL
+        .iter()
+        .flat_map(|&o| a.estimates(o))
+        .map(|e| EstimateRow {
+            frequency_hz: e.frequency_hz,
+            output: e.output.name(),
+            gain: e.gain,
+            analytic_gain: e.analytic_gain,
+            relative_gain_error: e.relative_gain_error(),
+            phase_deg: e.phase_deg,
+            analytic_phase_deg: e.analytic_phase_deg,
+            phase_error_deg: e.phase_error_deg(),
+            coherence: e.coherence,
+        })
+        .collect();
+    rows.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
     if args.csv {
-        writeln!(out, "frequency_hz,output,gain,analytic_gain,relative_gain_error,phase_deg,analytic_phase_deg,phase_error_deg,coherence")?;
-        let mut all = rows();
-        all.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
-        for e in all {
-            writeln!(
-                out,
-                "{},{},{},{},{},{},{},{},{}",
-                e.frequency_hz,
-                e.output.name(),
-                e.gain,
-                e.analytic_gain,
-                e.relative_gain_error(),
-                e.phase_deg,
-                e.analytic_phase_deg,
-                e.phase_error_deg(),
-                e.coherence.map(|c| c.to_string()).unwrap_or_default()
-            )?;
-        }
-        return Ok(());
+        drop(out);
+        return print_csv(&rows);
     }
     writeln!(
         out,
@@ -372,17 +380,15 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
                 "{:>10} {:<22} {:>14} {:>14} {:>10} {:>9} {:>9} {:>10}",
                 "f [Hz]", "output", "gain", "analytic", "rel.err", "phase", "analytic", "coherence"
             )?;
-            let mut all = rows();
-            all.sort_by(|x, y| x.frequency_hz.total_cmp(&y.frequency_hz));
-            for e in all {
+            for e in &rows {
                 writeln!(
                     out,
                     "{:>10.4} {:<22} {:>14.8} {:>14.8} {:>10.2e} {:>9.3} {:>9.3} {:>10.6}",
                     e.frequency_hz,
-                    e.output.name(),
+                    e.output,
                     e.gain,
                     e.analytic_gain,
-                    e.relative_gain_error(),
+                    e.relative_gain_error,
                     e.phase_deg,
                     e.analytic_phase_deg,
                     e.coherence.unwrap_or(f64::NAN)

@@ -32,6 +32,17 @@ pub fn mode_json(mode: &SuspensionMode) -> Value {
     to_value(&DamperReport::of(mode))
 }
 
+/// Prints rows as CSV on stdout through the `csv` crate: the header from the row struct's field
+/// names, quoting where a value needs it, an empty field for `None`.
+pub fn print_csv<T: serde::Serialize>(rows: &[T]) -> Result<()> {
+    let mut out = csv::Writer::from_writer(std::io::stdout().lock());
+    for row in rows {
+        out.serialize(row)?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
 /// A report struct as a JSON value (keys sorted, as every `--json` document has them).
 pub fn to_value<T: serde::Serialize>(report: &T) -> Value {
     // Plain structs of numbers and strings: serialising cannot fail.

@@ -5,6 +5,7 @@ use std::io::Write;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
+use serde::Serialize;
 use serde_json::{json, Value};
 
 use quarter_car::model::{Integrator, Params};
@@ -15,7 +16,7 @@ use super::args::{
     check_dt, check_mode, comfort_error, frequency_grid, road_class_arg, road_error, FormatArgs,
     IntegratorArg, ParamArgs, SuspensionArgs,
 };
-use super::output::{metrics_json, mode_json, params_json, print_json, print_metrics};
+use super::output::{metrics_json, mode_json, params_json, print_csv, print_json, print_metrics};
 
 /// The road of `quarter-car simulate`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -317,6 +318,37 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
     Ok(())
 }
 
+/// One measured gain: a row of `--csv` and of the table alike.
+#[derive(Debug, Serialize)]
+struct GainRow {
+    frequency_hz: f64,
+    output: &'static str,
+    measured_gain: f64,
+    analytic_gain: f64,
+    relative_gain_error: f64,
+    measured_phase_deg: f64,
+    analytic_phase_deg: f64,
+    phase_error_deg: f64,
+}
+
+fn gain_rows(results: &[SineRunResult]) -> Vec<GainRow> {
+    results
+        .iter()
+        .flat_map(|r| {
+            r.gains.iter().map(|g| GainRow {
+                frequency_hz: r.run.frequency_hz,
+                output: g.output.name(),
+                measured_gain: g.measured_gain,
+                analytic_gain: g.analytic_gain,
+                relative_gain_error: g.relative_gain_error(),
+                measured_phase_deg: g.measured_phase_deg,
+                analytic_phase_deg: g.analytic_phase_deg,
+                phase_error_deg: g.phase_error_deg(),
+            })
+        })
+        .collect()
+}
+
 /// `quarter-car simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     let p = args.params.params()?;
@@ -350,27 +382,11 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         doc["suspension"] = mode_json(&mode);
         return print_json(&doc);
     }
-    let mut out = std::io::stdout().lock();
+    let rows = gain_rows(&results);
     if args.format.csv {
-        writeln!(out, "frequency_hz,output,measured_gain,analytic_gain,relative_gain_error,measured_phase_deg,analytic_phase_deg,phase_error_deg")?;
-        for r in &results {
-            for g in &r.gains {
-                writeln!(
-                    out,
-                    "{},{},{},{},{},{},{},{}",
-                    r.run.frequency_hz,
-                    g.output.name(),
-                    g.measured_gain,
-                    g.analytic_gain,
-                    g.relative_gain_error(),
-                    g.measured_phase_deg,
-                    g.analytic_phase_deg,
-                    g.phase_error_deg()
-                )?;
-            }
-        }
-        return Ok(());
+        return print_csv(&rows);
     }
+    let mut out = std::io::stdout().lock();
     writeln!(
         out,
         "Steady-state gains, measured by a sine fit over {} whole cycles after the transient, beside the analytic ones",
@@ -403,21 +419,19 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         "analytic",
         "error"
     )?;
-    for r in &results {
-        for g in &r.gains {
-            writeln!(
-                out,
-                "{:>9.4} {:<22} {:>16.9} {:>16.9} {:>11.2e} {:>10.4} {:>10.4} {:>9.2e}",
-                r.run.frequency_hz,
-                g.output.name(),
-                g.measured_gain,
-                g.analytic_gain,
-                g.relative_gain_error(),
-                g.measured_phase_deg,
-                g.analytic_phase_deg,
-                g.phase_error_deg()
-            )?;
-        }
+    for g in &rows {
+        writeln!(
+            out,
+            "{:>9.4} {:<22} {:>16.9} {:>16.9} {:>11.2e} {:>10.4} {:>10.4} {:>9.2e}",
+            g.frequency_hz,
+            g.output,
+            g.measured_gain,
+            g.analytic_gain,
+            g.relative_gain_error,
+            g.measured_phase_deg,
+            g.analytic_phase_deg,
+            g.phase_error_deg
+        )?;
     }
     writeln!(
         out,

@@ -9,7 +9,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde_json::{json, Value};
 
 use quarter_car::model::{
-    find_peaks, frequency_response, Integrator, Modes, Output, Params, PAPER_DAMPING_RATIO,
+    find_peaks, frequency_response, Integrator, Modes, Output, Params, Poles, PAPER_DAMPING_RATIO,
     PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG, PAPER_TIRE_STIFFNESS_N_PER_M,
     PAPER_UNSPRUNG_MASS_KG,
 };
@@ -236,8 +236,19 @@ pub fn frequency_grid(
     if count > 10_000_000 {
         bail!("{step} {step_hz} is too fine: the grid would have {count} points");
     }
-    // Each point from its index, so no error accumulates along the grid.
-    Ok((0..count).map(|i| from_hz + i as f64 * step_hz).collect())
+    // Each point from its index, so no error accumulates along the grid, rounded to the decimals
+    // the bounds and step were written with: 0.1 + 2 x 0.1 is 0.3, not 0.30000000000000004.
+    let decimals = |v: f64| {
+        let text = format!("{v}");
+        text.split_once('.').map_or(0, |(_, d)| d.len())
+    };
+    let places = decimals(from_hz).max(decimals(step_hz));
+    Ok((0..count)
+        .map(|i| {
+            let f = from_hz + i as f64 * step_hz;
+            format!("{f:.places$}").parse().unwrap_or(f)
+        })
+        .collect())
 }
 
 /// `quarter-car response`.
@@ -378,13 +389,27 @@ pub struct SimulateArgs {
 /// The parameter set and everything derived from it, as `design --json` prints it.
 pub fn params_json(p: &Params) -> Value {
     let modes = Modes::of(p);
-    let mode = |m: quarter_car::model::Mode| {
-        json!({
-            "natural_frequency_hz": m.natural_frequency_hz,
-            "damped_frequency_hz": m.damped_frequency_hz,
-            "damping_ratio": m.damping_ratio,
+    let mode = |m: &quarter_car::model::Mode| match m.poles {
+        Poles::Oscillatory {
+            natural_frequency_hz,
+            damped_frequency_hz,
+            damping_ratio,
+        } => json!({
+            "kind": m.kind.name(),
+            "natural_frequency_hz": natural_frequency_hz,
+            "damped_frequency_hz": damped_frequency_hz,
+            "damping_ratio": damping_ratio,
             "decay_rate_per_s": m.decay_rate_per_s,
-        })
+        }),
+        Poles::Overdamped {
+            rates_per_s,
+            time_constants_s,
+        } => json!({
+            "kind": m.kind.name(),
+            "pole_rates_per_s": rates_per_s,
+            "time_constants_s": time_constants_s,
+            "decay_rate_per_s": m.decay_rate_per_s,
+        }),
     };
     json!({
         "sprung_mass_kg": p.sprung_mass_kg(),
@@ -399,7 +424,7 @@ pub fn params_json(p: &Params) -> Value {
         "stiffness_ratio": p.stiffness_ratio(),
         "wheel_hop_frequency_rad_per_s": p.wheel_hop_frequency_rad_per_s(),
         "wheel_hop_frequency_hz": p.wheel_hop_frequency_hz(),
-        "modes": { "body": mode(modes.body), "wheel_hop": mode(modes.wheel_hop) },
+        "modes": modes.pairs.iter().map(mode).collect::<Vec<_>>(),
     })
 }
 
@@ -467,11 +492,29 @@ fn print_params(p: &Params) {
         p.wheel_hop_frequency_hz()
     );
     println!("Modes (eigenvalues of the state matrix)");
-    for (name, m) in [("body bounce", modes.body), ("wheel hop", modes.wheel_hop)] {
-        println!(
-            "  {name:<12} natural {:.6} Hz, damped {:.6} Hz, damping ratio {:.6}, decay {:.6} 1/s",
-            m.natural_frequency_hz, m.damped_frequency_hz, m.damping_ratio, m.decay_rate_per_s
-        );
+    for m in &modes.pairs {
+        match m.poles {
+            Poles::Oscillatory {
+                natural_frequency_hz,
+                damped_frequency_hz,
+                damping_ratio,
+            } => println!(
+                "  {:<24} natural {natural_frequency_hz:.6} Hz, damped {damped_frequency_hz:.6} Hz, damping ratio {damping_ratio:.6}, decay {:.6} 1/s",
+                m.kind.words(),
+                m.decay_rate_per_s
+            ),
+            Poles::Overdamped {
+                rates_per_s,
+                time_constants_s,
+            } => println!(
+                "  {:<24} two real poles -{:.6} and -{:.6} 1/s: time constants {:.6} s and {:.6} s (no natural frequency or damping ratio)",
+                m.kind.words(),
+                rates_per_s[0],
+                rates_per_s[1],
+                time_constants_s[0],
+                time_constants_s[1]
+            ),
+        }
     }
 }
 
@@ -591,9 +634,9 @@ pub fn response(args: &ResponseArgs) -> Result<()> {
         for pk in pk {
             writeln!(
                 out,
-                "  {:<22} {:<9} at {:.9} Hz: gain {:.9} {}",
+                "  {:<22} {:<26} at {:.9} Hz: gain {:.9} {}",
                 o.name(),
-                pk.kind.name(),
+                pk.kind.describe(pk.frequency_hz),
                 pk.frequency_hz,
                 pk.gain,
                 o.gain_unit()

@@ -63,6 +63,10 @@ pub struct StudyArgs {
     /// Print the study's numbers as one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Keep every case's MCAP recording in DIR (about 600 MB in all); by default each is removed
+    /// once analysed.
+    #[arg(long)]
+    pub keep_recordings: bool,
 }
 
 /// The road of `simulate-road`.
@@ -223,6 +227,8 @@ fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
                 "fit_first_step": s.fit_steps.0, "fit_last_step": s.fit_steps.1,
                 "settle_s": s.settle_s, "window_s": s.window_s, "cycles": s.cycles,
                 "settled_by": settled_by, "change_per_cycle": change,
+                "settle_rule": s.settle_rule(), "model_settle_s": s.model_settle_s,
+                "warning": s.warning,
                 "half_window_spread": s.half_window_spread,
                 "outputs": outputs,
             })
@@ -281,6 +287,7 @@ fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
         "summary": worst,
         "excluded": a.excluded.iter().map(|e| json!({"first_step": e.steps.0, "last_step": e.steps.1, "reason": e.reason})).collect::<Vec<_>>(),
         "notes": a.notes,
+        "warnings": a.warnings,
     })
 }
 
@@ -337,7 +344,7 @@ fn plots(dir: &Path, a: &Analysis) -> Result<Vec<PathBuf>> {
                 curves: curves.clone(),
                 markers: vec![],
             };
-            written.extend(plot.write_both(dir, &stem)?);
+            written.extend(plot.write_both(dir, &stem)?.0);
         }
     }
     Ok(written)
@@ -387,6 +394,11 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
     }
     for e in &a.excluded {
         log::info!("left out: steps {}..{}: {}", e.steps.0, e.steps.1, e.reason);
+    }
+    if args.json || args.csv {
+        for w in &a.warnings {
+            log::warn!("{w}");
+        }
     }
     if let Some(dir) = &args.plot {
         let written = plots(dir, &a)?;
@@ -443,10 +455,11 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
             )?;
             writeln!(
                 out,
-                "{:>10} {:>7} {:>8} {:<22} {:>14} {:>14} {:>10} {:>9} {:>9}",
+                "{:>10} {:>7} {:>8} {:>10} {:<22} {:>14} {:>14} {:>10} {:>9} {:>9}",
                 "f [Hz]",
                 "cycles",
                 "settle[s]",
+                "settled by",
                 "output",
                 "gain",
                 "analytic",
@@ -458,10 +471,14 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
                 for e in &s.estimates {
                     writeln!(
                         out,
-                        "{:>10.4} {:>7} {:>8.2} {:<22} {:>14.8} {:>14.8} {:>10.2e} {:>9.3} {:>9.3}",
+                        "{:>10.4} {:>7} {:>8.2} {:>10} {:<22} {:>14.8} {:>14.8} {:>10.2e} {:>9.3} {:>9.3}",
                         s.frequency_hz,
                         s.cycles,
                         s.settle_s,
+                        match s.settled_by {
+                            SettleBy::Model => "model",
+                            SettleBy::Data { .. } => "data",
+                        },
                         e.output.name(),
                         e.gain,
                         e.analytic_gain,
@@ -470,6 +487,17 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
                         e.analytic_phase_deg
                     )?;
                 }
+            }
+            writeln!(out, "settling per segment:")?;
+            for s in &a.segments {
+                writeln!(
+                    out,
+                    "  {:.4} Hz: {} cycles after {:.2} s; {}",
+                    s.frequency_hz,
+                    s.cycles,
+                    s.settle_s,
+                    s.settle_rule()
+                )?;
             }
         }
         Method::H1 => {
@@ -515,6 +543,9 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
     for (name, (w, n)) in worst_errors(&a) {
         writeln!(out, "  {name:<22} {w:.3e} over {n} estimates")?;
     }
+    for w in &a.warnings {
+        writeln!(out, "warning: {w}")?;
+    }
     if !a.excluded.is_empty() {
         writeln!(out, "left out:")?;
         for e in &a.excluded {
@@ -532,7 +563,10 @@ pub fn study(args: &StudyArgs) -> Result<()> {
         bar.set_position(done);
     };
     let started = std::time::Instant::now();
-    let summary = quarter_car::study::run(&args.out, &progress)
+    let options = quarter_car::study::StudyOptions {
+        keep_recordings: args.keep_recordings,
+    };
+    let summary = quarter_car::study::run(&args.out, &options, &progress)
         .with_context(|| format!("study into {}", args.out.display()))?;
     bar.finish_and_clear();
     if args.json {

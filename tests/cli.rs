@@ -10,20 +10,75 @@ fn design_prints_the_papers_base_case() {
     assert!((d["suspension_damping_n_s_per_m"].as_f64().unwrap() - 751.853455).abs() < 5e-7);
     assert!((d["ride_rate_n_per_m"].as_f64().unwrap() - 11448.74111).abs() < 5e-6);
     assert_eq!(d["natural_frequency_hz"].as_f64().unwrap(), 1.0);
-    let body = &d["modes"]["body"];
+    let body = &d["modes"][0];
+    assert_eq!(body["kind"], "body_bounce");
     assert!(body["natural_frequency_hz"].as_f64().unwrap() > 0.99);
-    assert!(
-        d["modes"]["wheel_hop"]["natural_frequency_hz"]
-            .as_f64()
-            .unwrap()
-            > 9.0
-    );
+    assert_eq!(d["modes"][1]["kind"], "wheel_hop");
+    assert!(d["modes"][1]["natural_frequency_hz"].as_f64().unwrap() > 9.0);
     // Human text names the quantities with units.
     let text = String::from_utf8(quarter_car(&["design"]).stdout).unwrap();
     assert!(
         text.contains("12182.836590 N/m") && text.contains("751.853455 N s/m"),
         "{text}"
     );
+}
+
+/// 200 % damping overdamps one pair of eigenvalues: `design` gives its two real poles and time
+/// constants, no natural frequency or damping ratio, and names the other pair by what moves.
+#[test]
+fn design_of_an_overdamped_case_reports_two_real_poles() {
+    let d = json(&["design", "--damping-ratio", "2", "--json"]);
+    let modes = d["modes"].as_array().unwrap();
+    let over: Vec<&serde_json::Value> =
+        modes.iter().filter(|m| m["kind"] == "overdamped").collect();
+    assert_eq!(over.len(), 1, "{modes:?}");
+    assert!(
+        over[0].get("natural_frequency_hz").is_none() && over[0].get("damping_ratio").is_none()
+    );
+    let rates: Vec<f64> = over[0]["pole_rates_per_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let taus: Vec<f64> = over[0]["time_constants_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    // Each rate is a root of the characteristic polynomial (m2 = 290, m1 = 59, Kw = 190000).
+    let (m1, m2, kw) = (59.0f64, 290.0f64, 190_000.0f64);
+    let ks = d["suspension_stiffness_n_per_m"].as_f64().unwrap();
+    let c = d["suspension_damping_n_s_per_m"].as_f64().unwrap();
+    for (r, tau) in rates.iter().zip(&taus) {
+        let s = -r;
+        let dd = m1 * m2 * s.powi(4)
+            + c * (m1 + m2) * s.powi(3)
+            + (ks * (m1 + m2) + kw * m2) * s * s
+            + c * kw * s
+            + ks * kw;
+        assert!(
+            dd.abs() < 1e-9 * (m1 * m2 * r.powi(4) + ks * kw),
+            "{r}: {dd}"
+        );
+        assert!((r * tau - 1.0).abs() < 1e-12);
+    }
+    assert!(
+        modes.iter().any(|m| m["kind"] == "body_and_wheel"),
+        "{modes:?}"
+    );
+    let text = String::from_utf8(quarter_car(&["design", "--damping-ratio", "2"]).stdout).unwrap();
+    assert!(
+        text.contains("two real poles") && text.contains("time constants"),
+        "{text}"
+    );
+    assert!(!text.contains("damping ratio 4.4"), "{text}");
+    let r = json(&["response", "--damping-ratio", "2", "--json"]);
+    let peaks = r["outputs"]["sprung_displacement"]["peaks"]
+        .as_array()
+        .unwrap();
+    assert!(peaks.iter().all(|p| p["kind"] != "wheel_hop"), "{peaks:?}");
 }
 
 #[test]

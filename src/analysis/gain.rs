@@ -229,6 +229,27 @@ pub struct SineSegment {
     pub params: Params,
     /// One estimate per output, in [`Output::ALL`] order.
     pub estimates: [Estimate; 5],
+    /// The time the recorded parameters' slowest mode takes to decay by [`SETTLE_RESIDUAL`] [s]
+    /// (`None` when undamped).
+    pub model_settle_s: Option<f64>,
+    /// Set when the segment is too short for the accuracy the model's settle rule gives: why,
+    /// and how long a segment would be enough.
+    pub warning: Option<String>,
+}
+
+impl SineSegment {
+    /// How the settle point was decided, in words.
+    pub fn settle_rule(&self) -> String {
+        match (self.settled_by, self.model_settle_s) {
+            (SettleBy::Model, Some(t)) => format!(
+                "model: fitted from the first road cycle after the recorded parameters' slowest mode has decayed by {SETTLE_RESIDUAL:e} ({t:.3} s)"
+            ),
+            (SettleBy::Model, None) => "model".to_string(),
+            (SettleBy::Data { change_per_cycle }, _) => format!(
+                "data: the segment is shorter than the model's settle time, so fitted from the first cycle after which whole-cycle fits change by at most {change_per_cycle:.2e} per cycle (a transient under {DATA_SETTLE_TOLERANCE:e})"
+            ),
+        }
+    }
 }
 
 /// One H1 spectrum over a stretch of constant parameters.
@@ -284,6 +305,9 @@ pub struct Analysis {
     pub excluded: Vec<Exclusion>,
     /// Splits and other remarks.
     pub notes: Vec<String>,
+    /// Segments too short for the accuracy of the model's settle rule (each segment's
+    /// [`SineSegment::warning`]).
+    pub warnings: Vec<String>,
 }
 
 impl Analysis {
@@ -597,6 +621,7 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     if segments.is_empty() && spectra.is_empty() {
         return Err(GainError::NothingUsable { excluded });
     }
+    let warnings = segments.iter().filter_map(|s| s.warning.clone()).collect();
     Ok(Analysis {
         method,
         method_reason,
@@ -605,6 +630,7 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
         spectra,
         excluded,
         notes,
+        warnings,
     })
 }
 
@@ -935,7 +961,26 @@ fn stepped_sine(
         } else {
             f64::NAN
         };
+        let settle_here_s = index_time(lo as f64) - t_start;
+        let warning = match (settled_by, settle_s) {
+            (SettleBy::Data { .. }, Some(ts)) => Some(format!(
+                "at {f:.6} Hz (steps {}..{}): too short for the model's settle rule: {cycles} settled cycle{} after {settle_here_s:.2} s, settled by the data, so a transient of up to {DATA_SETTLE_TOLERANCE:e} may remain in the gains; the slowest mode needs {ts:.2} s to decay by {SETTLE_RESIDUAL:e}, so a segment of at least {:.1} s ({ts:.2} s and two cycles) measures it to that",
+                seg_steps.0,
+                seg_steps.1,
+                if cycles == 1 { "" } else { "s" },
+                ts + 2.0 / f
+            )),
+            _ if cycles < 2 => Some(format!(
+                "at {f:.6} Hz (steps {}..{}): one settled cycle only, so the window's steadiness (half-window spread) cannot be checked; a segment {:.1} s longer gives two",
+                seg_steps.0,
+                seg_steps.1,
+                1.0 / f
+            )),
+            _ => None,
+        };
         segments.push(SineSegment {
+            model_settle_s: settle_s,
+            warning,
             frequency_hz: f,
             measured_frequency_hz: measured_f,
             steps: seg_steps,
@@ -1725,10 +1770,11 @@ mod node_like {
     use crate::model::{Integrator, Model};
     use crate::road;
 
-    /// The node's default sweep (10 s per frequency, continuous phase, no metadata), decimated to
-    /// every 2nd step: whatever is reported is right to 0.1 %; the rest is left out with a reason.
+    /// A 10 s dwell (the node's old default; continuous phase, no metadata), decimated to every
+    /// 2nd step: whatever is reported is right to 0.1 %, a segment settled only by the data is
+    /// warned about, and the rest is left out with a reason.
     #[test]
-    fn default_node_sweep_is_never_silently_wrong() {
+    fn short_sweep_dwell_is_never_silently_wrong() {
         let p = Params::paper_base_case();
         let freqs = crate::road::params::DEFAULT_SWEEP_FREQUENCIES_HZ;
         let road = road::SteppedSine::new(freqs, 0.02, 10.0).unwrap();
@@ -1788,6 +1834,54 @@ mod node_like {
                 "{}",
                 e.reason
             );
+        }
+        for seg in &a.segments {
+            if matches!(seg.settled_by, SettleBy::Data { .. }) {
+                let w = seg.warning.as_deref().unwrap_or_default();
+                assert!(
+                    w.contains("too short for the model's settle rule"),
+                    "{seg:?}"
+                );
+            }
+        }
+        assert_eq!(
+            a.warnings.len(),
+            a.segments.iter().filter(|s| s.warning.is_some()).count()
+        );
+        assert!(!a.warnings.is_empty());
+    }
+
+    /// The node's default sweep (continuous phase, no metadata): every segment settles by the
+    /// model, fits two or more cycles, carries no warning and is right to 1e-6.
+    #[test]
+    fn default_node_sweep_measures_to_1e_6() {
+        let p = Params::paper_base_case();
+        let freqs = crate::road::params::DEFAULT_SWEEP_FREQUENCIES_HZ;
+        let dwell_s = crate::road::params::DEFAULT_SWEEP_DWELL_S;
+        let road = road::SteppedSine::new(freqs, 0.02, dwell_s).unwrap();
+        let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
+        let mut s = StateSeries::default();
+        let steps = (freqs.len() as f64 * dwell_s / 1e-3) as u64;
+        crate::sim::run_road(&mut model, &road, steps, |n, t, o| push(&mut s, n, t, o));
+        let input = Input {
+            series: s,
+            params: vec![(0, p)],
+            ..Default::default()
+        };
+        let a = analyze(&input, &Options::default()).unwrap();
+        assert_eq!(a.segments.len(), freqs.len(), "{:?}", a.excluded);
+        assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+        for seg in &a.segments {
+            assert_eq!(seg.settled_by, SettleBy::Model, "{seg:?}");
+            assert!(seg.cycles >= 2, "{seg:?}");
+            for e in &seg.estimates {
+                assert!(
+                    e.relative_gain_error().abs() < 1e-6,
+                    "{} Hz {}: {e:?}",
+                    seg.frequency_hz,
+                    e.output.name()
+                );
+            }
         }
     }
 }

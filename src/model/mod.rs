@@ -20,12 +20,14 @@ mod response;
 mod semi_active;
 mod stepper;
 
-pub use modes::{Mode, Modes};
+pub use modes::{Mode, ModeKind, Modes, Poles};
 pub use params::{
     Params, PAPER_DAMPING_RATIO, PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG,
     PAPER_TIRE_STIFFNESS_N_PER_M, PAPER_UNSPRUNG_MASS_KG, PARAM_NAMES, STANDARD_GRAVITY_M_PER_S2,
 };
-pub use response::{find_peaks, frequency_response, Output, Peak, PeakKind};
+pub use response::{
+    find_peaks, frequency_response, golden_section_max, peak_kind, Output, Peak, PeakKind,
+};
 pub use semi_active::{DamperBounds, DamperLaw, SemiActiveModel, Suspension, SuspensionMode};
 pub use stepper::{Integrator, Model, Outputs, RoadSpan, State};
 

@@ -12,7 +12,7 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
-use super::{Modes, Params};
+use super::{ModeKind, Modes, Params};
 
 /// An output of the model, as a ratio to the road displacement.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -91,13 +91,17 @@ pub fn frequency_response(params: &Params, output: Output, frequency_hz: f64) ->
     }
 }
 
-/// Which resonance a peak belongs to.
+/// Which mode a peak belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PeakKind {
-    /// Body bounce (near the lower mode).
+    /// Body bounce (an oscillating mode in which the body moves most).
     Body,
-    /// Wheel hop (near the higher mode).
+    /// Wheel hop (an oscillating mode in which the wheel moves most).
     WheelHop,
+    /// The mode in which body and wheel move together (the damper all but locks the suspension).
+    BodyAndWheel,
+    /// No oscillating mode within a factor 2 in frequency: named by its frequency alone.
+    None,
 }
 
 impl PeakKind {
@@ -106,6 +110,18 @@ impl PeakKind {
         match self {
             PeakKind::Body => "body",
             PeakKind::WheelHop => "wheel_hop",
+            PeakKind::BodyAndWheel => "body_and_wheel",
+            PeakKind::None => "none",
+        }
+    }
+
+    /// Words for a table: the mode, or the frequency when it belongs to none.
+    pub fn describe(&self, frequency_hz: f64) -> String {
+        match self {
+            PeakKind::Body => "body bounce".into(),
+            PeakKind::WheelHop => "wheel hop".into(),
+            PeakKind::BodyAndWheel => "body and wheel together".into(),
+            PeakKind::None => format!("peak at {frequency_hz:.4} Hz (no mode)"),
         }
     }
 }
@@ -123,12 +139,13 @@ pub struct Peak {
 
 /// The local maxima of |output / road| over (0, `max_frequency_hz`], each found by a
 /// golden-section search to the limit of f64 inside a bracket from a dense logarithmic scan,
-/// labelled by the nearer mode (in log frequency). A gain that only rises towards the end of
-/// the range has no peak there.
+/// labelled by the nearest oscillating mode (in log frequency, within a factor 2 of its natural
+/// frequency; an overdamped pair has none, so a peak near no oscillating mode is
+/// [`PeakKind::None`]). A gain that only rises towards the end of the range has no peak there.
 pub fn find_peaks(params: &Params, output: Output, max_frequency_hz: f64) -> Vec<Peak> {
     let gain = |f: f64| frequency_response(params, output, f).norm();
     let modes = Modes::of(params);
-    let lo_hz = (modes.body.natural_frequency_hz * 1e-3).min(max_frequency_hz * 1e-3);
+    let lo_hz = (modes.lowest_scale_hz() * 1e-3).min(max_frequency_hz * 1e-3);
     let n: usize = 4000;
     let ratio = (max_frequency_hz / lo_hz).powf(1.0 / n as f64);
     let grid: Vec<f64> = (0..=n).map(|i| lo_hz * ratio.powi(i as i32)).collect();
@@ -143,14 +160,7 @@ pub fn find_peaks(params: &Params, output: Output, max_frequency_hz: f64) -> Vec
             }) {
                 continue;
             }
-            let log_f = frequency_hz.ln();
-            let to_body = (log_f - modes.body.natural_frequency_hz.ln()).abs();
-            let to_wheel = (log_f - modes.wheel_hop.natural_frequency_hz.ln()).abs();
-            let kind = if to_body <= to_wheel {
-                PeakKind::Body
-            } else {
-                PeakKind::WheelHop
-            };
+            let kind = peak_kind(&modes, frequency_hz);
             peaks.push(Peak {
                 kind,
                 frequency_hz,
@@ -161,7 +171,28 @@ pub fn find_peaks(params: &Params, output: Output, max_frequency_hz: f64) -> Vec
     peaks
 }
 
-fn golden_section_max(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+/// The oscillating mode nearest `frequency_hz` in log frequency, within a factor 2.
+pub fn peak_kind(modes: &Modes, frequency_hz: f64) -> PeakKind {
+    let nearest = modes
+        .oscillating()
+        .filter_map(|m| {
+            m.natural_frequency_hz()
+                .map(|f| (m, (frequency_hz / f).ln().abs()))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    match nearest {
+        Some((m, d)) if d <= 2f64.ln() => match m.kind {
+            ModeKind::BodyBounce => PeakKind::Body,
+            ModeKind::WheelHop => PeakKind::WheelHop,
+            ModeKind::BodyAndWheel => PeakKind::BodyAndWheel,
+            ModeKind::Overdamped => PeakKind::None,
+        },
+        _ => PeakKind::None,
+    }
+}
+
+/// The argument of the maximum of `f` on [a, b] by golden-section search, to the limit of f64.
+pub fn golden_section_max(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
     let inv_phi = (5f64.sqrt() - 1.0) / 2.0;
     let mut c = b - inv_phi * (b - a);
     let mut d = a + inv_phi * (b - a);
@@ -265,5 +296,15 @@ mod tests {
             let slope = (g(peak.frequency_hz + h) - g(peak.frequency_hz - h)) / (2.0 * h);
             assert!(slope.abs() < 1e-6, "{peak:?} slope {slope}");
         }
+    }
+
+    /// 200 % damping: the 3.1 Hz peak of y2/r is the body-and-wheel mode's, not wheel hop's.
+    #[test]
+    fn an_overdamped_cases_peak_is_named_by_its_mode() {
+        let p = Params::from_design(290.0, 59.0, 190_000.0, 1.0, 2.0).unwrap();
+        let peaks = find_peaks(&p, Output::SprungDisplacement, 25.0);
+        assert_eq!(peaks.len(), 1, "{peaks:?}");
+        assert!((peaks[0].frequency_hz - 3.1).abs() < 0.1, "{peaks:?}");
+        assert_eq!(peaks[0].kind, PeakKind::BodyAndWheel);
     }
 }

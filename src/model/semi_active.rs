@@ -820,7 +820,14 @@ mod tests {
         };
         let (zeta_passive, zeta_sky) = (body_damping_ratio(0.0), body_damping_ratio(c_sky));
         // The passive matrix is the model's own: its modes agree.
-        assert!((zeta_passive - crate::model::Modes::of(&p).body.damping_ratio).abs() < 1e-9);
+        assert!(
+            (zeta_passive
+                - crate::model::Modes::of(&p).pairs[0]
+                    .damping_ratio()
+                    .unwrap())
+            .abs()
+                < 1e-9
+        );
         // 20 s from rest after a 1 cm step at t = 0 (the repository's stop time).
         let dt_s = 1e-4;
         let peaks = |step: &mut dyn FnMut(RoadSpan) -> Outputs| {

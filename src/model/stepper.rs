@@ -407,13 +407,23 @@ mod tests {
         let w_wheel = ((-b + disc) / (2.0 * a)).sqrt();
         let modes = Modes::of(&p);
         let two_pi = 2.0 * std::f64::consts::PI;
-        assert!((modes.body.natural_frequency_hz * two_pi - w_body).abs() < 1e-9 * w_body);
-        assert!((modes.wheel_hop.natural_frequency_hz * two_pi - w_wheel).abs() < 1e-9 * w_wheel);
         assert!(
-            modes.body.damping_ratio.abs() < 1e-9 && modes.wheel_hop.damping_ratio.abs() < 1e-9
+            (modes.pairs[0].natural_frequency_hz().unwrap() * two_pi - w_body).abs()
+                < 1e-9 * w_body
+        );
+        assert!(
+            (modes.pairs[1].natural_frequency_hz().unwrap() * two_pi - w_wheel).abs()
+                < 1e-9 * w_wheel
+        );
+        assert!(
+            modes.pairs[0].damping_ratio().unwrap().abs() < 1e-9
+                && modes.pairs[1].damping_ratio().unwrap().abs() < 1e-9
         );
         // The paper's single-mass estimate sits close to the true body mode (m1 << m2).
-        assert!((p.natural_frequency_hz() - modes.body.natural_frequency_hz).abs() < 0.02);
+        assert!(
+            (p.natural_frequency_hz() - modes.pairs[0].natural_frequency_hz().unwrap()).abs()
+                < 0.02
+        );
     }
 
     #[test]

@@ -11,7 +11,8 @@ pub const ROAD_AMPLITUDE: &str = "road_amplitude";
 pub const ROAD_FREQUENCY: &str = "road_frequency";
 /// `road_sweep_frequencies` [Hz] (double array): the frequencies of `sweep`, in order.
 pub const ROAD_SWEEP_FREQUENCIES: &str = "road_sweep_frequencies";
-/// `road_sweep_dwell` [s] (double, default 10.0): time at each frequency of `sweep`.
+/// `road_sweep_dwell` [s] (double, default [`DEFAULT_SWEEP_DWELL_S`]): time at each frequency of
+/// `sweep`.
 pub const ROAD_SWEEP_DWELL: &str = "road_sweep_dwell";
 /// `road_chirp_start_frequency` [Hz] (double, default 0.5).
 pub const ROAD_CHIRP_START_FREQUENCY: &str = "road_chirp_start_frequency";
@@ -53,6 +54,11 @@ pub const ROAD_SOURCE_CHOICES: &str = "topic, sine, sweep, chirp, step, bump, is
 pub const DEFAULT_SWEEP_FREQUENCIES_HZ: &[f64] = &[
     0.5, 0.75, 1.0, 1.25, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 9.0, 10.0, 12.0, 15.0, 20.0,
 ];
+
+/// Default `road_sweep_dwell` [s]: long enough at every default frequency for the paper's base
+/// case to settle by `analyze`'s model rule (its slowest mode decays by 1e-8 in 16.0 s) and leave
+/// at least two whole cycles at 0.5 Hz to fit, so each segment is measured to better than 1e-6.
+pub const DEFAULT_SWEEP_DWELL_S: f64 = 25.0;
 
 /// A parameter's default value (a `const`-friendly mirror of [`ParameterValue`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,7 +136,7 @@ pub static ROAD_PARAMETERS: &[RoadParameter] = &[
     },
     RoadParameter {
         name: ROAD_SWEEP_DWELL,
-        default: RoadParameterDefault::Double(10.0),
+        default: RoadParameterDefault::Double(DEFAULT_SWEEP_DWELL_S),
         unit: "s",
         description: "Time the sweep road stays at each frequency [s]",
     },

@@ -22,9 +22,11 @@ use std::sync::Arc;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
 
-use crate::model::{Integrator, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode};
+use crate::model::{Actuation, Integrator, ModelError, Outputs, Params, RoadSpan, Suspension};
+use crate::model::{ClosedLoop, SuspensionMode};
 use crate::road::{RoadSource, SampleRejection};
 
+use super::actuator::{CommandIn, Commands};
 use super::ring::{Consumer, Producer};
 use super::sched::{OverrunPolicy, Schedule};
 use super::stats::Stats;
@@ -70,6 +72,10 @@ pub enum Command {
     /// Switch between `wall` and `sim` (`use_sim_time` set at run time): the step count goes
     /// on; from the next step, stepping and stamps follow the new clock.
     Clock(ClockMode),
+    /// A new `command_timeout` [ns].
+    CommandTimeout(i64),
+    /// `~/state` has a subscriber: a lock-step closed loop may publish its first state.
+    StateSubscribed,
 }
 
 /// A timed input.
@@ -87,6 +93,8 @@ pub enum Input {
         /// Time [ns].
         t_ns: i64,
     },
+    /// An actuator command (checked finite for the mode by the sender; [`super::actuator`]).
+    Actuator(CommandIn),
     /// An input of a replayed recording (`run --replay`, [`super::replay_feed`]), taken in at
     /// the start of step `take_at` (the loop's step count before it), not earlier: the inputs
     /// reach the model at the steps the recorded run took them at. Queued in order of
@@ -112,6 +120,9 @@ pub enum Replayed {
     },
     /// A parameter set (already validated).
     Params(Params),
+    /// An actuator command, its stamp relative to the loop's start (so its age at each step is
+    /// the recorded run's).
+    Command(CommandIn),
     /// The end of the recording (queued with `take_at` = `u64::MAX`, so it is held for good and
     /// shows the feed is ahead).
     End,
@@ -140,6 +151,8 @@ pub struct LoopConfig {
     pub t0_ns: i64,
     /// A topic road older than this is held and reported stale [ns].
     pub road_timeout_ns: i64,
+    /// An actuator command older than this is stale: the closed loop falls back [ns].
+    pub command_timeout_ns: i64,
     /// Busy-wait this long before each deadline instead of sleeping [ns] (0 = sleep only).
     pub spin_ns: u64,
     /// Test instrumentation: after every `n`-th step, sleep `ns` (a forced overrun). `None`
@@ -185,7 +198,19 @@ pub struct Loop {
     held: Option<(u64, Replayed)>,
     /// Whether a replay feeds the loop (a replayed input has been seen).
     replaying: bool,
+    /// The closed loop's commands.
+    commands: Commands,
+    /// Lock-step closed loop with a topic road: samples taken, not yet stepped over (allocated
+    /// once).
+    lockstep_roads: std::collections::VecDeque<(i64, f64)>,
+    /// The stamp of the latest state computed (the time a command taken now first applies).
+    last_stamp_ns: i64,
+    /// `~/state` has a subscriber ([`Command::StateSubscribed`]).
+    subscribed: bool,
 }
+
+/// Road samples a lock-step closed loop holds while it waits for a command.
+const LOCKSTEP_ROAD_BACKLOG: usize = 1024;
 
 /// Builds the loop (allocating everything it needs) or says why the parameters do not run.
 pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
@@ -212,6 +237,10 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         lockstep_prev_r: None,
         held: None,
         replaying: false,
+        commands: Commands::default(),
+        lockstep_roads: std::collections::VecDeque::with_capacity(LOCKSTEP_ROAD_BACKLOG),
+        last_stamp_ns: t0_ns.unwrap_or(0),
+        subscribed: false,
     })
 }
 
@@ -270,9 +299,20 @@ impl Loop {
                     self.record_params(applied, p);
                 }
                 Command::Suspension(p, mode) => {
+                    let before = self.model.mode();
                     let applied = self.model.reconfigure(p, mode);
+                    let switched = applied.is_ok() && before.name() != mode.name();
+                    if switched {
+                        // A force is no damping: the new mode starts from its fallback.
+                        self.commands.clear();
+                    }
                     self.record_params(applied, p);
+                    if switched {
+                        self.record_mode();
+                    }
                 }
+                Command::CommandTimeout(ns) => self.cfg.command_timeout_ns = ns,
+                Command::StateSubscribed => self.subscribed = true,
                 Command::Road(r) => {
                     let old = std::mem::replace(&mut self.road, r);
                     if let Err(old) = self.io.garbage.try_push(old) {
@@ -303,6 +343,16 @@ impl Loop {
         }
     }
 
+    /// Records the damper mode the steps from the next one on run with.
+    fn record_mode(&mut self) {
+        let item = crate::record::RecordItem::Mode {
+            stamp_ns: self.last_stamp_ns.max(0) as u64,
+            from_step: self.step + 1,
+            mode: self.model.mode().name(),
+        };
+        self.record(item);
+    }
+
     /// Takes road samples into the buffer; returns the clock time of the newest `/clock`.
     fn take_inputs(&mut self) -> Option<i64> {
         let depth = self.io.inputs.len() as u64;
@@ -320,6 +370,7 @@ impl Loop {
                     self.t0_ns.get_or_insert(t_ns - taken_ns);
                     clock = Some(t_ns);
                 }
+                Input::Actuator(c) => self.take_command(c),
                 Input::Replayed { take_at, what } => {
                     self.replaying = true;
                     if take_at > self.step {
@@ -360,7 +411,37 @@ impl Loop {
                 let applied = self.model.set_params(p);
                 self.record_params(applied, p);
             }
+            Replayed::Command(c) => {
+                let stamp_ns = self.t0_ns.unwrap_or(0) + c.stamp_ns;
+                self.take_command(CommandIn { stamp_ns, ..c });
+            }
             Replayed::End => {}
+        }
+    }
+
+    fn closed_loop(&self) -> Option<ClosedLoop> {
+        match self.model.mode() {
+            SuspensionMode::ClosedLoop(k) => Some(k),
+            _ => None,
+        }
+    }
+
+    /// Takes an actuator command in (it applies from the next step on) and records it, at the
+    /// stamp of the latest state: the start of the step it first applies to.
+    fn take_command(&mut self, c: CommandIn) {
+        let kind = self.closed_loop();
+        let taken = self
+            .commands
+            .take(c, self.step, kind.is_some(), &self.io.stats.commands);
+        if taken.is_ok() {
+            let item = crate::record::RecordItem::Command {
+                taken_ns: self.last_stamp_ns.max(0) as u64,
+                stamp_ns: c.stamp_ns,
+                step: c.step,
+                force_n: c.force_n,
+                damping_n_s_per_m: c.damping_n_s_per_m,
+            };
+            self.record(item);
         }
     }
 
@@ -409,9 +490,31 @@ impl Loop {
         crate::road::span(&*self.road, self.step, dt_s)
     }
 
-    fn advance(&mut self, span: RoadSpan, stamp_ns: i64, due: Instant, wait_for_room: bool) {
-        let out = self.model.step(span);
+    /// One step over `span`, ending at `stamp_ns`: recorded, published; returns the state.
+    fn advance(
+        &mut self,
+        span: RoadSpan,
+        stamp_ns: i64,
+        due: Instant,
+        wait_for_room: bool,
+    ) -> Outputs {
+        let lock_step = self.cfg.mode == ClockMode::LockStep;
+        let u = if self.closed_loop().is_some() {
+            let start_ns = stamp_ns - self.cfg.period_ns as i64;
+            self.commands.actuation(
+                self.step + 1,
+                start_ns,
+                self.cfg.command_timeout_ns,
+                lock_step,
+                &self.io.stats.commands,
+            )
+        } else {
+            self.io.stats.commands.stale.store(false, Ordering::Relaxed);
+            Actuation::Fallback
+        };
+        let out = self.model.step_with(span, u);
         self.step += 1;
+        self.last_stamp_ns = stamp_ns;
         self.io.stats.steps.inc();
         let out = if out.is_finite() {
             self.last_good = self.model.state();
@@ -460,6 +563,7 @@ impl Loop {
                 .max(self.io.samples.len() as u64);
             self.io.publisher.unpark();
         }
+        out
     }
 
     /// One step at the model's next time slot (wall, sim and fast modes).
@@ -468,7 +572,7 @@ impl Loop {
         let p = self.cfg.period_ns as i64;
         let t_start = t0 + self.step as i64 * p;
         let span = self.span_now();
-        self.advance(span, t_start + p, due, wait_for_room);
+        let _ = self.advance(span, t_start + p, due, wait_for_room);
     }
 
     /// Runs until stopped or `max_steps`. (Dropping the loop afterwards frees its buffers: do
@@ -479,10 +583,12 @@ impl Loop {
         }
         let initial = self.model.params().to_array();
         let stamp_ns = self.t0_ns.unwrap_or(0).max(0) as u64;
+        self.last_stamp_ns = stamp_ns as i64;
         self.record(crate::record::RecordItem::Params {
             stamp_ns,
             values: initial,
         });
+        self.record_mode();
         // The wall and sim loops also return when a command switches between them.
         while !self.done() {
             match self.cfg.mode {
@@ -584,8 +690,14 @@ impl Loop {
     }
 
     fn run_lockstep(&mut self) {
+        if self.closed_loop().is_some() {
+            return self.run_lockstep_closed();
+        }
         while !self.done() {
             self.apply_commands();
+            if self.closed_loop().is_some() {
+                return; // switched into a closed loop: its lock-step rule from the next step
+            }
             let mut any = false;
             while let Some(i) = self.io.inputs.try_pop() {
                 // A replayed lock-step run queues each parameter set just before the sample
@@ -598,6 +710,9 @@ impl Loop {
                     let applied = self.model.set_params(p);
                     self.record_params(applied, p);
                 }
+                if let Input::Actuator(c) = i {
+                    self.take_command(c); // not a closed loop: refused and counted
+                }
                 if let Input::Road { stamp_ns, r_m } = i {
                     any = true;
                     self.io.stats.road_accepted.inc();
@@ -608,7 +723,7 @@ impl Loop {
                         mid_m: 0.5 * (start + r_m),
                         end_m: r_m,
                     };
-                    self.advance(span, stamp_ns, Instant::now(), false);
+                    let _ = self.advance(span, stamp_ns, Instant::now(), false);
                     if self.done() {
                         break;
                     }
@@ -620,6 +735,114 @@ impl Loop {
         }
     }
 }
+
+impl Loop {
+    /// Hands a sample to the publisher (dropped and counted when its queue is full).
+    fn publish(&mut self, s: Sample) {
+        if self.io.samples.try_push(s).is_err() {
+            self.io.stats.output_drops.inc();
+        }
+        self.io.publisher.unpark();
+    }
+
+    /// The lock-step closed loop (INTERFACE.md): once `~/state` has a subscriber the latest
+    /// state goes out (the state at rest as step 0); step k+1 is computed once the command
+    /// answering step k has come (and, with a topic road, a road sample); while waiting the
+    /// awaited state goes out again once a second (a repeat, never a gap). Stamps are
+    /// `step * period` from 0, or the road sample's stamp. Returns when the mode is switched
+    /// out of the closed loop (the open lock-step rule goes on from the same step).
+    fn run_lockstep_closed(&mut self) {
+        let p = self.cfg.period_ns as i64;
+        let dt_s = self.cfg.period_ns as f64 * 1e-9;
+        let topic_road = self.road.sampled_mut().is_some();
+        let r_now = match self.lockstep_prev_r {
+            Some(r) => r,
+            None if topic_road => 0.0,
+            None => crate::road::span(&*self.road, self.step, dt_s).start_m,
+        };
+        let mut awaited = Sample {
+            step: self.step,
+            stamp_ns: if topic_road {
+                self.last_stamp_ns
+            } else {
+                self.step as i64 * p
+            },
+            outputs: self.model.outputs(r_now),
+            due: Instant::now(),
+        };
+        let mut sent: Option<Instant> = None;
+        while !self.done() {
+            self.apply_commands();
+            if self.closed_loop().is_none() {
+                return;
+            }
+            while let Some(i) = self.io.inputs.try_pop() {
+                match i {
+                    Input::Actuator(c) => self.take_command(c),
+                    Input::Road { stamp_ns, r_m } if topic_road => {
+                        if self.lockstep_roads.len() < LOCKSTEP_ROAD_BACKLOG {
+                            self.io.stats.road_accepted.inc();
+                            self.lockstep_roads.push_back((stamp_ns, r_m));
+                        } else {
+                            self.io.stats.road_dropped_buffer_full.inc();
+                        }
+                    }
+                    Input::Road { .. } => self.io.stats.road_ignored.inc(),
+                    _ => {}
+                }
+            }
+            if !self.subscribed {
+                self.wait_for_input();
+                continue;
+            }
+            let answered = self.commands.latest_step() == Some(self.step);
+            let road = if topic_road {
+                self.lockstep_roads.front().copied()
+            } else {
+                Some((0, 0.0))
+            };
+            match (answered, road) {
+                (true, Some((road_stamp_ns, r_m))) => {
+                    let (span, stamp_ns) = if topic_road {
+                        self.lockstep_roads.pop_front();
+                        let start = self.lockstep_prev_r.unwrap_or(r_m);
+                        self.lockstep_prev_r = Some(r_m);
+                        let span = RoadSpan {
+                            start_m: start,
+                            mid_m: 0.5 * (start + r_m),
+                            end_m: r_m,
+                        };
+                        (span, road_stamp_ns)
+                    } else {
+                        let span = crate::road::span(&*self.road, self.step, dt_s);
+                        (span, (self.step as i64 + 1) * p)
+                    };
+                    let now = Instant::now();
+                    let outputs = self.advance(span, stamp_ns, now, false);
+                    awaited = Sample {
+                        step: self.step,
+                        stamp_ns,
+                        outputs,
+                        due: now,
+                    };
+                    if !self.step.is_multiple_of(self.cfg.publish_every) {
+                        self.publish(awaited); // the controller answers every state
+                    }
+                    sent = Some(now);
+                }
+                _ if sent.is_none_or(|t| t.elapsed() >= LOCKSTEP_REPEAT) => {
+                    awaited.due = Instant::now();
+                    self.publish(awaited);
+                    sent = Some(awaited.due);
+                }
+                _ => self.wait_for_input(),
+            }
+        }
+    }
+}
+
+/// A lock-step closed loop waiting for a command publishes the awaited state again this often.
+const LOCKSTEP_REPEAT: Duration = Duration::from_secs(1);
 
 /// Absolute sleeps on CLOCK_MONOTONIC (the clock `Instant` reads on Linux), so a deadline is
 /// never computed from a stale "now".
@@ -751,7 +974,7 @@ mod tests {
         let (garbage, mut garbage_rx) = ring(4);
         let mut c = cfg(ClockMode::Wall, 400);
         c.road = RoadSource::from_parameters(|n| {
-            (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))
+            (n == "road_source").then(|| crate::road::RoadSetting::String("topic".into()))
         })
         .unwrap();
         let io = LoopIo {
@@ -844,6 +1067,91 @@ mod tests {
         assert_eq!(allocations, 0, "the loop thread allocated or freed");
     }
 
+    /// Waits (with a deadline) for the next sample of a running loop.
+    fn next_sample(c: &mut Consumer<Sample>) -> Sample {
+        let until = Instant::now() + Duration::from_secs(10);
+        loop {
+            if let Some(s) = c.try_pop() {
+                return s;
+            }
+            assert!(Instant::now() < until, "no sample within 10 s");
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+
+    fn command(step: u64, force_n: f64) -> Input {
+        Input::Actuator(CommandIn {
+            stamp_ns: 0,
+            step,
+            force_n,
+            damping_n_s_per_m: 0.0,
+        })
+    }
+
+    #[test]
+    fn lock_step_closed_loop_steps_on_each_answer_repeats_while_waiting_and_never_allocates() {
+        let stats = Arc::new(Stats::default());
+        let (mut cmd_tx, commands) = ring(16);
+        let (mut in_tx, inputs) = ring(64);
+        let (samples_tx, mut samples) = ring(1000);
+        let mut c = cfg(ClockMode::LockStep, 4);
+        c.suspension = crate::model::ClosedLoop::Active.into();
+        let mut l = build(c, test_io(commands, inputs, samples_tx, &stats)).unwrap();
+        let h = std::thread::spawn(move || {
+            counting::ON.with(|on| on.set(true));
+            l.run();
+            counting::ON.with(|on| on.set(false));
+            counting::COUNT.with(|c| c.get())
+        });
+        // Nothing goes out before ~/state has a subscriber.
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(samples.try_pop().is_none());
+        cmd_tx.try_push(Command::StateSubscribed).unwrap();
+        let s0 = next_sample(&mut samples);
+        assert_eq!(
+            (s0.step, s0.stamp_ns, s0.outputs.sprung_displacement_m),
+            (0, 0, 0.0)
+        );
+        // A command for a future step is refused; the loop waits for the answer to 0 and
+        // publishes state 0 again (a repeat, once a second).
+        in_tx.try_push(command(3, 1.0)).unwrap();
+        let again = next_sample(&mut samples);
+        assert_eq!(again.step, 0);
+        let mut model = Suspension::new(
+            Params::paper_base_case(),
+            crate::model::ClosedLoop::Active.into(),
+            1e-3,
+            Integrator::Exact,
+        )
+        .unwrap();
+        let road = RoadSource::default();
+        for k in 0..4u64 {
+            let force_n = 100.0 * (k as f64 + 1.0);
+            in_tx.try_push(command(k, force_n)).unwrap();
+            let s = next_sample(&mut samples);
+            let want = model.step_with(
+                crate::road::span(&road, k, 1e-3),
+                Actuation::Command {
+                    force_n,
+                    damping_n_s_per_m: 0.0,
+                },
+            );
+            assert_eq!((s.step, s.stamp_ns), (k + 1, (k as i64 + 1) * 1_000_000));
+            assert_eq!(s.outputs, want, "step {}", k + 1);
+        }
+        let allocations = h.join().unwrap();
+        let cs = stats.commands.report();
+        assert_eq!(
+            (
+                cs.commands_rejected_future,
+                cs.command_delay_one_step,
+                cs.command_stale_steps
+            ),
+            (1, 4, 0)
+        );
+        assert_eq!(allocations, 0, "the loop thread allocated or freed");
+    }
+
     struct Rig {
         samples: Consumer<Sample>,
         stats: Arc<Stats>,
@@ -870,6 +1178,7 @@ mod tests {
             road: RoadSource::default(),
             t0_ns: 0,
             road_timeout_ns: 100_000_000,
+            command_timeout_ns: 50_000_000,
             spin_ns: 0,
             stall: None,
         }
@@ -1017,7 +1326,7 @@ mod tests {
         let (samples_tx, mut samples) = ring(16);
         let mut c = cfg(ClockMode::LockStep, 3);
         c.road = RoadSource::from_parameters(|n| {
-            (n == "road_source").then(|| ros2_client::ParameterValue::String("topic".into()))
+            (n == "road_source").then(|| crate::road::RoadSetting::String("topic".into()))
         })
         .unwrap();
         let io = test_io(commands, inputs, samples_tx, &stats);

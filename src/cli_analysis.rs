@@ -546,6 +546,9 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<()> {
     for w in &a.warnings {
         writeln!(out, "warning: {w}")?;
     }
+    for n in &a.notes {
+        writeln!(out, "note: {n}")?;
+    }
     if !a.excluded.is_empty() {
         writeln!(out, "left out:")?;
         for e in &a.excluded {

@@ -422,11 +422,40 @@ fn strictly_increasing(v: &[f64]) -> bool {
     v.windows(2).all(|w| w[1] > w[0])
 }
 
+/// Whether the recordings resolve what a verdict rests on, and in words.
+struct Res {
+    resolved: bool,
+    text: String,
+}
+
+impl std::fmt::Display for Res {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.text)
+    }
+}
+
+/// The verdict on `holds` (taken on the exact values), or "cannot judge" when the recordings are
+/// too coarse to bear it out.
+fn judge(holds: bool, res: &Res) -> Verdict {
+    if res.resolved {
+        Verdict::Holds(holds)
+    } else {
+        Verdict::CannotJudge(format!(
+            "{}; on the closed form it {}",
+            res.text,
+            if holds { "holds" } else { "does not hold" }
+        ))
+    }
+}
+
 /// Whether the measured values bear out an ordering judged on the exact ones: the largest
 /// measurement error against the smallest difference the ordering rests on.
-fn resolution(exact: &[f64], measured: &[Option<f64>]) -> String {
+fn resolution(exact: &[f64], measured: &[Option<f64>]) -> Res {
     let Some(m): Option<Vec<f64>> = measured.iter().copied().collect() else {
-        return "some values were not measured: judged on the exact values".into();
+        return Res {
+            resolved: true,
+            text: "some values do not exist on the closed form (no local maximum), so were not measured: judged on the exact values".into(),
+        };
     };
     let worst = exact
         .iter()
@@ -442,9 +471,17 @@ fn resolution(exact: &[f64], measured: &[Option<f64>]) -> String {
         .zip(m.windows(2))
         .all(|(x, y)| (x[1] > x[0]) == (y[1] > y[0]));
     if gap > 2.0 * worst && same {
-        format!("the measured values, within {worst:.1e} of the exact ones, show the same order")
+        Res {
+            resolved: true,
+            text: format!(
+                "the measured values, within {worst:.1e} of the exact ones, show the same order"
+            ),
+        }
     } else {
-        format!("the measured values, within {worst:.1e} of the exact ones, are too coarse to tell differences of {gap:.1e} apart: judged on the exact values")
+        Res {
+            resolved: false,
+            text: format!("the recordings, within {worst:.1e} of the exact values, are too coarse to tell differences of {gap:.1e} apart"),
+        }
     }
 }
 
@@ -706,6 +743,8 @@ fn measured_curve(a: &Analysis, q: Quantity) -> Vec<(f64, f64)> {
 enum Verdict {
     Holds(bool),
     NotApplicable(String),
+    /// The recordings cannot bear a verdict out: why, and what the closed form says.
+    CannotJudge(String),
 }
 
 /// The report's text and the same verdicts as data.
@@ -722,6 +761,7 @@ impl Claims {
                 verdict(*h).to_string(),
             ),
             Verdict::NotApplicable(why) => ("not applicable", not_applicable(why)),
+            Verdict::CannotJudge(why) => ("cannot judge", format!("**cannot judge**: {why}")),
         };
         self.md
             .push_str(&format!("- {claim}: {text} ({detail}).\n"));
@@ -732,13 +772,12 @@ impl Claims {
 
 /// Which of `exact` `pick` chooses, and whether the measured values choose the same and resolve
 /// the margin it wins by.
-fn resolution_pick(
-    exact: &[f64],
-    measured: &[Option<f64>],
-    pick: &dyn Fn(&[f64]) -> usize,
-) -> String {
+fn resolution_pick(exact: &[f64], measured: &[Option<f64>], pick: &dyn Fn(&[f64]) -> usize) -> Res {
     let Some(m): Option<Vec<f64>> = measured.iter().copied().collect() else {
-        return "some values were not measured: judged on the exact values".into();
+        return Res {
+            resolved: true,
+            text: "some values do not exist on the closed form, so were not measured: judged on the exact values".into(),
+        };
     };
     let best = pick(exact);
     let worst = exact
@@ -753,9 +792,17 @@ fn resolution_pick(
         .map(|(_, x)| (x - exact[best]).abs())
         .fold(f64::INFINITY, f64::min);
     if pick(&m) == best && margin > 2.0 * worst {
-        format!("the measured values, within {worst:.1e} of the exact ones, pick the same")
+        Res {
+            resolved: true,
+            text: format!(
+                "the measured values, within {worst:.1e} of the exact ones, pick the same"
+            ),
+        }
     } else {
-        format!("the measured values, within {worst:.1e} of the exact ones, cannot resolve a margin of {margin:.1e}: judged on the exact values")
+        Res {
+            resolved: false,
+            text: format!("the recordings, within {worst:.1e} of the exact values, cannot resolve a margin of {margin:.1e}"),
+        }
     }
 }
 
@@ -773,6 +820,16 @@ fn argmin(v: &[f64]) -> usize {
         .min_by(|a, b| a.1.total_cmp(b.1))
         .map(|x| x.0)
         .unwrap_or(0)
+}
+
+/// The mode a peak belongs to, in words for a table cell that already gives its frequency.
+fn mode_words(kind: PeakKind) -> &'static str {
+    match kind {
+        PeakKind::Body => "body bounce",
+        PeakKind::WheelHop => "wheel hop",
+        PeakKind::BodyAndWheel => "body and wheel together",
+        PeakKind::None => "of no oscillating mode",
+    }
 }
 
 fn find_kind(v: &[Located], kind: PeakKind) -> Option<Located> {
@@ -1041,7 +1098,10 @@ fn report(
     c.claim(
         "4.1",
         "The gain is higher for a higher natural frequency",
-        Verdict::Holds(strictly_increasing(&body_gain)),
+        judge(
+            strictly_increasing(&body_gain),
+            &resolution(&body_gain, &body_gain_m),
+        ),
         &format!(
             "exact body-bounce peak gains {} for fn = 1 to 2 Hz; {}",
             join(&body_gain, 5, " < "),
@@ -1065,7 +1125,10 @@ fn report(
     c.claim(
         "4.2",
         "The mean square acceleration is largest for 2 Hz",
-        Verdict::Holds(argmax(&msa_b) == 5),
+        judge(
+            argmax(&msa_b) == 5,
+            &resolution_pick(&msa_b, &msa_b_m, &argmax),
+        ),
         &format!(
             "largest exact body-bounce MSA maximum {:.4} m/s^2, for fn = {} Hz; {}",
             msa_b[argmax(&msa_b)],
@@ -1076,7 +1139,7 @@ fn report(
     c.claim(
         "4.2",
         "The stiffer the spring, the larger the MSA peak at resonance",
-        Verdict::Holds(strictly_increasing(&msa_b)),
+        judge(strictly_increasing(&msa_b), &resolution(&msa_b, &msa_b_m)),
         &format!(
             "{} m/s^2; {}",
             join(&msa_b, 4, " < "),
@@ -1086,7 +1149,10 @@ fn report(
     c.claim(
         "4.2",
         "The MSA is least for 1 Hz",
-        Verdict::Holds(argmin(&msa_b) == 0),
+        judge(
+            argmin(&msa_b) == 0,
+            &resolution_pick(&msa_b, &msa_b_m, &argmin),
+        ),
         &format!(
             "smallest {:.4} m/s^2, for fn = {} Hz; {}",
             msa_b[argmin(&msa_b)],
@@ -1097,7 +1163,7 @@ fn report(
     c.claim(
         "4.2",
         "Stiffer springs give more MSA at wheel hop too",
-        Verdict::Holds(strictly_increasing(&msa_h)),
+        judge(strictly_increasing(&msa_h), &resolution(&msa_h, &msa_h_m)),
         &format!(
             "exact wheel-hop MSA maxima {} m/s^2; {}",
             join(&msa_h, 4, ", "),
@@ -1107,7 +1173,7 @@ fn report(
     c.claim(
         "4.2",
         "By the true RMS, the peak near bounce grows with the natural frequency",
-        Verdict::Holds(strictly_increasing(&rms_b)),
+        judge(strictly_increasing(&rms_b), &resolution(&rms_b, &rms_b_m)),
         &format!(
             "exact maxima {} m/s^2; {}",
             join(&rms_b, 4, ", "),
@@ -1117,7 +1183,7 @@ fn report(
     c.claim(
         "4.2",
         "By the true RMS, the peak at wheel hop grows with the natural frequency",
-        Verdict::Holds(strictly_increasing(&rms_h)),
+        judge(strictly_increasing(&rms_h), &resolution(&rms_h, &rms_h_m)),
         &format!(
             "exact maxima {} m/s^2; {}",
             join(&rms_h, 4, ", "),
@@ -1225,11 +1291,7 @@ fn report(
             "| {:.0} % | {pc} | {:.2} | {} | {x1:.5} | {} | {xm:.5} | {} |\n",
             q.damping_ratio() * 100.0,
             q.suspension_damping_n_s_per_m(),
-            highest.map_or_else(none, |h| format!(
-                "{} ({})",
-                h.cell(4),
-                h.kind.describe(h.frequency_hz)
-            )),
+            highest.map_or_else(none, |h| format!("{} ({})", h.cell(4), mode_words(h.kind))),
             err(m1, x1),
             err(mm, xm),
         ));
@@ -1253,7 +1315,7 @@ fn report(
     c.claim(
         "4.3",
         "10 % damping has the largest gain at resonance",
-        Verdict::Holds(argmax(&at1) == 0),
+        judge(argmax(&at1) == 0, &resolution_pick(&at1, &at1_m, &argmax)),
         &format!(
             "at 1 Hz {:.4} for 10 %; the largest is for {:.0} %; {}",
             at1[0],
@@ -1264,7 +1326,10 @@ fn report(
     c.claim(
         "4.3",
         "... but the least beyond it",
-        Verdict::Holds(argmin(&mean) == 0),
+        judge(
+            argmin(&mean) == 0,
+            &resolution_pick(&mean, &mean_m, &argmin),
+        ),
         &format!(
             "mean 2 to 25 Hz {:.4} for 10 %; the least is for {:.0} %; {}",
             mean[0],
@@ -1275,7 +1340,7 @@ fn report(
     c.claim(
         "4.3",
         "200 % damping has the least gain at resonance",
-        Verdict::Holds(argmin(&at1) == 4),
+        judge(argmin(&at1) == 4, &resolution_pick(&at1, &at1_m, &argmin)),
         &format!(
             "at 1 Hz {:.4} for 200 %; the least is for {:.0} %; {}",
             at1[4],
@@ -1286,7 +1351,10 @@ fn report(
     c.claim(
         "4.3",
         "... and the highest beyond it",
-        Verdict::Holds(argmax(&mean) == 4),
+        judge(
+            argmax(&mean) == 4,
+            &resolution_pick(&mean, &mean_m, &argmax),
+        ),
         &format!(
             "mean 2 to 25 Hz {:.4} for 200 %; the highest is for {:.0} %; {}",
             mean[4],
@@ -1303,7 +1371,7 @@ fn report(
             at1[3], at1[1], mean[3], mean[1]
         ),
     );
-    c.claim("4.3", "40 % is best both at resonance and beyond", Verdict::Holds(argmin(&top) == 2 && argmin(&mean) == 2), &format!("the largest gain anywhere from 0.2 to 25 Hz is least for {:.0} % ({:.4}; 40 %: {:.4}; {}); the mean 2 to 25 Hz is least for {:.0} % (40 %: {:.4}, 10 %: {:.4}): 40 % lowers the resonance peak but raises the gain above it relative to lighter damping, a compromise, not best on both counts", pct(argmin(&top)), top[argmin(&top)], top[2], resolution_pick(&top, &top_m, &argmin), pct(argmin(&mean)), mean[2], mean[0]));
+    c.claim("4.3", "40 % is best both at resonance and beyond", judge(argmin(&top) == 2 && argmin(&mean) == 2, &resolution_pick(&top, &top_m, &argmin)), &format!("the largest gain anywhere from 0.2 to 25 Hz is least for {:.0} % ({:.4}; 40 %: {:.4}; {}); the mean 2 to 25 Hz is least for {:.0} % (40 %: {:.4}, 10 %: {:.4}): 40 % lowers the resonance peak but raises the gain above it relative to lighter damping, a compromise, not best on both counts", pct(argmin(&top)), top[argmin(&top)], top[2], resolution_pick(&top, &top_m, &argmin), pct(argmin(&mean)), mean[2], mean[0]));
     c.md.push('\n');
     let damp_curves: Vec<Curve> = fam_43
         .iter()
@@ -1653,22 +1721,41 @@ fn report(
                     .filter(|x| !x.0)
                     .map(|x| x.1)
                     .collect();
-                Verdict::NotApplicable(format!("for ratio {} the least acceleration is at the {} end of the range ({:.0} %), and nothing was run {} it", which.join(" and "), if below { "lower" } else { "upper" }, if below { z_lo * 100.0 } else { z_hi * 100.0 }, if below { "below" } else { "above" }))
+                Verdict::NotApplicable(format!("for ratio {} the least acceleration is at the {} end of the range ({:.0} %), and the study covers no damping {} it", which.join(" and "), if below { "lower" } else { "upper" }, if below { z_lo * 100.0 } else { z_hi * 100.0 }, if below { "below" } else { "above" }))
             } else {
                 Verdict::Holds(b5 && b20)
             }
+        };
+        let yes = |b: bool| if b { "yes" } else { "no" };
+        let runs = if k == 0 {
+            "every damping of the closed-form scan"
+        } else {
+            "every run"
         };
         c.claim(
             &section,
             "Less damping than the optimum: more acceleration and more travel",
             sides(b5, b20, true),
-            &format!("ratio 5: {b5}, ratio 20: {b20}"),
+            &format!(
+                "{runs} below the least point has both larger: ratio 5 {}, ratio 20 {}",
+                yes(b5),
+                yes(b20)
+            ),
         );
+        let above = sides(a5, a20, false);
+        let detail = match above {
+            Verdict::NotApplicable(_) => "nothing to compare".to_string(),
+            _ => format!(
+                "{runs} above the least point has more acceleration and less travel: ratio 5 {}, ratio 20 {}",
+                yes(a5),
+                yes(a20)
+            ),
+        };
         c.claim(
             &section,
             "More damping than the optimum: more acceleration, less travel",
-            sides(a5, a20, false),
-            &format!("ratio 5: {a5}, ratio 20: {a20}"),
+            above,
+            &detail,
         );
     }
     let xy =

@@ -8,7 +8,7 @@ use common::*;
 use std::path::Path;
 
 use quarter_car::model::{
-    find_peaks, frequency_response, Integrator, Model, Output as Out, Params, PeakKind,
+    find_peaks, frequency_response, Integrator, Model, Output as Out, Params,
 };
 use quarter_car::msgs::{Header, QuarterCarState, SuspensionParams};
 use quarter_car::record::{schema, Qos, Recorder};
@@ -178,94 +178,213 @@ fn iso_road_h1_is_coherent_and_close() {
     assert!(worst < 0.02, "{worst}");
 }
 
+/// The quarter car's closed form written out here, independently of the library: with
+/// D(s) = m1 m2 s^4 + C (m1 + m2) s^3 + (Ks (m1 + m2) + Kw m2) s^2 + C Kw s + Ks Kw,
+/// y2/r = Kw (C s + Ks) / D(s) and y2''/r = s^2 y2/r, at s = j 2 pi f.
+fn y2_over_r(ks: f64, c: f64, f_hz: f64) -> (f64, f64) {
+    let (m1, m2, kw) = (59.0f64, 290.0f64, 190_000.0f64);
+    let w = 2.0 * std::f64::consts::PI * f_hz;
+    // D(jw) = m1 m2 w^4 - (Ks (m1 + m2) + Kw m2) w^2 + Ks Kw + j (C Kw w - C (m1 + m2) w^3).
+    let d_re = m1 * m2 * w.powi(4) - (ks * (m1 + m2) + kw * m2) * w * w + ks * kw;
+    let d_im = c * kw * w - c * (m1 + m2) * w.powi(3);
+    let gain = kw * (ks * ks + c * c * w * w).sqrt() / (d_re * d_re + d_im * d_im).sqrt();
+    (gain, gain * w * w)
+}
+
+/// The paper's design rule: Ks from the natural frequency sqrt(RR / m2), C from the ratio.
+fn paper_design(fn_hz: f64, zeta: f64) -> (f64, f64) {
+    let (m2, kw) = (290.0f64, 190_000.0f64);
+    let rr = (2.0 * std::f64::consts::PI * fn_hz).powi(2) * m2;
+    let ks = rr * kw / (kw - rr);
+    (ks, zeta * (4.0 * ks * m2).sqrt())
+}
+
+/// Every local maximum of `v` on 0.2 to 25 Hz: a 20000-point log scan brackets each, a ternary
+/// search refines it.
+fn maxima(v: &dyn Fn(f64) -> f64) -> Vec<(f64, f64)> {
+    let n = 20_000;
+    let x: Vec<f64> = (0..=n)
+        .map(|i| 0.2 * (25.0f64 / 0.2).powf(i as f64 / n as f64))
+        .collect();
+    let y: Vec<f64> = x.iter().map(|&f| v(f)).collect();
+    (1..n)
+        .filter(|&i| y[i] > y[i - 1] && y[i] >= y[i + 1])
+        .map(|i| {
+            let (mut a, mut b) = (x[i - 1], x[i + 1]);
+            for _ in 0..200 {
+                let (c, d) = (a + (b - a) / 3.0, b - (b - a) / 3.0);
+                if v(c) < v(d) {
+                    a = c
+                } else {
+                    b = d
+                }
+            }
+            let f = (a + b) / 2.0;
+            (f, v(f))
+        })
+        .collect()
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs()
+}
+
 #[test]
+#[allow(clippy::approx_constant)] // the paper's road, 0.02 sin(3.14 t)
 fn study_reports_the_papers_numbers_checked_against_theory() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("study");
     let started = std::time::Instant::now();
     let s = json(&["study", "--out", out.to_str().unwrap(), "--json"]);
     eprintln!("study took {:.1} s", started.elapsed().as_secs_f64());
-    assert!(f(&s["worst_relative_gain_error"]) < 1e-3);
-    // 4.1 / 4.2: per case, the measured peaks against find_peaks of the case's parameters.
+    assert!(
+        f(&s["worst_relative_gain_error"]) < 1e-6,
+        "{}",
+        s["worst_relative_gain_error"]
+    );
+    let verdict = |section: &str, claim: &str| -> String {
+        s["verdicts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|v| v["section"] == section && v["claim"] == claim)
+            .unwrap_or_else(|| panic!("no verdict {section} {claim}"))["verdict"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    // 4.2: each extremum where the closed form has it, measured beside it.
     let cases = s["section_4_2"].as_array().unwrap();
     assert_eq!(cases.len(), 6);
-    let mut previous_body_gain = 0.0;
-    for case in cases {
-        let q = &case["parameters"];
-        let p = Params::new(
-            f(&q["sprung_mass_kg"]),
-            f(&q["unsprung_mass_kg"]),
-            f(&q["suspension_stiffness_n_per_m"]),
-            f(&q["suspension_damping_n_s_per_m"]),
-            f(&q["tire_stiffness_n_per_m"]),
-        )
-        .unwrap();
-        let theory = find_peaks(&p, Out::SprungDisplacement, 25.0);
-        let peaks = case["peaks"].as_array().unwrap();
-        assert_eq!(peaks.len(), theory.len(), "{case}");
-        for (m, t) in peaks.iter().zip(&theory) {
-            assert!(
-                (f(&m["measured_gain_m_per_m"]) - t.gain).abs() < 1e-3 * t.gain,
-                "{m} vs {t:?}"
+    let mut wheel_hop_rms = Vec::new();
+    for (case, fn_hz) in cases.iter().zip([1.0, 1.16, 1.25, 1.5, 1.75, 2.0]) {
+        let (ks, c) = paper_design(fn_hz, 0.2);
+        assert!(close(
+            f(&case["parameters"]["suspension_stiffness_n_per_m"]),
+            ks,
+            1e-12
+        ));
+        let gain = |fr: f64| y2_over_r(ks, c, fr).0;
+        let msa = |fr: f64| gain(fr).powi(2) * 0.02 * (2.0 * std::f64::consts::PI * fr).powi(2);
+        let rms = |fr: f64| y2_over_r(ks, c, fr).1 * 0.02 / 2f64.sqrt();
+        for (key, value_key, v) in [
+            ("gain_peaks", "gain_m_per_m", &gain as &dyn Fn(f64) -> f64),
+            (
+                "paper_msa_peaks",
+                "value_m_per_s2",
+                &msa as &dyn Fn(f64) -> f64,
+            ),
+            (
+                "rms_acceleration_peaks",
+                "value_m_per_s2",
+                &rms as &dyn Fn(f64) -> f64,
+            ),
+        ] {
+            let want = maxima(v);
+            let got = case[key].as_array().unwrap();
+            assert_eq!(
+                got.len(),
+                want.len(),
+                "{fn_hz} Hz {key}: {got:?} vs {want:?}"
             );
-            // The frequency from a parabola through points 3 % apart: to 0.5 %.
+            for (g, (wf, wv)) in got.iter().zip(&want) {
+                assert!(
+                    close(f(&g["frequency_hz"]), *wf, 1e-6),
+                    "{fn_hz} Hz {key}: {g} vs {wf}"
+                );
+                let exact = f(&g[format!("exact_{value_key}").as_str()]);
+                let measured = f(&g[format!("measured_{value_key}").as_str()]);
+                assert!(close(exact, *wv, 1e-10), "{fn_hz} Hz {key}: {g} vs {wv}");
+                assert!(close(measured, *wv, 1e-6), "{fn_hz} Hz {key}: {g} vs {wv}");
+            }
+            if key == "rms_acceleration_peaks" {
+                wheel_hop_rms.push(want.last().unwrap().1);
+            }
+        }
+        // Grid frequencies as written (3 digits), the located extrema at full precision.
+        for fr in case["frequencies_hz"].as_array().unwrap() {
+            let text = fr.to_string();
             assert!(
-                (f(&m["measured_frequency_hz"]) - t.frequency_hz).abs() < 5e-3 * t.frequency_hz,
-                "{m} vs {t:?}"
+                text.len() <= 5 || text.len() > 12,
+                "{fn_hz} Hz: frequency {text}"
             );
         }
-        let body = theory.iter().find(|t| t.kind == PeakKind::Body).unwrap();
-        assert!(
-            body.gain > previous_body_gain,
-            "the paper: higher natural frequency, higher gain"
-        );
-        previous_body_gain = body.gain;
-        // The paper's mean square acceleration at the body peak: gain^2 A w^2 on the grid; the
-        // analytic maximum bounds it from above and is near.
-        let msa = f(&case["paper_msa_body_peak"]["value_m_per_s2"]);
-        let fm = f(&case["paper_msa_body_peak"]["frequency_hz"]);
-        let analytic = frequency_response(&p, Out::SprungDisplacement, fm)
-            .norm()
-            .powi(2)
-            * 0.02
-            * (2.0 * std::f64::consts::PI * fm).powi(2);
-        assert!(
-            (msa - analytic).abs() < 2e-3 * analytic,
-            "{msa} vs {analytic}"
-        );
     }
-    // 4.3: damping ratios as the paper's table and their peaks.
+    // The wheel-hop RMS maxima rise with the natural frequency: so must the verdict say.
+    assert!(
+        wheel_hop_rms.windows(2).all(|w| w[1] > w[0]),
+        "{wheel_hop_rms:?}"
+    );
+    assert_eq!(
+        verdict(
+            "4.2",
+            "By the true RMS, the peak at wheel hop grows with the natural frequency"
+        ),
+        "holds"
+    );
+    // 4.3: the gain at 1 Hz exactly.
     let damping = s["section_4_3"].as_array().unwrap();
-    let ratios: Vec<f64> = damping.iter().map(|d| f(&d["damping_ratio"])).collect();
-    for (r, want) in ratios.iter().zip([0.1, 0.2, 0.4, 1.0, 2.0]) {
-        assert!((r - want).abs() < 1e-12);
+    let (ks, _) = paper_design(1.0, 0.2);
+    for (d, zeta) in damping.iter().zip([0.1, 0.2, 0.4, 1.0, 2.0]) {
+        let c = zeta * (4.0 * ks * 290.0f64).sqrt();
+        let at = &d["at_resonance"];
+        assert_eq!(f(&at["frequency_hz"]), 1.0);
+        let want = y2_over_r(ks, c, 1.0).0;
+        assert!(close(f(&at["exact_gain_m_per_m"]), want, 1e-10), "{d}");
+        assert!(close(f(&at["measured_gain_m_per_m"]), want, 1e-6), "{d}");
     }
-    // 4.4: the steady amplitudes against the analytic ones, and the start-up optimum inside.
-    for run in s["section_4_4"]["runs"].as_array().unwrap() {
-        let (m, a) = (
-            f(&run["steady_acceleration_amplitude_m_per_s2"]),
-            f(&run["analytic_acceleration_amplitude_m_per_s2"]),
+    // 4.4 steady state: on the closed form the acceleration still falls at 300 % damping, so
+    // there is nothing above the least point to judge.
+    let w44 = 3.14f64;
+    for ratio in [5.0f64, 20.0] {
+        let ks = 190_000.0 / ratio;
+        let acc = |zeta: f64| {
+            let c = zeta * (4.0 * ks * 290.0f64).sqrt();
+            y2_over_r(ks, c, w44 / (2.0 * std::f64::consts::PI)).1 * 0.02
+        };
+        assert!(acc(3.0) < acc(2.9), "ratio {ratio}");
+        let key = format!("ratio_{ratio:.0}");
+        assert_eq!(
+            s["section_4_4"]["summary"][key.as_str()]["steady_optimum_interior"],
+            false
         );
-        assert!((m - a).abs() < 1e-3 * a, "{run}");
-        assert!(f(&run["startup_max_acceleration_m_per_s2"]) >= m);
     }
     assert_eq!(
-        s["section_4_4"]["summary"]["ratio_5"]["startup_optimum_interior"],
-        true
+        verdict(
+            "4.4 steady",
+            "More damping than the optimum: more acceleration, less travel"
+        ),
+        "not applicable"
     );
-    // The report: images that exist, numbers, verdicts.
+    // Plots: every layout check passed (axis labels, tick labels apart by their measured text
+    // extents, legend outside the data, labels over no point), and every image exists.
+    assert_eq!(
+        s["plot_layout_problems"],
+        serde_json::json!({}),
+        "{}",
+        s["plot_layout_problems"]
+    );
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
-    for line in report.lines().filter(|l| l.starts_with("![")) {
-        let image = line.split('(').nth(1).unwrap().trim_end_matches(')');
-        assert!(out.join(image).is_file(), "{image}");
+    let images: Vec<&str> = report
+        .lines()
+        .filter(|l| l.starts_with("!["))
+        .map(|l| l.split('(').nth(1).unwrap().trim_end_matches(')'))
+        .collect();
+    assert_eq!(images.len(), 9, "{images:?}");
+    for image in images {
+        let png = std::fs::read(out.join(image)).unwrap();
+        assert!(png.starts_with(b"\x89PNG"), "{image}");
         assert!(out.join(image.replace(".png", ".svg")).is_file(), "{image}");
     }
-    assert!(report.contains("**holds**") && report.contains("**does not hold**"));
-    assert!(
-        report.contains("| body | 0.97") && report.contains("12182.83659"),
-        "{report}"
-    );
-    assert!(out.join("4_2_fn_1.00hz.mcap").is_file());
+    assert!(report.contains("12182.83659"), "{report}");
+    assert!(!report.contains("Plot layout problems"), "{report}");
+    // Recordings are removed once analysed unless asked to be kept.
+    assert_eq!(s["recordings_kept"], false);
+    assert!(std::fs::read_dir(&out).unwrap().all(|e| e
+        .unwrap()
+        .path()
+        .extension()
+        .is_none_or(|x| x != "mcap")));
 }
 
 /// Writes states (and parameter sets at given steps) in the node's layout.

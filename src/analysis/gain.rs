@@ -94,6 +94,9 @@ pub struct Hints {
     pub segments: Vec<SegmentHint>,
     /// Frequencies the road was set to [Hz]; a measured frequency within 0.1 % snaps to one.
     pub frequencies_hz: Vec<f64>,
+    /// The frequencies a stepped sine or sweep road steps through, in order [Hz], when the
+    /// recording lists them: those with no analysed segment are named in a note.
+    pub sweep_frequencies_hz: Vec<f64>,
     /// The chirp the road was, if it was one: H1 reports only the band it swept over the
     /// analysed time (outside it the bins hold leakage, coherent but of another frequency).
     pub chirp: Option<crate::road::Chirp>,
@@ -614,6 +617,27 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
         }
     }
     segments.sort_by_key(|seg| seg.steps.0);
+    if method == Method::SteppedSine {
+        let missing: Vec<String> = input
+            .hints
+            .sweep_frequencies_hz
+            .iter()
+            .filter(|&&f| {
+                !segments
+                    .iter()
+                    .any(|seg| (seg.frequency_hz - f).abs() <= 1e-3 * f)
+            })
+            .map(|f| f.to_string())
+            .collect();
+        if !missing.is_empty() {
+            let asked = input.hints.sweep_frequencies_hz.len();
+            notes.push(format!(
+                "{} of the {asked} frequencies the road steps through were measured; not measured (not reached before the recording ended, or left out as listed): {} Hz",
+                asked - missing.len(),
+                missing.join(", ")
+            ));
+        }
+    }
     if segments.is_empty() && spectra.is_empty() {
         return Err(GainError::NothingUsable { excluded });
     }
@@ -1250,6 +1274,7 @@ pub fn load(
     if let Some(road) = json("road") {
         hints.road_source = road.get("source").and_then(Value::as_str).map(String::from);
         hints.frequencies_hz = f64_list(road.get("frequencies_hz"));
+        hints.sweep_frequencies_hz = hints.frequencies_hz.clone();
         let g = |k: &str| road.get(k).and_then(Value::as_f64);
         if let (Some(f0), Some(f1), Some(d)) = (
             g("start_frequency_hz"),
@@ -1279,6 +1304,9 @@ pub fn load(
                 .get("road_source")
                 .and_then(Value::as_str)
                 .map(String::from);
+        }
+        if hints.road_source.as_deref() == Some("sweep") && hints.sweep_frequencies_hz.is_empty() {
+            hints.sweep_frequencies_hz = f64_list(p.get("road_sweep_frequencies"));
         }
         hints
             .frequencies_hz
@@ -1463,6 +1491,35 @@ mod tests {
                 assert!(e.relative_gain_error().abs() < 1e-3, "{:?}", e);
             }
         }
+    }
+
+    /// A sweep that the recording ends before finishing: the frequencies it never reached are
+    /// named in a note, not passed over in silence.
+    #[test]
+    fn sweep_frequencies_not_reached_are_noted() {
+        let p = Params::paper_base_case();
+        let input = Input {
+            series: stepped(&p, &[1.0, 3.0], 25.0),
+            params: vec![(0, p)],
+            hints: Hints {
+                road_source: Some("sweep".into()),
+                frequencies_hz: vec![1.0, 3.0, 9.0, 12.0],
+                sweep_frequencies_hz: vec![1.0, 3.0, 9.0, 12.0],
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let a = analyze(&input, &Options::default()).unwrap();
+        assert_eq!(a.segments.len(), 2, "{:?}", a.excluded);
+        let note = a
+            .notes
+            .iter()
+            .find(|n| n.contains("not measured"))
+            .unwrap_or_else(|| panic!("{:?}", a.notes));
+        assert!(
+            note.starts_with("2 of the 4 frequencies") && note.ends_with("9, 12 Hz"),
+            "{note}"
+        );
     }
 
     #[test]

@@ -111,3 +111,40 @@ def test_a_live_node_sweep_recording_analyses_to_the_theory(run_in_netns, node_b
         phasor = lambda y: complex(*np.linalg.lstsq(basis, y, rcond=None)[0][:2])  # noqa: E731
         assert abs(abs(phasor(y2[sel]) / phasor(r[sel])) - abs(theory["sprung_displacement"])) < 1e-6 * abs(theory["sprung_displacement"])
         assert abs(abs(phasor(acc[sel]) / phasor(r[sel])) - abs(theory["sprung_acceleration"])) < 1e-6 * abs(theory["sprung_acceleration"])
+
+
+def test_the_default_sweep_dwell_measures_every_segment_to_1e_6(run_in_netns, node_binary, tmp_path):
+    """The node's `sweep` road at its default dwell (`road_sweep_dwell` not set), from its lowest
+    default frequency (0.5 Hz, the slowest to settle) up: `analyze` settles every segment by the
+    model's rule, fits at least two whole cycles, warns about none, and every gain is within 1e-6
+    of H(jw) = (jw I - A)^-1 B computed here with NumPy. Stopped half-way into one more frequency,
+    the recording says which frequencies it never measured."""
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parent / "peers"))
+    import node_ref
+
+    rec = tmp_path / "node_default_sweep.mcap"
+    freqs_hz = [0.5, 1.0, 9.0, 20.0]
+    dwell_s = 25.0  # the documented default (docs/ros2.md), not passed to the node
+    steps = int(round(len(freqs_hz) * dwell_s / 1e-3))
+    node = run_in_netns([node_binary, "run", "--clock", "fast", "--steps", str(steps), "--record", rec, "--json",
+                         "--ros-args", "-p", "road_source:=sweep",
+                         "-p", f"road_sweep_frequencies:={freqs_hz + [12.0]}"], timeout_s=240)
+    assert node.returncode == 0, node.stderr
+    assert node.json["record_drops"] == 0
+    a = json.loads(qc(node_binary, "analyze", str(rec), "--json"))
+    assert [round(s["frequency_hz"], 6) for s in a["segments"]] == freqs_hz, a["excluded"]
+    assert a["warnings"] == [], a["warnings"]
+    assert any("not measured" in n and "12" in n for n in a["notes"]), a["notes"]
+    A, B = node_ref.state_space(node_ref.base_params())
+    for seg in a["segments"]:
+        assert seg["warning"] is None and seg["cycles"] >= 2, seg
+        assert seg["settle_rule"].startswith("model"), seg["settle_rule"]
+        w = 2 * np.pi * seg["frequency_hz"]
+        x = np.linalg.solve(1j * w * np.eye(4) - A, B)
+        for name, h in {"sprung_displacement": x[0], "sprung_acceleration": 1j * w * x[2],
+                        "suspension_travel": x[0] - x[1]}.items():
+            ours = seg["outputs"][name]
+            gain = ours.get("gain_m_per_m", ours.get("gain_per_s2"))
+            assert abs(gain - abs(h)) < 1e-6 * abs(h), (seg["frequency_hz"], name, gain, abs(h))

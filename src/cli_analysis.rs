@@ -63,7 +63,7 @@ pub struct StudyArgs {
     /// Print the study's numbers as one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Keep every case's MCAP recording in DIR (about 600 MB in all); by default each is removed
+    /// Keep every case's MCAP recording in DIR (about 650 MB in all); by default each is removed
     /// once analysed.
     #[arg(long)]
     pub keep_recordings: bool,

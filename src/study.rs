@@ -21,7 +21,7 @@
 //! 25 Hz written to 3 significant digits, 1 Hz, and each case's exact extrema; each frequency
 //! from rest, settled until the slowest mode decayed by 1e-8, then 4 whole cycles; step 1 ms,
 //! exact integrator. The recordings are analysed and then removed unless asked to be kept
-//! (together about 600 MB).
+//! (together about 650 MB).
 
 use std::collections::BTreeMap;
 use std::f64::consts::PI;
@@ -99,7 +99,7 @@ pub enum StudyError {
 /// How the study runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StudyOptions {
-    /// Keep every case's MCAP recording (about 600 MB in all); by default each is removed once
+    /// Keep every case's MCAP recording (about 650 MB in all); by default each is removed once
     /// analysed.
     pub keep_recordings: bool,
 }
@@ -872,7 +872,7 @@ fn report(
         "Every case below was simulated from rest as a batch run (exact integrator, step {} ms), recorded to MCAP and analysed back from the recording with `quarter-car analyze`'s estimator (a sine fit over {} whole cycles after the slowest mode has decayed by 1e-8, per frequency). {} simulated steps in {:.2} s of wall time.\n\n",
         run.dt_s * 1e3, run.cycles, run.total_steps, run.wall_s
     ));
-    c.md.push_str("How the numbers are found: every extremum stated (a peak of the gain, of the mean square or RMS acceleration, an optimum damping) is located on the closed-form response (a dense logarithmic scan brackets it, golden-section search refines it to the limit of f64), and that exact frequency is one of the frequencies recorded, so the value measured from the recording stands beside the exact one with its relative error. Verdicts are taken on the exact values; each says whether the measured values are fine enough to bear it out. The response grid: 24 frequencies from 0.2 to 25 Hz, log-spaced and written to 3 digits, plus 1 Hz and each case's exact extrema.\n\n");
+    c.md.push_str("How the numbers are found: every extremum stated (a peak of the gain, of the mean square or RMS acceleration, an optimum damping) is located on the closed-form response (a dense logarithmic scan brackets it, golden-section search refines it to the limit of f64), and that exact frequency is one of the frequencies recorded, so the value measured from the recording stands beside the exact one with its relative error. Verdicts are taken on the exact values, and each says whether the measured values are fine enough to bear it out; where they are not, the verdict is **cannot judge**, with the closed form's answer beside it. A claim whose premise is empty (an optimum at the end of the range, with nothing beyond it) is **not applicable**, with the reason. The response grid: 24 frequencies from 0.2 to 25 Hz, log-spaced and written to 3 digits, plus 1 Hz and each case's exact extrema.\n\n");
     c.md.push_str(&if run.kept {
         format!("Recordings: kept in this folder ({:.0} MB).\n\n", run.recorded_bytes as f64 / 1e6)
     } else {

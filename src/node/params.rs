@@ -508,7 +508,8 @@ mod tests {
         assert_eq!(s.physical(), Params::paper_base_case());
         assert_eq!(s.road(), RoadSource::default());
         assert_eq!(s.suspension_mode(), SuspensionMode::Passive);
-        assert_eq!(s.names().len(), 5 + ROAD_PARAMETERS.len() + 1 + 5);
+        // physical, road, use_sim_time, suspension_mode and its four damper values, command_timeout
+        assert_eq!(s.names().len(), 5 + ROAD_PARAMETERS.len() + 1 + 5 + 1);
     }
 
     #[test]

@@ -1147,7 +1147,7 @@ mod tests {
                 cs.command_delay_one_step,
                 cs.command_stale_steps
             ),
-            (1, 4, 0)
+            (1, 3, 0) // the answer to state 0 says step 0, "not known": not measured
         );
         assert_eq!(allocations, 0, "the loop thread allocated or freed");
     }

@@ -785,11 +785,12 @@ impl SubscriberWatch {
             None if ros.node.subscription_count(&ros.state_name) > 0 => {
                 self.seen = Some(Instant::now())
             }
-            Some(t) if t.elapsed() >= Self::MATCH_GRACE => {
-                if ros.commands.try_push(Command::StateSubscribed).is_ok() {
-                    self.signalled = true;
-                    ros.wake_loop();
-                }
+            Some(t)
+                if t.elapsed() >= Self::MATCH_GRACE
+                    && ros.commands.try_push(Command::StateSubscribed).is_ok() =>
+            {
+                self.signalled = true;
+                ros.wake_loop();
             }
             _ => {}
         }

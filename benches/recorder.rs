@@ -88,7 +88,7 @@ fn bare(states: &[QuarterCarState], path: &std::path::Path) -> (f64, u64) {
 
 fn recorder(states: &[QuarterCarState], path: &std::path::Path) -> (f64, u64) {
     let start = Instant::now();
-    let mut rec = Recorder::create(path).unwrap();
+    let mut rec = Recorder::create(path, quarter_car::record::Overwrite::Replace).unwrap();
     let ch = rec
         .add_channel(
             "/quarter_car/state",

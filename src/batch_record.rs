@@ -11,7 +11,7 @@ use serde_json::json;
 
 use quarter_car::model::{Outputs, Params, SuspensionMode};
 use quarter_car::msgs::{Header, QuarterCarState, SuspensionParams};
-use quarter_car::record::{schema, ChannelId, Qos, RecordError, Recorder};
+use quarter_car::record::{schema, ChannelId, Overwrite, Qos, RecordError, Recorder};
 use quarter_car::sim::{self, SineRun, SineRunResult};
 
 /// The node name batch recordings use for topics and frame ids, as the node's default.
@@ -32,8 +32,9 @@ impl BatchWriter {
         path: &Path,
         params: &Params,
         metadata: BTreeMap<String, String>,
+        overwrite: Overwrite,
     ) -> Result<Self> {
-        let mut recorder = Recorder::create(path)?;
+        let mut recorder = Recorder::create(path, overwrite)?;
         let states = recorder.add_channel(
             &format!("/{NODE_NAME}/state"),
             &schema::QUARTER_CAR_STATE,
@@ -117,6 +118,7 @@ pub fn record_sweep(
     template: &SineRun,
     frequencies_hz: &[f64],
     settle_option: &str,
+    overwrite: Overwrite,
 ) -> Result<Vec<SineRunResult>> {
     let template = &sim::effective_run(params, mode, template)?;
     // Plan every run first, so the metadata (written before any state) names every segment.
@@ -161,7 +163,7 @@ pub fn record_sweep(
             crate::cli_optimize::mode_json(mode).to_string(),
         ),
     ]);
-    let mut writer = BatchWriter::create(path, params, metadata)?;
+    let mut writer = BatchWriter::create(path, params, metadata, overwrite)?;
     let mut results = Vec::with_capacity(frequencies_hz.len());
     let mut offset = 0u64;
     for &frequency_hz in frequencies_hz {

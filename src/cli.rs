@@ -371,6 +371,9 @@ pub struct SimulateArgs {
     /// sweep's runs follow each other in one file, each from rest, with steps counted on.
     #[arg(long, value_name = "FILE.mcap")]
     out: Option<std::path::PathBuf>,
+    /// Replace the --out file if it exists (else an existing file is an error).
+    #[arg(long, requires = "out")]
+    force: bool,
     #[command(flatten)]
     format: FormatArgs,
 }
@@ -764,6 +767,7 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
                     crate::cli_optimize::mode_json(&mode).to_string(),
                 ),
             ]),
+            quarter_car::record::Overwrite::from_force(args.force),
         )?),
         None => None,
     };
@@ -835,6 +839,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<()> {
             &template,
             &frequencies,
             &args.settle,
+            quarter_car::record::Overwrite::from_force(args.force),
         )?,
     };
     spinner.finish_and_clear();

@@ -157,6 +157,9 @@ pub struct SimulateRoadArgs {
     /// The recording to write.
     #[arg(long, value_name = "FILE.mcap")]
     pub out: PathBuf,
+    /// Replace the --out file if it exists (else an existing file is an error).
+    #[arg(long)]
+    pub force: bool,
     /// Print a JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
@@ -624,7 +627,12 @@ pub fn simulate_road(args: &SimulateRoadArgs) -> Result<()> {
         ),
     ]);
     let started = std::time::Instant::now();
-    let mut writer = crate::batch_record::BatchWriter::create(&args.out, &p, metadata)?;
+    let mut writer = crate::batch_record::BatchWriter::create(
+        &args.out,
+        &p,
+        metadata,
+        quarter_car::record::Overwrite::from_force(args.force),
+    )?;
     let bar = crate::cli_progress::bar("simulate-road", steps);
     quarter_car::sim::run_road(&mut model, &Dyn(road.as_ref()), steps, |n, t, out| {
         writer.state(n, t, out);

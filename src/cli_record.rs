@@ -23,8 +23,11 @@ pub struct InfoArgs {
 pub struct RecoverArgs {
     /// The truncated MCAP file.
     input: PathBuf,
-    /// Where to write the valid, indexed file (must differ from the input).
+    /// Where to write the valid, indexed file (never the input).
     output: PathBuf,
+    /// Replace the output file if it exists (else an existing file is an error).
+    #[arg(long)]
+    force: bool,
     /// Print one JSON document on stdout.
     #[arg(long)]
     json: bool,
@@ -188,17 +191,11 @@ pub fn info(args: &InfoArgs) -> Result<()> {
 
 /// `quarter-car recover`.
 pub fn recover(args: &RecoverArgs) -> Result<()> {
-    let same = match (args.input.canonicalize(), args.output.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    };
-    if same {
-        anyhow::bail!(
-            "recover: the output {} must not be the input",
-            args.output.display()
-        );
-    }
-    let report = record::recover(&args.input, &args.output)?;
+    let report = record::recover(
+        &args.input,
+        &args.output,
+        record::Overwrite::from_force(args.force),
+    )?;
     let (lo, hi) = report
         .log_time_bounds_ns
         .map_or((0.0, 0.0), |(a, b)| (a as f64 * 1e-9, b as f64 * 1e-9));
@@ -209,6 +206,9 @@ pub fn recover(args: &RecoverArgs) -> Result<()> {
             "messages": report.messages,
             "messages_per_topic": report.messages_per_topic,
             "metadata_records": report.metadata_records,
+            "chunks_kept": report.chunks_kept,
+            "chunks_dropped": report.chunks_dropped.len(),
+            "dropped": report.chunks_dropped,
             "start_time_s": lo,
             "end_time_s": hi,
             "stopped_at": report.stopped_at,
@@ -223,9 +223,17 @@ pub fn recover(args: &RecoverArgs) -> Result<()> {
     for (topic, n) in &report.messages_per_topic {
         println!("  {topic}: {n}");
     }
+    println!(
+        "kept {} chunks whose CRC and records check, left out {}",
+        report.chunks_kept,
+        report.chunks_dropped.len()
+    );
+    for reason in &report.chunks_dropped {
+        println!("  left out {reason}");
+    }
     match &report.stopped_at {
-        Some(reason) => println!("the input ends in an incomplete record ({reason}): what follows the last complete chunk is lost"),
-        None => println!("the input was readable to its end"),
+        Some(reason) => println!("reading stopped {reason}: what follows is lost"),
+        None => println!("the input's records were readable to its footer"),
     }
     Ok(())
 }
@@ -264,9 +272,12 @@ pub struct ReplayArgs {
     /// Replace the recorded tyre stiffness Kw [N/m] (default: the recorded value).
     #[arg(long, value_name = "N_PER_M", allow_negative_numbers = true)]
     tire_stiffness: Option<f64>,
-    /// Record the replayed states to this MCAP file.
+    /// Record the replayed states to this MCAP file (never the input).
     #[arg(long, value_name = "FILE.mcap")]
     out: Option<PathBuf>,
+    /// Replace the --out file if it exists (else an existing file is an error).
+    #[arg(long, requires = "out")]
+    force: bool,
     /// Print one JSON document on stdout.
     #[arg(long)]
     json: bool,
@@ -296,6 +307,9 @@ struct Comparison {
 pub fn replay(args: &ReplayArgs) -> Result<()> {
     use quarter_car::replay::{self as rp, ReplayRoad};
 
+    if let Some(out) = &args.out {
+        record::refuse_own_input(out, &[&args.input])?;
+    }
     let rec = Recording::open(&args.input)?;
     let recorded = rp::read(&rec, args.road_topic.as_deref(), args.road_field.as_deref())?;
     let mut params = recorded.params;
@@ -334,6 +348,7 @@ pub fn replay(args: &ReplayArgs) -> Result<()> {
                 ),
                 ("road".to_string(), road_description.clone()),
             ]),
+            record::Overwrite::from_force(args.force),
         )?),
         None => None,
     };

@@ -175,7 +175,8 @@ pub fn record_stepped_sine(
         ("parameters".to_string(), params_json(params).to_string()),
         ("version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
     ]);
-    let mut recorder = Recorder::create(path)?;
+    // The study's folder is its own output: a rerun replaces what the last one wrote.
+    let mut recorder = Recorder::create(path, crate::record::Overwrite::Replace)?;
     let states = recorder.add_channel(
         "/quarter_car/state",
         &schema::QUARTER_CAR_STATE,

@@ -276,7 +276,7 @@ fn write_recording(
     dt_s: f64,
     with_states: bool,
 ) {
-    let mut rec = Recorder::create(path).unwrap();
+    let mut rec = Recorder::create(path, quarter_car::record::Overwrite::Replace).unwrap();
     let sc = rec
         .add_channel(
             "/quarter_car/state",

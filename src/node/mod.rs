@@ -138,6 +138,10 @@ pub struct RunArgs {
     /// and /diagnostics to this MCAP file (written by its own thread from a bounded queue).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<std::path::PathBuf>,
+    /// Replace the --record file if it exists (else an existing file is an error; the
+    /// --replay input is never replaced).
+    #[arg(long, requires = "record")]
+    pub force: bool,
     /// Drive the node from this MCAP recording instead of its input topics: its road samples
     /// and parameter changes reach the loop at the steps they were recorded at, at the
     /// recorded rate (`--clock fast`: as fast as possible). A recording of this node replays
@@ -181,6 +185,7 @@ impl Default for RunArgs {
             road_timeout_s: 0.1,
             diagnostics_period_s: 1.0,
             record: None,
+            force: false,
             replay: None,
             replay_topic: None,
             replay_field: None,
@@ -1442,7 +1447,11 @@ fn spawn_recorder(
         meta.insert("replayed_from".to_string(), p.display().to_string());
     }
     log::info!("{fqn}: recording to {}", path.display());
-    let live = crate::record::LiveRecording::create(path, &topics, meta)
+    if let Some(input) = &args.replay {
+        crate::record::refuse_own_input(path, &[input]).context("--record")?;
+    }
+    let overwrite = crate::record::Overwrite::from_force(args.force);
+    let live = crate::record::LiveRecording::create(path, &topics, meta, overwrite)
         .with_context(|| format!("--record {}", path.display()))?;
     let (ltx, lrx) = ring::ring::<crate::record::RecordItem>(RECORD_QUEUE);
     let (rtx, rrx) = ring::ring::<crate::record::RecordItem>(RECORD_ROS_QUEUE);

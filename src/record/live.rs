@@ -18,7 +18,7 @@ use ros2_client::builtin_interfaces::Time;
 use ros2_client::parameters::raw::ParameterEvent;
 
 use super::schema;
-use super::{ChannelId, Qos, RecordError, Recorder, RecordingSummary};
+use super::{ChannelId, Overwrite, Qos, RecordError, Recorder, RecordingSummary};
 use crate::model::Outputs;
 use crate::msgs::{DiagnosticArray, Header, QuarterCarState, RoadProfile, SuspensionParams};
 
@@ -135,8 +135,9 @@ impl LiveRecording {
         path: &Path,
         topics: &LiveTopics,
         metadata: BTreeMap<String, String>,
+        overwrite: Overwrite,
     ) -> Result<Self, RecordError> {
-        let mut recorder = Recorder::create(path)?;
+        let mut recorder = Recorder::create(path, overwrite)?;
         let state =
             recorder.add_channel(&topics.state, &schema::QUARTER_CAR_STATE, Qos::DEFAULT)?;
         let road =

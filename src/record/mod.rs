@@ -9,6 +9,7 @@ pub mod dynamic;
 mod live;
 mod reader;
 mod recover;
+mod scan;
 pub mod schema;
 mod writer;
 
@@ -18,7 +19,7 @@ pub use live::{LiveRecording, LiveSummary, LiveTopics, RecordItem};
 pub use reader::{decode_cdr, ChannelSummary, Recording, StateSeries, Timed};
 pub use recover::{recover, RecoverReport};
 pub use writer::{
-    ChannelId, Qos, Recorder, RecordingSummary, CDR_LE_HEADER, DEFAULT_FLUSH_INTERVAL_NS,
+    ChannelId, Overwrite, Qos, Recorder, RecordingSummary, CDR_LE_HEADER, DEFAULT_FLUSH_INTERVAL_NS,
 };
 
 /// What can go wrong with a recording. Every variant names the file.
@@ -74,6 +75,28 @@ pub enum RecordError {
         /// What was asked for, and which topics the file has.
         reason: String,
     },
+    /// The file to write is already there, and replacing it was not asked for.
+    #[error("{path} already exists; it is not replaced without --force")]
+    Exists {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file to write is (the same file as) one being read.
+    #[error("{path} is the input {input}: a run never writes over what it reads")]
+    OwnInput {
+        /// The file to write.
+        path: PathBuf,
+        /// The input it is.
+        input: PathBuf,
+    },
+    /// The path is not a regular file (a folder, a device, a FIFO).
+    #[error("{path} is {kind}, not a regular file")]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+        /// What it is instead.
+        kind: &'static str,
+    },
     /// The file is not a usable recording.
     #[error("{path}: {reason}")]
     Invalid {
@@ -93,6 +116,65 @@ pub fn optional<T>(read: Result<T, RecordError>) -> Result<Option<T>, RecordErro
         Err(RecordError::NoTopic { .. }) => Ok(None),
         Err(e) => Err(e),
     }
+}
+
+/// Refuses `output` when it is the same file as one of `inputs`, by file identity (device and
+/// inode), so a symlink or a hard link to an input is caught as well as the input's own name.
+/// An output that does not exist yet cannot be an input.
+pub fn refuse_own_input(output: &Path, inputs: &[&Path]) -> Result<(), RecordError> {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(out) = std::fs::metadata(output) else {
+        return Ok(());
+    };
+    for input in inputs {
+        if let Ok(i) = std::fs::metadata(input) {
+            if (i.dev(), i.ino()) == (out.dev(), out.ino()) {
+                return Err(RecordError::OwnInput {
+                    path: output.to_path_buf(),
+                    input: input.to_path_buf(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Opens a recording to read and maps it: only a regular file (following symlinks), checked
+/// before opening, so a FIFO never blocks and a folder or device gets a clear refusal.
+fn map_regular(path: &Path) -> Result<memmap2::Mmap, RecordError> {
+    use std::os::unix::fs::FileTypeExt;
+    let io = |source| RecordError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let kind = std::fs::metadata(path).map_err(io)?.file_type();
+    let not = |kind| {
+        Err(RecordError::NotAFile {
+            path: path.to_path_buf(),
+            kind,
+        })
+    };
+    if kind.is_dir() {
+        return not("a folder");
+    } else if kind.is_fifo() {
+        return not("a FIFO");
+    } else if kind.is_char_device() || kind.is_block_device() {
+        return not("a device");
+    } else if kind.is_socket() {
+        return not("a socket");
+    } else if !kind.is_file() {
+        return not("not a file");
+    }
+    let file = std::fs::File::open(path).map_err(io)?;
+    if file.metadata().map_err(io)?.len() == 0 {
+        return Err(RecordError::Invalid {
+            path: path.to_path_buf(),
+            reason: "the file is empty".into(),
+        });
+    }
+    // Safety of the mapping: recordings are not modified while read (a writer still appending
+    // leaves no footer, which the scan refuses).
+    unsafe { memmap2::Mmap::map(&file) }.map_err(io)
 }
 
 impl RecordError {

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 
+use super::scan;
 use super::schema;
 use super::RecordError;
 use crate::msgs::{QuarterCarState, RoadProfile, SuspensionParams};
@@ -15,6 +16,55 @@ pub struct Recording {
     path: PathBuf,
     data: memmap2::Mmap,
     summary: mcap::Summary,
+    layout: scan::Layout,
+}
+
+/// Every offset the summary gives points at a record of the kind it names, of the length it
+/// names, as the scan found them: what the mcap crate then reads through these is in bounds.
+fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), scan::Bad> {
+    let chunks: BTreeMap<u64, u64> = layout
+        .chunks
+        .iter()
+        .map(|c| (c.offset, c.record_bytes))
+        .collect();
+    let mut indexes: Vec<&mcap::records::ChunkIndex> = summary.chunk_indexes.iter().collect();
+    indexes.sort_by_key(|c| c.chunk_start_offset);
+    for index in indexes {
+        let at = index.chunk_start_offset;
+        if chunks.get(&at) != Some(&index.chunk_length) {
+            return Err(scan::Bad {
+                offset: at,
+                reason: format!(
+                    "a chunk index names a chunk of {} bytes here, and there is none",
+                    index.chunk_length
+                ),
+            });
+        }
+        if let Some(offset) = index
+            .message_index_offsets
+            .values()
+            .find(|o| !layout.message_indexes.contains(o))
+        {
+            return Err(scan::Bad {
+                offset: *offset,
+                reason: format!(
+                    "the chunk at byte {at} has a message index here, and there is none"
+                ),
+            });
+        }
+    }
+    for index in &summary.metadata_indexes {
+        if layout.metadata.get(&index.offset) != Some(&index.length) {
+            return Err(scan::Bad {
+                offset: index.offset,
+                reason: format!(
+                    "a metadata index names a record of {} bytes here, and there is none",
+                    index.length
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// One channel of a recording.
@@ -131,41 +181,57 @@ pub fn decode_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
 }
 
 impl Recording {
-    /// Opens a complete MCAP file. A truncated one (its writer killed) is refused with a pointer
-    /// to `quarter-car recover`; something else than MCAP is refused as such.
+    /// Opens a complete MCAP file. Its layout is checked first (every record's length, every
+    /// chunk's sizes, the summary's offsets): a truncated file (its writer killed) is refused
+    /// with a pointer to `quarter-car recover`, a corrupt one with the first bad record's
+    /// offset, something else than MCAP as such.
     pub fn open(path: &Path) -> Result<Self, RecordError> {
         let invalid = |reason: String| RecordError::Invalid {
             path: path.to_path_buf(),
             reason,
         };
-        let file = std::fs::File::open(path).map_err(|source| RecordError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        // Safety of the mapping: recordings are not modified while read (a writer still appending
-        // would make the summary missing, which is refused below).
-        let data = unsafe { memmap2::Mmap::map(&file) }.map_err(|source| RecordError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        if !data.starts_with(mcap::MAGIC) {
-            return Err(invalid(
-                "not an MCAP file (it does not start with the MCAP magic)".into(),
-            ));
+        let data = super::map_regular(path)?;
+        let layout = scan::scan(&data);
+        if let Some(bad) = &layout.stopped {
+            if bad.offset == 0 {
+                return Err(invalid(bad.reason.clone()));
+            }
+            return Err(invalid(format!(
+                "the file is truncated or corrupt {bad}: there is no complete summary; `quarter-car recover IN OUT` rewrites every complete chunk into a valid file"
+            )));
         }
-        let summary = match mcap::Summary::read(&data) {
+        if let Some(bad) = &layout.data_crc_mismatch {
+            // Name the damaged chunk when it is one (the first in file order).
+            let chunk = layout
+                .chunks
+                .iter()
+                .find_map(|c| scan::decompress(&data, c).err());
+            let bad = chunk.as_ref().unwrap_or(bad);
+            return Err(invalid(format!(
+                "the file is corrupt {bad}; `quarter-car recover IN OUT` keeps every chunk whose own CRC matches"
+            )));
+        }
+        let summary = match scan::contain("the summary", || mcap::Summary::read(&data))
+            .map_err(|e| invalid(format!("the summary section is unreadable: {e}")))?
+        {
             Ok(Some(summary)) => summary,
-            Ok(None) | Err(mcap::McapError::BadMagic) | Err(mcap::McapError::UnexpectedEof) => {
+            Ok(None) => {
                 return Err(invalid(
-                    "the file is truncated (no footer or summary: was its writer killed?); `quarter-car recover IN OUT` rewrites every complete chunk into a valid file".into(),
+                    "the file has no summary section (no index); `quarter-car recover IN OUT` rewrites it into an indexed file".into(),
                 ))
             }
             Err(e) => return Err(invalid(format!("the summary section is unreadable: {e}"))),
         };
+        check_summary(&summary, &layout).map_err(|bad| {
+            invalid(format!(
+                "the summary does not match the file {bad}; `quarter-car recover IN OUT` rebuilds it"
+            ))
+        })?;
         Ok(Self {
             path: path.to_path_buf(),
             data,
             summary,
+            layout,
         })
     }
 
@@ -181,13 +247,7 @@ impl Recording {
 
     /// The header's profile (`ros2` for our files).
     pub fn profile(&self) -> Option<String> {
-        mcap::read::LinearReader::new(&self.data)
-            .ok()?
-            .next()
-            .and_then(|r| match r {
-                Ok(mcap::records::Record::Header(h)) => Some(h.profile),
-                _ => None,
-            })
+        Some(self.layout.profile.clone())
     }
 
     /// Every channel, ordered by topic.
@@ -231,11 +291,18 @@ impl Recording {
     pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordError> {
         let mut out = BTreeMap::new();
         for index in &self.summary.metadata_indexes {
-            let record =
-                mcap::read::metadata(&self.data, index).map_err(|e| RecordError::Invalid {
-                    path: self.path.clone(),
-                    reason: format!("metadata {:?}: {e}", index.name),
-                })?;
+            let invalid = |e: String| RecordError::Invalid {
+                path: self.path.clone(),
+                reason: format!(
+                    "the metadata record at byte {} is corrupt ({e})",
+                    index.offset
+                ),
+            };
+            let record = scan::contain("a metadata record", || {
+                mcap::read::metadata(&self.data, index)
+            })
+            .map_err(invalid)?
+            .map_err(|e| invalid(e.to_string()))?;
             out.insert(record.name, record.metadata);
         }
         Ok(out)
@@ -295,86 +362,107 @@ impl Recording {
 
     /// Every message of a channel as stored: (log time [ns], publish time [ns], bytes).
     pub fn raw_messages(&self, channel_id: u16) -> Result<Vec<(u64, u64, Vec<u8>)>, RecordError> {
-        self.decode_channel_with(channel_id, |m| {
+        self.decode_channel_with(Some(channel_id), |m| {
             Ok((m.log_time, m.publish_time, m.data.to_vec()))
         })
     }
 
-    /// Every message of `channel_id` mapped by `f`, chunk by chunk in file order, with chunk CRCs
-    /// checked. The chunks are decompressed and mapped on all cores, and a chunk whose index
-    /// says it holds no message of the channel is not read at all. A file without chunk indexes
-    /// is read from start to end (an indexed file's messages are all in its chunks: our writer
-    /// and rosbag2's put them there).
+    /// Every message of `channel_id` (all, for None) mapped by `f`, chunk by chunk in file
+    /// order, each chunk decompressed here (see [`scan`]) and its CRC checked. The chunks are
+    /// decompressed and mapped on all cores, and a chunk whose index says it holds no message
+    /// of the channel is not read at all. Messages outside chunks come in their place. The error
+    /// is that of the first bad chunk in file order, however the decoding was scheduled.
     fn map_chunks<R: Send>(
         &self,
-        channel_id: u16,
+        channel_id: Option<u16>,
         f: impl Fn(&mcap::Message) -> Result<R, String> + Sync,
     ) -> Result<Vec<Vec<R>>, RecordError> {
         use rayon::prelude::*;
-        let invalid = |reason: String| RecordError::Invalid {
-            path: self.path.clone(),
-            reason,
-        };
-        let map = |m: &mcap::Message| {
-            f(m).map_err(|reason| {
-                format!("message {} on {}: {reason}", m.sequence, m.channel.topic)
-            })
-        };
-        if self.summary.chunk_indexes.is_empty() {
-            let stream = mcap::MessageStream::new_with_options(
-                &self.data,
-                enumset::enum_set!(mcap::read::Options::ValidateChunkCrcs),
-            )
-            .map_err(|e| invalid(e.to_string()))?;
-            let mut out = Vec::new();
-            for message in stream {
-                let message = message.map_err(|e| invalid(e.to_string()))?;
-                if message.channel.id == channel_id {
-                    out.push(map(&message).map_err(invalid)?);
-                }
-            }
-            return Ok(vec![out]);
+        enum Unit<'a> {
+            Chunk(&'a scan::ChunkAt),
+            Loose(u64),
         }
-        let mut chunks: Vec<&mcap::records::ChunkIndex> = self
+        let wanted = |id: u16| channel_id.is_none_or(|c| c == id);
+        let holds: BTreeMap<u64, bool> = self
             .summary
             .chunk_indexes
             .iter()
-            .filter(|c| {
-                c.message_index_offsets.is_empty()
-                    || c.message_index_offsets.contains_key(&channel_id)
+            .map(|c| {
+                let holds = c.message_index_offsets.is_empty()
+                    || channel_id.is_none_or(|id| c.message_index_offsets.contains_key(&id));
+                (c.chunk_start_offset, holds)
             })
             .collect();
-        chunks.sort_by_key(|c| c.chunk_start_offset);
-        chunks
+        let mut units: Vec<(u64, Unit)> = self
+            .layout
+            .chunks
+            .iter()
+            .filter(|c| holds.get(&c.offset).copied().unwrap_or(true))
+            .map(|c| (c.offset, Unit::Chunk(c)))
+            .chain(
+                self.layout
+                    .loose_messages
+                    .iter()
+                    .map(|&at| (at, Unit::Loose(at))),
+            )
+            .collect();
+        units.sort_by_key(|u| u.0);
+        let message = |offset: u64, body: &[u8], out: &mut Vec<R>| -> Result<(), String> {
+            let (id, sequence, log_time, publish_time, data) = scan::message(body)
+                .ok_or_else(|| format!("a message record at byte {offset} is cut short"))?;
+            if !wanted(id) {
+                return Ok(());
+            }
+            let channel = self.summary.channels.get(&id).ok_or_else(|| {
+                format!("message {sequence} at byte {offset} is on channel {id}, which the file does not declare")
+            })?;
+            let m = mcap::Message {
+                channel: channel.clone(),
+                sequence,
+                log_time,
+                publish_time,
+                data: std::borrow::Cow::Borrowed(data),
+            };
+            out.push(f(&m).map_err(|reason| {
+                format!("message {} on {}: {reason}", m.sequence, m.channel.topic)
+            })?);
+            Ok(())
+        };
+        let decoded: Vec<Result<Vec<R>, String>> = units
             .par_iter()
-            .map(|index| {
-                let corrupt = |e: mcap::McapError| {
-                    format!(
-                        "the chunk at byte {} is corrupt ({e})",
-                        index.chunk_start_offset
-                    )
-                };
+            .map(|(_, unit)| {
                 let mut out = Vec::new();
-                for message in self
-                    .summary
-                    .stream_chunk(&self.data, index)
-                    .map_err(corrupt)?
-                {
-                    let message = message.map_err(corrupt)?;
-                    if message.channel.id == channel_id {
-                        out.push(map(&message)?);
+                match unit {
+                    Unit::Loose(at) => message(*at, scan::record_body(&self.data, *at), &mut out)?,
+                    Unit::Chunk(chunk) => {
+                        let records =
+                            scan::decompress(&self.data, chunk).map_err(|bad| bad.to_string())?;
+                        for record in scan::inner_records(&records) {
+                            let (opcode, body) = record.map_err(|e| {
+                                format!("the chunk at byte {} is corrupt ({e})", chunk.offset)
+                            })?;
+                            if scan::is_message(opcode) {
+                                message(chunk.offset, body, &mut out)?;
+                            }
+                        }
                     }
                 }
                 Ok(out)
             })
+            .collect();
+        decoded
+            .into_iter()
             .collect::<Result<Vec<_>, String>>()
-            .map_err(invalid)
+            .map_err(|reason| RecordError::Invalid {
+                path: self.path.clone(),
+                reason,
+            })
     }
 
     /// [`Self::map_chunks`], flattened.
     fn decode_channel_with<R: Send>(
         &self,
-        channel_id: u16,
+        channel_id: Option<u16>,
         f: impl Fn(&mcap::Message) -> Result<R, String> + Sync,
     ) -> Result<Vec<R>, RecordError> {
         Ok(self
@@ -413,15 +501,17 @@ impl Recording {
                 .iter()
                 .filter(|c| !c.message_index_offsets.is_empty())
             {
-                let indexes = self
-                    .summary
-                    .read_message_indexes(&self.data, chunk)
-                    .map_err(|e| {
-                        invalid(format!(
-                            "the chunk at byte {} is corrupt ({e})",
-                            chunk.chunk_start_offset
-                        ))
-                    })?;
+                let corrupt = |e: String| {
+                    invalid(format!(
+                        "the message indexes of the chunk at byte {} are corrupt ({e})",
+                        chunk.chunk_start_offset
+                    ))
+                };
+                let indexes = scan::contain("a message index", || {
+                    self.summary.read_message_indexes(&self.data, chunk)
+                })
+                .map_err(corrupt)?
+                .map_err(|e| corrupt(e.to_string()))?;
                 for (channel, entries) in indexes {
                     for entry in entries {
                         widen(channel.id, entry.log_time);
@@ -429,11 +519,10 @@ impl Recording {
                 }
             }
         } else {
-            let stream =
-                mcap::MessageStream::new(&self.data).map_err(|e| invalid(e.to_string()))?;
-            for message in stream {
-                let message = message.map_err(|e| invalid(e.to_string()))?;
-                widen(message.channel.id, message.log_time);
+            for chunk in self.map_chunks(None, |m| Ok((m.channel.id, m.log_time)))? {
+                for (id, t) in chunk {
+                    widen(id, t);
+                }
             }
         }
         Ok(bounds)
@@ -464,7 +553,7 @@ impl Recording {
         &self,
         channel_id: u16,
     ) -> Result<Vec<Timed<T>>, RecordError> {
-        self.decode_channel_with(channel_id, |m| {
+        self.decode_channel_with(Some(channel_id), |m| {
             Ok(Timed {
                 log_time_ns: m.log_time,
                 publish_time_ns: m.publish_time,
@@ -479,7 +568,8 @@ impl Recording {
         topic: Option<&str>,
     ) -> Result<(ChannelSummary, StateSeries), RecordError> {
         let channel = self.find_channel(schema::QUARTER_CAR_STATE.name, topic)?;
-        let chunks = self.map_chunks(channel.id, |m| decode_cdr::<QuarterCarState>(&m.data))?;
+        let chunks =
+            self.map_chunks(Some(channel.id), |m| decode_cdr::<QuarterCarState>(&m.data))?;
         let mut series = StateSeries::default();
         for state in chunks.iter().flatten() {
             series.push(state);

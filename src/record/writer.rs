@@ -77,6 +77,26 @@ pub struct RecordingSummary {
     pub log_time_bounds_ns: Option<(u64, u64)>,
 }
 
+/// Whether creating a recording may replace a file already at its path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Overwrite {
+    /// An existing file is an error ([`RecordError::Exists`]): nothing is lost by a typo.
+    Refuse,
+    /// An existing file is replaced (`--force`).
+    Replace,
+}
+
+impl Overwrite {
+    /// `--force` given or not.
+    pub fn from_force(force: bool) -> Self {
+        if force {
+            Overwrite::Replace
+        } else {
+            Overwrite::Refuse
+        }
+    }
+}
+
 /// An MCAP recording being written.
 pub struct Recorder {
     writer: Option<mcap::Writer<BufWriter<File>>>,
@@ -89,13 +109,18 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Creates the file (its folder must exist) and writes the MCAP header.
-    pub fn create(path: &Path) -> Result<Self, RecordError> {
-        Self::with_flush_interval(path, DEFAULT_FLUSH_INTERVAL_NS)
+    /// Creates the file (its folder must exist) and writes the MCAP header. An existing file is
+    /// replaced only with [`Overwrite::Replace`].
+    pub fn create(path: &Path, overwrite: Overwrite) -> Result<Self, RecordError> {
+        Self::with_flush_interval(path, overwrite, DEFAULT_FLUSH_INTERVAL_NS)
     }
 
     /// As [`Recorder::create`], with a flush interval of log time [ns].
-    pub fn with_flush_interval(path: &Path, flush_interval_ns: u64) -> Result<Self, RecordError> {
+    pub fn with_flush_interval(
+        path: &Path,
+        overwrite: Overwrite,
+        flush_interval_ns: u64,
+    ) -> Result<Self, RecordError> {
         let io = |source| RecordError::Io {
             path: path.to_path_buf(),
             source,
@@ -107,7 +132,17 @@ impl Recorder {
                 });
             }
         }
-        let file = File::create(path).map_err(io)?;
+        let file = match overwrite {
+            // create_new: atomic, so no file appearing in between is replaced either.
+            Overwrite::Refuse => File::options().write(true).create_new(true).open(path),
+            Overwrite::Replace => File::create(path),
+        }
+        .map_err(|source| match source.kind() {
+            std::io::ErrorKind::AlreadyExists => RecordError::Exists {
+                path: path.to_path_buf(),
+            },
+            _ => io(source),
+        })?;
         let options = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("quarter-car ", env!("CARGO_PKG_VERSION")))

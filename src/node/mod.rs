@@ -857,28 +857,41 @@ fn prepare_startup(
         Ok(change) => return Ok(change),
         Err(e) => e,
     };
-    // Every value refused on its own, in the order they were written, so one run shows them all.
-    let mut refused: Vec<(&params_file::Origin, String)> = settings
-        .iter()
-        .filter_map(|(name, s)| {
-            store
-                .prepare(&[(name.clone(), s.value.clone())], true, check)
-                .err()
-                .map(|e| (&s.origin, e))
-        })
-        .collect();
-    refused.sort_by(|a, b| a.0.cmp(b.0));
+    // Every value refused on its own, in the order they were written, so one run shows them all;
+    // past the first MAX_LISTED only counted (an unknown name is known to be refused without
+    // the message), so a file of 200 k unknown keys is a few lines, quickly.
+    const MAX_LISTED: usize = 20;
+    let mut in_order: Vec<(&String, &params_file::Setting)> = settings.iter().collect();
+    in_order.sort_by(|a, b| a.1.origin.cmp(&b.1.origin));
+    let mut refused: Vec<(&params_file::Origin, String)> = Vec::new();
+    let mut not_listed = 0usize;
+    for (name, s) in in_order {
+        if refused.len() == MAX_LISTED && store.get(name).is_none() {
+            not_listed += 1;
+            continue;
+        }
+        if let Err(e) = store.prepare(&[(name.clone(), s.value.clone())], true, check) {
+            if refused.len() < MAX_LISTED {
+                refused.push((&s.origin, e));
+            } else {
+                not_listed += 1;
+            }
+        }
+    }
     match refused.as_slice() {
         [] => {}
         [(origin, e)] => bail!("{origin}: {e}"),
         all => {
-            let lines: Vec<String> = all
+            let mut lines: Vec<String> = all
                 .iter()
                 .map(|(origin, e)| format!("  {origin}: {e}"))
                 .collect();
+            if not_listed > 0 {
+                lines.push(format!("  ... and {not_listed} more refused"));
+            }
             bail!(
                 "{} start-up parameters refused:\n{}",
-                all.len(),
+                all.len() + not_listed,
                 lines.join("\n")
             )
         }

@@ -288,7 +288,8 @@ impl ParamStore {
         at_startup: bool,
     ) -> Result<(&'static str, ParameterValue), String> {
         let d = self.decl(name).ok_or_else(|| {
-            // A near miss (a typo) is named; otherwise every name, so the user can pick.
+            // The nearest name, once: a near miss (a typo) as a question. Never the list of
+            // every name (a file of 20 k unknown keys printed it 20 k times: 12 MB).
             let nearest = self
                 .decls
                 .iter()
@@ -299,14 +300,12 @@ impl ParamStore {
                     "unknown parameter {name} = {}: did you mean {near}?",
                     show(value)
                 ),
-                _ => {
-                    let known: Vec<&str> = self.decls.iter().map(|d| d.name).collect();
-                    format!(
-                        "unknown parameter {name} = {}: this node has {}",
-                        show(value),
-                        known.join(", ")
-                    )
-                }
+                Some((_, near)) => format!(
+                    "unknown parameter {name} = {}: the nearest of this node's {} parameters is {near}",
+                    show(value),
+                    self.decls.len()
+                ),
+                None => format!("unknown parameter {name} = {}", show(value)),
             }
         })?;
         if d.read_only && !at_startup {

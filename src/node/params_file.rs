@@ -44,7 +44,7 @@
 //! Everything is pure except [`ParameterOverrides::load_file`] and [`load_params_file`], the
 //! only functions that read a file.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use ros2_client::ParameterValue;
@@ -145,7 +145,14 @@ pub struct Setting {
 pub struct ParameterOverrides {
     /// (node name pattern with a leading '/', parameters in order of first appearance).
     nodes: Vec<(String, Vec<(String, Setting)>)>,
+    /// Where each pattern is in `nodes`, and each of its parameters in its list: a file of many
+    /// keys is read in linear time (a search per key made 200 k keys take 8 s).
+    index: HashMap<String, (usize, HashMap<String, usize>)>,
 }
+
+/// The largest parameter file read [bytes]: far above any real one (200 k keys are 5 MB), and a
+/// bound on what `--params-file /dev/zero` or a wrong path can make the node read.
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
 
 impl ParameterOverrides {
     /// No parameters.
@@ -168,17 +175,18 @@ impl ParameterOverrides {
     /// same pattern in place.
     pub fn set(&mut self, node_pattern: &str, name: &str, setting: Setting) {
         let pattern = absolute(node_pattern);
-        let index = match self.nodes.iter().position(|(n, _)| *n == pattern) {
-            Some(i) => i,
+        let nodes = &mut self.nodes;
+        let (at, names) = self.index.entry(pattern.clone()).or_insert_with(|| {
+            nodes.push((pattern, Vec::new()));
+            (nodes.len() - 1, HashMap::new())
+        });
+        let params = &mut nodes[*at].1;
+        match names.get(name) {
+            Some(&i) => params[i].1 = setting,
             None => {
-                self.nodes.push((pattern, Vec::new()));
-                self.nodes.len() - 1
+                names.insert(name.to_owned(), params.len());
+                params.push((name.to_owned(), setting));
             }
-        };
-        let params = &mut self.nodes[index].1;
-        match params.iter_mut().find(|(n, _)| n == name) {
-            Some(entry) => entry.1 = setting,
-            None => params.push((name.to_owned(), setting)),
         }
     }
 
@@ -204,6 +212,28 @@ impl ParameterOverrides {
                 }
             }
         }
+        // A parameter set twice for one node in one file is a mistake (which line was meant?),
+        // named with both lines; across entries (`/**` and a node) and files, later wins.
+        let mut first: HashMap<(String, &str), &Origin> = HashMap::with_capacity(collected.len());
+        for (node, name, setting) in &collected {
+            if let Some(earlier) = first.insert((absolute(node), name.as_str()), &setting.origin) {
+                let line = |o: &Origin| match o {
+                    Origin::File { line, .. } => *line,
+                    Origin::Argument(_) => 0,
+                };
+                return Err(value_error(
+                    origin,
+                    line(&setting.origin),
+                    name,
+                    &format!(
+                        "set twice for node {}, at lines {} and {} (a file sets each parameter once)",
+                        absolute(node),
+                        line(earlier),
+                        line(&setting.origin)
+                    ),
+                ));
+            }
+        }
         for (node, name, setting) in collected {
             self.set(&node, &name, setting);
         }
@@ -211,11 +241,25 @@ impl ParameterOverrides {
     }
 
     /// Reads parameter file `path` and adds its parameters (see [`ParameterOverrides::merge_yaml`]).
+    /// A file larger than [`MAX_FILE_BYTES`] (or endless, as `/dev/zero`) is refused.
     pub fn load_file(&mut self, path: &Path) -> Result<(), ParamsFileError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ParamsFileError::Io {
+        use std::io::Read;
+        let io = |source| ParamsFileError::Io {
             file: path.to_owned(),
             source,
-        })?;
+        };
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .map_err(io)?
+            .take(MAX_FILE_BYTES + 1)
+            .read_to_string(&mut text)
+            .map_err(io)?;
+        if text.len() as u64 > MAX_FILE_BYTES {
+            return Err(io(std::io::Error::other(format!(
+                "it holds more than {} MiB, which no parameter file does",
+                MAX_FILE_BYTES >> 20
+            ))));
+        }
         self.merge_yaml(&text, &path.display().to_string())
     }
 
@@ -1095,6 +1139,79 @@ car2:
         o.merge_yaml("n:\n  ros__parameters: {}\n", "braces")
             .unwrap();
         assert!(o.is_empty());
+    }
+
+    #[test]
+    fn a_parameter_set_twice_for_one_node_is_refused_with_both_lines() {
+        let cases = [
+            (
+                "n:\n  ros__parameters:\n    a: 1\n    b: 2\n    a: 3\n",
+                "a",
+                5,
+            ),
+            // The same node spelt with and without its '/', and a nested key spelt with a dot.
+            (
+                "n:\n  ros__parameters:\n    a: 1\n    b: 2\n/n:\n  ros__parameters:\n    a: 3\n",
+                "a",
+                7,
+            ),
+            (
+                "n:\n  ros__parameters:\n    g.a: 1\n    b: 2\n    g:\n      a: 3\n",
+                "g.a",
+                6,
+            ),
+        ];
+        for (text, name, second) in cases {
+            let err = ParameterOverrides::new()
+                .merge_yaml(text, "f.yaml")
+                .unwrap_err()
+                .to_string();
+            let want = format!(
+                "f.yaml:{second}: parameter {name}: set twice for node /n, at lines 3 and {second}"
+            );
+            assert!(err.starts_with(&want), "{text:?}: {err}");
+        }
+        // Under `/**` and under the node, or in two files: the later one wins, as in rcl.
+        let mut o = ParameterOverrides::new();
+        o.merge_yaml(
+            "/**:\n  ros__parameters:\n    a: 1\nn:\n  ros__parameters:\n    a: 2\n",
+            "one",
+        )
+        .unwrap();
+        o.merge_yaml("n:\n  ros__parameters:\n    a: 3\n", "two")
+            .unwrap();
+        assert_eq!(o.for_node("/n")["a"].value, ParameterValue::Integer(3));
+    }
+
+    #[test]
+    fn a_file_of_200k_keys_is_read_in_linear_time() {
+        let keys = 200_000;
+        let mut text = String::from("/**:\n  ros__parameters:\n");
+        for i in 0..keys {
+            text.push_str(&format!("    key_{i}: {i}\n"));
+        }
+        let started = std::time::Instant::now();
+        let mut o = ParameterOverrides::new();
+        o.merge_yaml(&text, "big.yaml").unwrap();
+        let p = o.for_node("/n");
+        let took = started.elapsed();
+        assert_eq!(p.len(), keys);
+        assert_eq!(p["key_199999"].value, ParameterValue::Integer(199_999));
+        // Linear: about 0.3 s here; a search per key (quadratic) took over 8 s. The bound leaves
+        // room for a loaded machine.
+        assert!(took.as_secs_f64() < 5.0, "200 k keys took {took:?}");
+    }
+
+    #[test]
+    fn an_endless_or_huge_file_is_refused() {
+        let err = ParameterOverrides::new()
+            .load_file(Path::new("/dev/zero"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("/dev/zero") && err.contains("more than 64 MiB"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -215,3 +215,39 @@ def test_every_refused_value_of_a_file_is_named_in_file_order(tmp_path, run_in_n
         [f"  {path}:6:5", "unknown parameter sprung_mas = 300 (double)"],
     ], res.stderr
     assert lines[3].endswith("did you mean sprung_mass?"), "a typo is named with the nearest real name"
+
+
+def test_a_parameter_set_twice_in_a_file_is_refused_with_both_lines(tmp_path, run_in_netns):
+    """Which of two values was meant cannot be guessed: the node says where both are."""
+    node_support.require_node_binary()
+    path = tmp_path / "twice.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    sprung_mass: 290.0\n"
+                    "    tire_stiffness: 190000.0\n    sprung_mass: 300.0\n")
+    res = run_in_netns([str(qc_peers.qc_bin()), "run", "--duration", "2",
+                        "--params-file", str(path)], timeout_s=30)
+    _never_started(res)
+    assert res.stderr.startswith(
+        f"error: {path}:5: parameter sprung_mass: set twice for node /**, at lines 3 and 5"), res.stderr
+
+
+def test_a_file_of_many_unknown_keys_is_refused_quickly_and_briefly(tmp_path, run_in_netns):
+    """200 k keys are read in linear time; each unknown key would name its nearest real name,
+    and past the first 20 the refusals are counted, not listed (20 k keys printed the list of
+    every parameter 20 k times: 12 MB of stderr)."""
+    node_support.require_node_binary()
+    path = tmp_path / "many.yaml"
+    keys = 200_000
+    path.write_text("/**:\n  ros__parameters:\n    sprung_mas: 300.0\n"
+                    + "".join(f"    not_a_parameter_{i}: {i}\n" for i in range(keys)))
+    res = run_in_netns([str(qc_peers.qc_bin()), "run", "--duration", "2",
+                        "--params-file", str(path)], timeout_s=60)
+    _never_started(res)
+    lines = res.stderr.splitlines()
+    assert lines[0] == f"error: {keys + 1} start-up parameters refused:", res.stderr[:2000]
+    assert lines[1] == f"  {path}:3:5: unknown parameter sprung_mas = 300 (double): did you mean sprung_mass?"
+    assert lines[2].startswith(f"  {path}:4:5: unknown parameter not_a_parameter_0 = 0 (integer): "
+                               "the nearest of this node's "), lines[2]
+    assert lines[21] == f"  ... and {keys + 1 - 20} more refused", lines[21]
+    assert len(res.stderr) < 10_000, f"{len(res.stderr)} bytes of stderr"
+    # Linear: about a second here; a search per key took over 8 s for the parse alone.
+    assert res.elapsed_s < 20, res.elapsed_s

@@ -930,6 +930,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let record_extra = node
         .threads
         .stop(&mut node.ros, &node.stop, args.record.as_deref());
+    let record_failed = record_extra
+        .iter()
+        .find(|(k, _)| k == "record_error")
+        .map(|(_, v)| v.as_str().unwrap_or_default().to_string());
     print_exit_report(
         &node.ros,
         &args,
@@ -940,6 +944,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     );
     if end.dds_lost {
         bail!("{DDS_LOST}");
+    }
+    if let Some(e) = record_failed {
+        // The run went on, but its recording is not what was asked for: not a success.
+        bail!("the recording failed ({e}): it holds the record_states_written states of the statistics; `quarter-car recover` makes it a valid file");
     }
     Ok(())
 }
@@ -1926,6 +1934,7 @@ impl Threads {
                         "record_states_written".to_string(),
                         summary.states_written.into(),
                     ));
+                    extra.push(("record_states_lost".to_string(), summary.states_lost.into()));
                     extra.push((
                         "record_dropped_after_error".to_string(),
                         summary.dropped_after_error.into(),

@@ -9,7 +9,9 @@
 //! Disk full or any other write error: said once (the returned error of the first failing
 //! write), then every later item is counted as dropped and nothing else is attempted, so the
 //! node keeps running and the file up to the last flushed chunk stays readable by streaming
-//! readers and `quarter-car recover`.
+//! readers and `quarter-car recover`. The summary then counts the states really in the file
+//! (read back as `recover` reads it), not those handed to the writer: a chunk still in memory
+//! when the disk filled is not in the file.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -104,8 +106,10 @@ pub struct LiveSummary {
     pub recording: Option<RecordingSummary>,
     /// Items written.
     pub written: u64,
-    /// States written.
+    /// States in the file: all handed over when it finished, else those `recover` gets back.
     pub states_written: u64,
+    /// States handed over that are not in the file (lost with the failed write, or after it).
+    pub states_lost: u64,
     /// Items not written because an earlier write failed.
     pub dropped_after_error: u64,
     /// The first error, if any.
@@ -115,6 +119,8 @@ pub struct LiveSummary {
 /// An open node recording.
 pub struct LiveRecording {
     recorder: Option<Recorder>,
+    path: std::path::PathBuf,
+    state_topic: String,
     frame_id: String,
     state: ChannelId,
     road: ChannelId,
@@ -123,6 +129,8 @@ pub struct LiveRecording {
     diagnostics: ChannelId,
     written: u64,
     states_written: u64,
+    /// States given to [`Self::write`], written or not.
+    states_handed_over: u64,
     dropped_after_error: u64,
     first_error: Option<String>,
 }
@@ -162,6 +170,8 @@ impl LiveRecording {
         recorder.flush()?;
         Ok(Self {
             recorder: Some(recorder),
+            path: path.to_path_buf(),
+            state_topic: topics.state.clone(),
             frame_id: topics.node_name.clone(),
             state,
             road,
@@ -170,6 +180,7 @@ impl LiveRecording {
             diagnostics,
             written: 0,
             states_written: 0,
+            states_handed_over: 0,
             dropped_after_error: 0,
             first_error: None,
         })
@@ -184,6 +195,7 @@ impl LiveRecording {
             .filter(|_| self.first_error.is_none())
         else {
             self.dropped_after_error += 1;
+            self.states_handed_over += matches!(item, RecordItem::State { .. }) as u64;
             return Ok(());
         };
         let stamp = |ns: u64| Time::from_nanos(ns as i64);
@@ -234,12 +246,14 @@ impl LiveRecording {
                 self.written += 1;
                 if matches!(item, RecordItem::State { .. }) {
                     self.states_written += 1;
+                    self.states_handed_over += 1;
                 }
                 Ok(())
             }
             Err(e) => {
                 self.first_error = Some(e.to_string());
                 self.dropped_after_error += 1;
+                self.states_handed_over += matches!(item, RecordItem::State { .. }) as u64;
                 Err(e)
             }
         }
@@ -260,10 +274,20 @@ impl LiveRecording {
             }
             None => None,
         };
+        // After a failure, what is in the file is what reads back.
+        let states_written = if self.first_error.is_some() {
+            super::recoverable(&self.path)
+                .ok()
+                .and_then(|r| r.messages_per_topic.get(&self.state_topic).copied())
+                .unwrap_or(0)
+        } else {
+            self.states_written
+        };
         LiveSummary {
             recording,
             written: self.written,
-            states_written: self.states_written,
+            states_written,
+            states_lost: self.states_handed_over.saturating_sub(states_written),
             dropped_after_error: self.dropped_after_error,
             first_error: self.first_error,
         }

@@ -122,11 +122,24 @@ pub fn recover(
     output: &Path,
     overwrite: Overwrite,
 ) -> Result<RecoverReport, RecordError> {
+    super::refuse_own_input(output, &[input])?;
+    recover_to(input, Some((output, overwrite)))
+}
+
+/// What [`recover`] would keep of `input`, without writing anything (`metadata_records` is 0):
+/// what a damaged recording really holds, for the statistics of a run whose recording failed.
+pub fn recoverable(input: &Path) -> Result<RecoverReport, RecordError> {
+    recover_to(input, None)
+}
+
+fn recover_to(
+    input: &Path,
+    output: Option<(&Path, Overwrite)>,
+) -> Result<RecoverReport, RecordError> {
     let invalid = |reason: String| RecordError::Invalid {
         path: input.to_path_buf(),
         reason,
     };
-    super::refuse_own_input(output, &[input])?;
     let data = super::map_regular(input)?;
     let layout = scan::scan(&data);
     if let Some(bad) = layout.stopped.as_ref().filter(|b| b.offset == 0) {
@@ -209,8 +222,19 @@ pub fn recover(
         Ok::<_, RecordError>((kept, dropped))
     };
     let mut messages = 0u64;
-    let (chunks_kept, chunks_dropped) = visit(&mut |found, _| {
+    let mut found_per_topic: BTreeMap<String, u64> = BTreeMap::new();
+    let mut found_bounds: Option<(u64, u64)> = None;
+    let (chunks_kept, chunks_dropped) = visit(&mut |found, declared| {
         messages += found.messages.len() as u64;
+        for (channel_id, log_time, ..) in &found.messages {
+            *found_per_topic
+                .entry(declared.channels[channel_id].topic.clone())
+                .or_default() += 1;
+            found_bounds = Some(match found_bounds {
+                None => (*log_time, *log_time),
+                Some((lo, hi)) => (lo.min(*log_time), hi.max(*log_time)),
+            });
+        }
         Ok(())
     })?;
     if messages == 0 {
@@ -224,6 +248,17 @@ pub fn recover(
         )));
     }
 
+    let Some((output, overwrite)) = output else {
+        return Ok(RecoverReport {
+            messages,
+            messages_per_topic: found_per_topic,
+            metadata_records: 0,
+            chunks_kept,
+            chunks_dropped,
+            log_time_bounds_ns: found_bounds,
+            stopped_at,
+        });
+    };
     let mut recorder = Recorder::create(output, overwrite)?;
     // Metadata records sit between chunks; keep each one that parses (not rosbag2's, which the
     // recorder writes anew for what is kept).

@@ -69,7 +69,8 @@ def test_killed_node_loses_at_most_the_last_second(run_peer, tmp_path):
 
 def test_disk_full_mid_run_keeps_the_node_running_and_the_file_readable(run_in_netns, tmp_path):
     """A 200 KiB disk fills after about two seconds of recording: the node keeps stepping and
-    publishing every state, says so once, and the file up to that point is recovered."""
+    publishing every state, says so once, exits non-zero (the recording asked for is not there)
+    and its statistics count the states really in the file: what `recover` gets back."""
     mount_dir = tmp_path / "small_disk"
     mount_dir.mkdir()
     copy = tmp_path / "full.mcap"
@@ -81,6 +82,11 @@ def test_disk_full_mid_run_keeps_the_node_running_and_the_file_readable(run_in_n
     assert stats["steps"] == stats["published"] == 4000, "the node kept its rate and published every step"
     assert out["gaps"] == 0
     assert 0 < stats["record_states_written"] < 4000 and stats["record_dropped_after_error"] > 0
+    # Every state handed to the recorder is either in the file or counted lost.
+    handed = stats["record_states_written"] + stats["record_states_lost"]
+    assert 4000 - stats["record_drops"] <= handed <= 4000, stats
+    assert out["rc"] == 1, out["stderr"]
+    assert "error: the recording failed (" in out["stderr"] and "No space left on device" in out["stderr"]
     # Said once when it happened (the exit report repeats it among the statistics).
     live = [l for l in out["stderr"].splitlines() if l.startswith("[ERROR] recording:")]
     assert len(live) == 1 and "No space left on device" in live[0], out["stderr"]
@@ -88,4 +94,36 @@ def test_disk_full_mid_run_keeps_the_node_running_and_the_file_readable(run_in_n
     fixed = tmp_path / "fixed.mcap"
     report = json.loads(qc("recover", copy, fixed, "--json").stdout)
     states = report["messages_per_topic"]["/quarter_car/state"]
-    assert 500 < states <= stats["record_states_written"]
+    assert 500 < states == stats["record_states_written"]
+
+
+def test_record_replaces_nothing_unless_forced_and_never_its_own_input(run_in_netns, tmp_path):
+    """`--record` onto an existing file (a typo: `--record victim.yaml`) is refused and the file
+    is left as it was; `--force` replaces it. The `--replay` input is never written over, by its
+    name, a symlink or with `--force`."""
+    import hashlib
+
+    victim = tmp_path / "victim.yaml"
+    victim.write_text("precious: true\n")
+    res = run_in_netns([str(BIN), "run", "--record", str(victim), "--duration", "0.5"], timeout_s=30)
+    assert res.returncode == 1, res.describe()
+    assert f"{victim} already exists; it is not replaced without --force" in res.stderr, res.stderr
+    assert victim.read_text() == "precious: true\n"
+    res = run_in_netns([str(BIN), "run", "--record", str(victim), "--force", "--duration", "0.5"],
+                       timeout_s=30)
+    assert res.returncode == 0, res.describe()
+    assert victim.read_bytes().startswith(b"\x89MCAP0\r\n"), "replaced by the recording"
+
+    source = REPO / "tests" / "data" / "node_150_steps.mcap"
+    replayed = tmp_path / "in.mcap"
+    replayed.write_bytes(source.read_bytes())
+    link = tmp_path / "link.mcap"
+    link.symlink_to(replayed)
+    digest = hashlib.sha256(replayed.read_bytes()).hexdigest()
+    for out, force in [(replayed, []), (replayed, ["--force"]), (link, ["--force"])]:
+        res = run_in_netns([str(BIN), "run", "--replay", str(replayed), "--clock", "fast",
+                            "--record", str(out), *force], timeout_s=30)
+        assert res.returncode == 1, res.describe()
+        assert f"{out} is the input {replayed}: a run never writes over what it reads" in res.stderr, \
+            res.stderr
+        assert hashlib.sha256(replayed.read_bytes()).hexdigest() == digest, "the input is untouched"

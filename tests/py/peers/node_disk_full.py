@@ -4,8 +4,8 @@
 
 Run inside its own mount namespace with a small tmpfs on MOUNT_DIR (the test does that). The
 node records there for 4 s at 1 kHz while this peer counts the states it publishes; the file is
-copied to COPY_TO before the namespace goes. Prints the node's statistics, its stderr, and the
-states received.
+copied to COPY_TO before the namespace goes. Prints the node's statistics, its stderr, its exit
+status and the states received.
 """
 
 import shutil
@@ -33,7 +33,7 @@ def main() -> None:
         time.sleep(0.3)
     shutil.copy(mount_dir / "full.mcap", copy_to)
     qc_peers.emit({"node": qc_peers.last_json_line(node.read_stdout()), "stderr": node.read_stderr(),
-                   "received": len(steps), "gaps": qc_peers.step_gaps(steps)})
+                   "rc": node.returncode, "received": len(steps), "gaps": qc_peers.step_gaps(steps)})
 
 
 if __name__ == "__main__":

@@ -1,13 +1,23 @@
-//! Corrupt recordings through the real binary: a seeded, deterministic mutation loop over a
+//! Corrupt recordings: a seeded, deterministic mutation loop (truncations, bit flips, size fields
+//! overwritten anywhere and in real records, zeroed ranges, header and footer hits) over a
 //! recording of each kind the program writes (batch `simulate`, `simulate-road`, a node
-//! recording: `tests/data/node_150_steps.mcap`), each mutant run through `info`, `info --json`,
-//! `replay`, `analyze` and `recover` in a subprocess. Every run must end by itself (a timeout is a
-//! hang), without a signal (an abort) or a panic, with either success or a clear error on stderr;
-//! a recovered file must open, and hold what recover said. The inputs that crashed 0.1.0 are kept
-//! in `tests/data/corrupt/` and run first.
+//! recording: `tests/data/node_150_steps.mcap`).
 //!
-//! `QC_FUZZ_CASES` sets the number of mutants (default 1000: about 5000 runs, under a minute
-//! on two cores); `QC_FUZZ_SEED` the seed.
+//! - Through the library, in this process, thousands of mutants: every read `info`, `replay` and
+//!   `analyze` make, and `recover`, each case inside `catch_unwind` and watched for a hang. An
+//!   abort (what 0.1.0 did) ends this test binary with the signal, which fails the test too.
+//! - Through the real binary, a sample: each mutant run through `info`, `info --json`,
+//!   `replay`, `analyze` and `recover` in a subprocess.
+//!
+//! Every run must end by itself (a timeout is a hang), without a signal (an abort) or a panic,
+//! with either success or a clear error; where a damaged file still opens it must read as the
+//! original (the damage was where nothing reads); a recovered file must open and hold what recover
+//! said. The inputs that crashed 0.1.0 are kept in `tests/data/corrupt/` and run first, and so are
+//! things that are not recordings at all (random bytes, a folder, /dev/null, a FIFO).
+//!
+//! `QC_FUZZ_CASES` sets the number of library mutants (default 4000) and `QC_FUZZ_BIN_CASES` of
+//! binary ones (default 200, 1200 runs); `QC_FUZZ_SEED` the seed. All of it takes about 20 s on
+//! two busy cores.
 
 mod common;
 
@@ -37,11 +47,35 @@ impl Rng {
     }
 }
 
-/// One mutation of `data`, and its name for the failure message.
-fn mutate(rng: &mut Rng, data: &[u8]) -> (Vec<u8>, String) {
+/// Where the length fields of a file's records are: every top-level record's, and inside each
+/// chunk its uncompressed size and records length (offsets of the u64 fields).
+fn size_fields(data: &[u8]) -> Vec<usize> {
+    let u64_at = |at: usize| u64::from_le_bytes(data[at..at + 8].try_into().unwrap());
+    let mut fields = Vec::new();
+    let mut at = 8;
+    while at + 9 <= data.len() {
+        let (opcode, len) = (data[at], u64_at(at + 1) as usize);
+        fields.push(at + 1);
+        if opcode == 0x06 {
+            let body = at + 9;
+            let name_len = u32::from_le_bytes(data[body + 28..body + 32].try_into().unwrap());
+            fields.push(body + 16); // uncompressed size
+            fields.push(body + 32 + name_len as usize); // records length
+        }
+        if opcode == 0x02 {
+            break;
+        }
+        at += 9 + len;
+    }
+    fields
+}
+
+/// One mutation of `data` (whose size fields are at `fields`), and its name for the failure
+/// message.
+fn mutate(rng: &mut Rng, data: &[u8], fields: &[usize]) -> (Vec<u8>, String) {
     let mut d = data.to_vec();
     let len = d.len();
-    let name = match rng.below(7) {
+    let name = match rng.below(9) {
         0 => {
             let cut = rng.below(len);
             d.truncate(cut);
@@ -89,6 +123,20 @@ fn mutate(rng: &mut Rng, data: &[u8]) -> (Vec<u8>, String) {
             let v = rng.below(256) as u8;
             d[p] = v;
             format!("byte {p} set to {v} (footer/summary)")
+        }
+        7 | 8 => {
+            // A real size field: a record's length, a chunk's sizes.
+            let p = fields[rng.below(fields.len())];
+            let old = u64::from_le_bytes(d[p..p + 8].try_into().unwrap());
+            let v = match rng.below(5) {
+                0 => 0,
+                1 => u64::MAX,
+                2 => old.wrapping_add(1 + rng.below(16) as u64),
+                3 => old.wrapping_sub(1 + rng.below(16) as u64),
+                _ => rng.next() >> rng.below(64),
+            };
+            d[p..p + 8].copy_from_slice(&v.to_le_bytes());
+            format!("size field at {p} set from {old} to {v}")
         }
         _ => {
             // A record length anywhere: a u32 or a u64 field off by a little.
@@ -272,20 +320,16 @@ fn mutated_recordings_never_crash_hang_or_lie() {
             info_json(&common::ok(&["info", "--json", path.to_str().unwrap()]).stdout)
         })
         .collect();
-    let cases: usize = std::env::var("QC_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(1000);
-    let seed: u64 = std::env::var("QC_FUZZ_SEED")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(16);
+    let cases = env_or("QC_FUZZ_BIN_CASES", 200);
+    // Not the library test's mutants: the two cover different cases.
+    let seed = env_or("QC_FUZZ_SEED", 16) as u64 + 1;
     // The mutants, made up front from one generator: the same cases whatever the threads do.
     let mut rng = Rng(seed);
+    let fields: Vec<Vec<usize>> = sources.iter().map(|(_, d)| size_fields(d)).collect();
     let mutants: Vec<(String, Vec<u8>, &serde_json::Value)> = (0..cases)
         .map(|i| {
             let (name, data) = &sources[i % sources.len()];
-            let (mutant, how) = mutate(&mut rng, data);
+            let (mutant, how) = mutate(&mut rng, data, &fields[i % sources.len()]);
             (
                 format!("case {i}: {name}, {how}"),
                 mutant,
@@ -333,5 +377,233 @@ fn mutated_recordings_never_crash_hang_or_lie() {
             problems.len(),
             problems.join("\n")
         );
+    }
+}
+
+fn env_or(name: &str, default: usize) -> usize {
+    std::env::var(name)
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// What the library reads of a recording, as `info`, `replay` and `analyze` read it: the
+/// channels and their counts, every state, parameter set and road sample, the metadata, the time
+/// bounds, the replay's inputs and the analysis' input. Errors as text.
+#[derive(Debug, PartialEq)]
+struct Read {
+    /// The small parts, printed.
+    text: String,
+    states: Option<quarter_car::record::StateSeries>,
+    sets: Option<Vec<quarter_car::record::Timed<quarter_car::msgs::SuspensionParams>>>,
+    road: Option<Vec<quarter_car::record::Timed<quarter_car::msgs::RoadProfile>>>,
+}
+
+fn read_all(path: &Path) -> Result<Read, String> {
+    use quarter_car::record::{optional, Recording};
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let rec = Recording::open(path).map_err(|x| e(&x))?;
+    let channels = rec.channels();
+    let metadata = rec.metadata().map_err(|x| e(&x))?;
+    let bounds = rec.channel_time_bounds_ns().map_err(|x| e(&x))?;
+    let states = optional(rec.states(None)).map_err(|x| e(&x))?;
+    let sets = optional(rec.parameter_sets(None)).map_err(|x| e(&x))?;
+    let road = optional(rec.road_samples(None)).map_err(|x| e(&x))?;
+    // A recording `replay` cannot repeat (a chirp road) is refused the same way each time.
+    let replay = quarter_car::replay::read(&rec, None, None)
+        .map(|r| format!("{:?} {} {}", r.params, r.param_sets, r.description))
+        .map_err(|x| e(&x).replace(&path.display().to_string(), "FILE"));
+    let analysis = optional(quarter_car::analysis::gain::load(&rec, None)).map_err(|x| e(&x))?;
+    Ok(Read {
+        text: format!(
+            "{channels:?}\n{metadata:?}\n{bounds:?}\n{replay:?}\n{}",
+            analysis.is_some()
+        ),
+        states: states.map(|(_, s)| s),
+        sets: sets.map(|(_, s)| s),
+        road: road.map(|(_, r)| r),
+    })
+}
+
+/// Runs `read_all` and `recover` on one file; what went wrong, if anything. `original` is what
+/// `read_all` gives for the undamaged file.
+fn check_in_process(file: &Path, original: &Read, out: &Path) -> Vec<String> {
+    let mut problems = Vec::new();
+    match std::panic::catch_unwind(|| read_all(file)) {
+        Err(_) => problems.push("reading panicked".to_string()),
+        Ok(Ok(read)) if read != *original => {
+            problems.push("the damaged file opens and reads as something else".to_string())
+        }
+        Ok(Err(e)) if e.trim().is_empty() => problems.push("an error without a message".into()),
+        Ok(_) => {}
+    }
+    let _ = std::fs::remove_file(out);
+    let recovered = std::panic::catch_unwind(|| {
+        quarter_car::record::recover(file, out, quarter_car::record::Overwrite::Refuse)
+    });
+    match recovered {
+        Err(_) => problems.push("recover panicked".to_string()),
+        Ok(Ok(report)) => match quarter_car::record::Recording::open(out) {
+            Ok(rec) => {
+                let holds: std::collections::BTreeMap<String, u64> = rec
+                    .channels()
+                    .into_iter()
+                    .filter(|c| c.message_count > 0)
+                    .map(|c| (c.topic, c.message_count))
+                    .collect();
+                if holds != report.messages_per_topic {
+                    problems.push(format!(
+                        "recover said {:?}, its output holds {holds:?}",
+                        report.messages_per_topic
+                    ));
+                }
+                if let Err(e) = std::panic::catch_unwind(|| read_all(out))
+                    .unwrap_or(Err("reading the output panicked".into()))
+                {
+                    problems.push(format!("recover's output does not read: {e}"));
+                }
+            }
+            Err(e) => problems.push(format!("recover's output does not open: {e}")),
+        },
+        Ok(Err(e)) if e.to_string().trim().is_empty() => {
+            problems.push("recover failed without a message".into())
+        }
+        Ok(Err(_)) => {}
+    }
+    problems
+}
+
+#[test]
+fn thousands_of_mutants_through_the_library_never_crash_hang_or_lie() {
+    let scratch = tempfile::tempdir().unwrap();
+    let sources = recordings(scratch.path());
+    let originals: Vec<Read> = sources
+        .iter()
+        .map(|(name, data)| {
+            let path = scratch.path().join(format!("{name}.orig.mcap"));
+            std::fs::write(&path, data).unwrap();
+            read_all(&path).unwrap()
+        })
+        .collect();
+    let fields: Vec<Vec<usize>> = sources.iter().map(|(_, d)| size_fields(d)).collect();
+    let cases = env_or("QC_FUZZ_CASES", 4000);
+    let mut rng = Rng(env_or("QC_FUZZ_SEED", 16) as u64);
+    let mutants: Vec<(String, Vec<u8>, usize)> = (0..cases)
+        .map(|i| {
+            let k = i % sources.len();
+            let (mutant, how) = mutate(&mut rng, &sources[k].1, &fields[k]);
+            (format!("case {i}: {}, {how}", sources[k].0), mutant, k)
+        })
+        .collect();
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get().min(4));
+    let shared = std::sync::Arc::new((mutants, originals, AtomicUsize::new(0)));
+    let (done_tx, done_rx) = std::sync::mpsc::channel::<Vec<String>>();
+    // Each worker says which case it is on, so a hang names its input.
+    let current: std::sync::Arc<Vec<AtomicUsize>> =
+        std::sync::Arc::new((0..threads).map(|_| AtomicUsize::new(usize::MAX)).collect());
+    let started = Instant::now();
+    for t in 0..threads {
+        let (shared, current, done_tx) = (shared.clone(), current.clone(), done_tx.clone());
+        let dir = scratch.path().join(format!("lib{t}"));
+        std::fs::create_dir(&dir).unwrap();
+        std::thread::spawn(move || {
+            let (mutants, originals, next) = &*shared;
+            let mut problems = Vec::new();
+            loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some((what, data, k)) = mutants.get(i) else {
+                    break;
+                };
+                current[t].store(i, Ordering::Relaxed);
+                let file = dir.join("mutant.mcap");
+                std::fs::write(&file, data).unwrap();
+                let found = check_in_process(&file, &originals[*k], &dir.join("recovered.mcap"));
+                if !found.is_empty() {
+                    let keep = dir.join(format!("failing_{i}.mcap"));
+                    std::fs::copy(&file, &keep).unwrap();
+                    problems.push(format!("{what}: {found:?} (kept as {keep:?})"));
+                }
+            }
+            let _ = done_tx.send(problems);
+        });
+    }
+    drop(done_tx);
+    let mut problems = Vec::new();
+    for _ in 0..threads {
+        // No case takes more than milliseconds; a worker silent this long is on a hang.
+        match done_rx.recv_timeout(Duration::from_secs(120)) {
+            Ok(p) => problems.extend(p),
+            Err(_) => {
+                let on: Vec<&str> = current
+                    .iter()
+                    .filter_map(|c| shared.0.get(c.load(Ordering::Relaxed)))
+                    .map(|m| m.0.as_str())
+                    .collect();
+                let keep = scratch.keep();
+                panic!("a hang: workers still on {on:?} after 120 s (files in {keep:?})");
+            }
+        }
+    }
+    eprintln!(
+        "{cases} mutants through the library in {:.1} s on {threads} threads",
+        started.elapsed().as_secs_f64()
+    );
+    if !problems.is_empty() {
+        let keep = scratch.keep();
+        panic!(
+            "{} of {cases} mutants went wrong (files in {keep:?}):\n{}",
+            problems.len(),
+            problems.join("\n")
+        );
+    }
+}
+
+#[test]
+fn what_is_not_a_recording_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let random = dir.path().join("random.mcap");
+    let mut rng = Rng(7);
+    let bytes: Vec<u8> = (0..100_000).map(|_| rng.next() as u8).collect();
+    std::fs::write(&random, &bytes).unwrap();
+    let empty = dir.path().join("empty.mcap");
+    std::fs::write(&empty, b"").unwrap();
+    let magic_only = dir.path().join("magic.mcap");
+    std::fs::write(&magic_only, b"\x89MCAP0\r\n").unwrap();
+    let fifo = dir.path().join("fifo.mcap");
+    let status = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(status.success());
+    let folder = dir.path().join("folder.mcap");
+    std::fs::create_dir(&folder).unwrap();
+    let out = dir.path().join("out.mcap");
+    let cases: [(&Path, &str); 6] = [
+        (&random, "not an MCAP file"),
+        (&empty, "the file is empty"),
+        (&magic_only, "truncated"),
+        (&fifo, "is a FIFO, not a regular file"),
+        (&folder, "is a folder, not a regular file"),
+        (Path::new("/dev/null"), "is a device, not a regular file"),
+    ];
+    for (file, why) in cases {
+        let f = file.to_str().unwrap();
+        let o = out.to_str().unwrap();
+        for args in [
+            vec!["info", f],
+            vec!["info", "--json", f],
+            vec!["replay", f],
+            vec!["analyze", f],
+            vec!["recover", f, o],
+        ] {
+            let started = Instant::now();
+            // `run` fails on a hang (and a FIFO would block a reader that opens it).
+            assert_eq!(run(&args), Ok(None), "{args:?} succeeded");
+            let err = common::fails(&args);
+            assert!(err.contains(why) && err.contains(f), "{args:?}: {err}");
+            assert!(
+                started.elapsed() < TIMEOUT,
+                "{args:?} took {:?}",
+                started.elapsed()
+            );
+            assert!(!out.exists(), "{args:?} wrote an output");
+        }
     }
 }

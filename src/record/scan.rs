@@ -446,3 +446,58 @@ pub(crate) fn contain<T>(what: &str, f: impl FnOnce() -> T) -> Result<T, String>
         format!("the mcap crate failed on {what} ({text})")
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn corrupt(name: &str) -> Vec<u8> {
+        let path = format!("{}/tests/data/corrupt/{name}", env!("CARGO_MANIFEST_DIR"));
+        std::fs::read(path).unwrap()
+    }
+
+    /// The canary of docs/mcap-crate-panics.md (issue 2 there): when this starts failing, the
+    /// crate no longer panics on the input, and the note can go upstream's way (and this test).
+    #[test]
+    fn the_crate_still_panics_on_a_header_length_of_all_ones() {
+        let data = corrupt("issue16_header_length_max.mcap");
+        let crate_result = contain("the file", || {
+            // As quarter-car 0.1.0's recover read it.
+            let lenient = enumset::enum_set!(mcap::read::Options::IgnoreEndMagic);
+            mcap::MessageStream::new_with_options(&data, lenient).map(|stream| stream.count())
+        });
+        let panic = crate_result.expect_err("the mcap crate no longer panics here");
+        // (A build with overflow checks panics one step earlier, at the addition.)
+        assert!(
+            panic.contains("out of range for slice") || panic.contains("overflow"),
+            "{panic}"
+        );
+        // Ours names the record and its offset instead.
+        let layout = scan(&data);
+        let bad = layout.stopped.expect("refused");
+        assert_eq!(bad.offset, 8, "{bad}");
+        assert!(
+            bad.reason.contains("claims 18446744073709551615 bytes"),
+            "{bad}"
+        );
+    }
+
+    /// Issue 1 there aborts the process, so it is not run against the crate; ours finds the
+    /// damaged chunk by its CRC before any record in it is trusted.
+    #[test]
+    fn a_damaged_chunk_is_caught_by_its_crc_before_its_records_are_read() {
+        let data = corrupt("issue16_zeroed_chunk.mcap");
+        let layout = scan(&data);
+        assert!(layout.stopped.is_none(), "{:?}", layout.stopped);
+        let bad = layout
+            .chunks
+            .iter()
+            .find_map(|c| decompress(&data, c).err())
+            .expect("a chunk fails");
+        assert_eq!(bad.offset, 46, "{bad}");
+        assert!(
+            bad.reason.contains("CRC") || bad.reason.contains("decompress"),
+            "{bad}"
+        );
+    }
+}

@@ -117,10 +117,12 @@ def main() -> int:
             with lock:
                 window.update(t0=start + args.settle, t1=start + args.settle + measure, samples=[])
             end_ns = stamp_ns + round((args.settle + measure) * 1e9)
+            late = 0  # samples sent after their own time: the node had to do without them
             while stamp_ns <= end_ns:
                 wait_s = (stamp_ns - lead_ns - node.get_clock().now().nanoseconds) * 1e-9
                 if wait_s > 0:
                     time.sleep(wait_s)
+                late += wait_s < -args.lead
                 msg = RoadProfile()
                 msg.header.stamp = Time(sec=stamp_ns // 1_000_000_000,
                                         nanosec=stamp_ns % 1_000_000_000)
@@ -140,6 +142,7 @@ def main() -> int:
             rows.append({
                 "frequency_hz": f,
                 "samples": len(samples),
+                "late_road_samples": late,
                 "road_amplitude_m": abs(r),
                 "gain_m_per_m": abs(y2 / r),
                 "phase_deg": math.degrees(math.atan2((y2 / r).imag, (y2 / r).real)),

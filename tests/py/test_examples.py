@@ -40,8 +40,11 @@ def run_example(node_args, script, *args, timeout_s=240):
 
 
 def test_stepped_sine_sweep_measures_the_analytic_gain_and_phase():
+    # Samples sent 0.5 s ahead (the node takes up to 1 s): on a busy machine this script woke
+    # over 50 ms late (the default lead), the node went without those samples and the road it
+    # used was 1.4 % low. The road is the script's to deliver in time, not the node's to guess.
     r = run_example(["run"], "stepped_sine_sweep.py", "--frequencies", "0.5,1,3,9",
-                    "--settle", "4", "--measure", "2", "--json")
+                    "--settle", "4", "--measure", "2", "--lead", "0.5", "--json")
     out = r["result"]
     assert [row["frequency_hz"] for row in out["sweep"]] == [0.5, 1.0, 3.0, 9.0]
     for row in out["sweep"]:
@@ -51,7 +54,7 @@ def test_stepped_sine_sweep_measures_the_analytic_gain_and_phase():
         assert row["theory_gain_m_per_m"] == pytest.approx(gain, rel=1e-9)
         assert row["theory_phase_deg"] == pytest.approx(phase, abs=1e-6)
         assert row["samples"] >= 1900, row
-        assert row["road_amplitude_m"] == pytest.approx(0.02, rel=0.01)
+        assert row["road_amplitude_m"] == pytest.approx(0.02, rel=0.01), row
         # measured on the live node: the transient left after 4 s is under 1 %
         assert row["gain_m_per_m"] == pytest.approx(gain, rel=0.02), row
         # samples sent ahead, the road linear between them: no hold lag (measured 0.06 deg)

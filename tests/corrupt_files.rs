@@ -607,3 +607,38 @@ fn what_is_not_a_recording_is_refused_at_once() {
         }
     }
 }
+
+#[test]
+fn the_error_names_the_first_bad_chunk_in_file_order_every_time() {
+    let scratch = tempfile::tempdir().unwrap();
+    let (_, data) = recordings(scratch.path()).swap_remove(0);
+    // The chunks holding states (the first holds only the schemas and channels).
+    let mut chunks = Vec::new();
+    let mut at = 8;
+    while at + 9 <= data.len() && data[at] != 0x0F {
+        let len = u64::from_le_bytes(data[at + 1..at + 9].try_into().unwrap()) as usize;
+        if data[at] == 0x06 && len > 4096 {
+            chunks.push((at, len));
+        }
+        at += 9 + len;
+    }
+    assert!(chunks.len() >= 2, "two chunks of states to damage: {chunks:?}");
+    // Damage the last two: decoded in parallel, either could fail first.
+    let mut bad = data.clone();
+    for &(at, len) in &chunks[chunks.len() - 2..] {
+        bad[at + len / 2..at + len / 2 + 64].fill(0);
+    }
+    let file = scratch.path().join("two_bad_chunks.mcap");
+    std::fs::write(&file, &bad).unwrap();
+    let first = chunks[chunks.len() - 2].0;
+    let f = file.to_str().unwrap();
+    for args in [vec!["info", f], vec!["analyze", f], vec!["replay", f]] {
+        let errors: Vec<String> = (0..5).map(|_| common::fails(&args)).collect();
+        assert!(errors.iter().all(|e| *e == errors[0]), "{args:?}: {errors:#?}");
+        assert!(
+            errors[0].contains(&format!("at byte {first}")),
+            "{args:?} names the first bad chunk, at byte {first}: {}",
+            errors[0]
+        );
+    }
+}

@@ -305,5 +305,7 @@ def test_a_corrupt_chunk_is_named_by_info_analyze_and_replay(sweep, tmp_path):
     for command in ("info", "analyze", "replay"):
         out = qc(command, corrupt, check=False)
         assert out.returncode != 0, (command, out.stdout[-500:])
-        assert str(corrupt) in out.stderr and f"chunk at byte {chunk.chunk_start_offset} is corrupt" in out.stderr, (command, out.stderr)
+        assert str(corrupt) in out.stderr, (command, out.stderr)
+        assert (f"corrupt at byte {chunk.chunk_start_offset}: the chunk's CRC does not match"
+                in out.stderr), (command, out.stderr)
         assert "panicked" not in out.stderr

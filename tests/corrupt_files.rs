@@ -622,7 +622,10 @@ fn the_error_names_the_first_bad_chunk_in_file_order_every_time() {
         }
         at += 9 + len;
     }
-    assert!(chunks.len() >= 2, "two chunks of states to damage: {chunks:?}");
+    assert!(
+        chunks.len() >= 2,
+        "two chunks of states to damage: {chunks:?}"
+    );
     // Damage the last two: decoded in parallel, either could fail first.
     let mut bad = data.clone();
     for &(at, len) in &chunks[chunks.len() - 2..] {
@@ -634,7 +637,10 @@ fn the_error_names_the_first_bad_chunk_in_file_order_every_time() {
     let f = file.to_str().unwrap();
     for args in [vec!["info", f], vec!["analyze", f], vec!["replay", f]] {
         let errors: Vec<String> = (0..5).map(|_| common::fails(&args)).collect();
-        assert!(errors.iter().all(|e| *e == errors[0]), "{args:?}: {errors:#?}");
+        assert!(
+            errors.iter().all(|e| *e == errors[0]),
+            "{args:?}: {errors:#?}"
+        );
         assert!(
             errors[0].contains(&format!("at byte {first}")),
             "{args:?} names the first bad chunk, at byte {first}: {}",

@@ -154,7 +154,11 @@ pub(super) fn spawn_recorder(
         meta.insert("replayed_from".to_string(), p.display().to_string());
     }
     log::info!("{fqn}: recording to {}", path.display());
-    let live = crate::record::LiveRecording::create(path, &topics, meta)
+    if let Some(input) = &args.replay {
+        crate::record::refuse_own_input(path, &[input]).context("--record")?;
+    }
+    let overwrite = crate::record::Overwrite::from_force(args.force);
+    let live = crate::record::LiveRecording::create(path, &topics, meta, overwrite)
         .with_context(|| format!("--record {}", path.display()))?;
     let (ltx, lrx) = ring::ring::<crate::record::RecordItem>(RECORD_QUEUE);
     let (rtx, rrx) = ring::ring::<crate::record::RecordItem>(RECORD_ROS_QUEUE);
@@ -347,6 +351,7 @@ impl Threads {
                         "record_states_written".to_string(),
                         summary.states_written.into(),
                     ));
+                    extra.push(("record_states_lost".to_string(), summary.states_lost.into()));
                     extra.push((
                         "record_dropped_after_error".to_string(),
                         summary.dropped_after_error.into(),

@@ -1,0 +1,10 @@
+# The outcome of a simulation_interfaces call.
+
+uint8 RESULT_FEATURE_UNSUPPORTED = 0  # The simulator does not support this feature.
+uint8 RESULT_OK = 1
+uint8 RESULT_NOT_FOUND = 2
+uint8 RESULT_INCORRECT_STATE = 3
+uint8 RESULT_OPERATION_FAILED = 4
+
+uint8 result                          # One of the RESULT_ codes, or a service's own code.
+string error_message                  # Why, when result is not RESULT_OK.

@@ -60,6 +60,8 @@ pub mod ring;
 pub mod rt;
 pub mod sched;
 pub mod services;
+pub mod sim_control;
+pub mod sim_msgs;
 pub mod stats;
 
 use std::net::Ipv4Addr;

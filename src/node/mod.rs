@@ -62,6 +62,7 @@ pub mod sched;
 pub mod services;
 pub mod sim_control;
 pub mod sim_msgs;
+pub mod sim_services;
 pub mod stats;
 
 use std::net::Ipv4Addr;
@@ -117,6 +118,11 @@ pub struct RunArgs {
     /// before discovery completes are lost; default: start at once).
     #[arg(long = "wait-for-subscriber", value_name = "S")]
     pub wait_for_subscriber_s: Option<f64>,
+    /// Start paused (simulation control: STATE_PAUSED), taking no step until a
+    /// `~/set_simulation_state` to PLAYING, a `~/step_simulation` or a `~/simulate_steps` goal,
+    /// so a harness can set the node up first.
+    #[arg(long)]
+    pub paused: bool,
     /// Run the loop under SCHED_FIFO with locked memory (says what the system refused).
     #[arg(long)]
     pub realtime: bool,
@@ -176,6 +182,7 @@ impl Default for RunArgs {
             duration_s: None,
             steps: None,
             wait_for_subscriber_s: None,
+            paused: false,
             realtime: false,
             rt_priority: 80,
             cpu: None,
@@ -769,6 +776,7 @@ fn publisher_loop(
                     }
                 }
             }
+            stats.last_published_step.max(s.step);
             stats
                 .publish_latency
                 .record(Instant::now().saturating_duration_since(s.due).as_nanos() as u64);
@@ -1023,6 +1031,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         road_timeout_ns: (args.road_timeout_s * 1e9) as i64,
         spin_ns: args.spin_us * 1000,
         stall: None,
+        start_paused: plan.paused,
     };
     let io = LoopIo {
         commands: cmd_rx,
@@ -1034,6 +1043,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         stop: Arc::clone(&stop),
         road_stale: Arc::clone(&road_stale),
         stats: Arc::clone(&stats),
+        sim: Arc::clone(&ep.polled.sim_sync),
     };
     let the_loop = rt::build(cfg, io).map_err(|e| anyhow!("the loop: {e}"))?;
     let mut replay = plan.replay;
@@ -1094,6 +1104,8 @@ struct RunPlan {
     mode: ClockMode,
     /// `--steps`, `--duration` or the replay's length; `None`: until SIGINT/SIGTERM.
     max_steps: Option<u64>,
+    /// `--paused`.
+    paused: bool,
 }
 
 impl RunPlan {
@@ -1230,6 +1242,7 @@ impl RunPlan {
             checker,
             mode,
             max_steps,
+            paused: args.paused,
         })
     }
 }
@@ -1268,6 +1281,10 @@ struct Polled {
     clock_sub: Subscription<Clock>,
     fastrtps: services::ParamServers,
     cyclone: services::ParamServers,
+    /// Simulation control (simulation_interfaces), with what the loop tells it.
+    sim: sim_services::SimServices,
+    sim_sync: Arc<rt::SimSync>,
+    publish_every: u64,
     diag_pub: Publisher<DiagnosticArray>,
     /// For the service servers' matching and the discovery log; last, as it was made first.
     participant: rustdds::DomainParticipant,
@@ -1363,6 +1380,15 @@ impl Endpoints {
         let mut cyclone =
             services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Cyclone)?;
         let get_parameters_name = resolve_service("get_parameters")?;
+        let clock_name = match plan.mode {
+            ClockMode::Wall => "wall",
+            ClockMode::Sim => "sim",
+            ClockMode::LockStep => "lock-step",
+            ClockMode::Fast => "fast",
+        };
+        let owns_time = matches!(plan.mode, ClockMode::Fast | ClockMode::LockStep);
+        let control = sim_control::SimControl::new(plan.paused, owns_time, clock_name);
+        let mut sim = sim_services::SimServices::new(&mut node, &resolve_service, control)?;
 
         let poll = mio1::Poll::new().context("mio poll")?;
         {
@@ -1372,7 +1398,8 @@ impl Endpoints {
             reg.register(&mut sp_sub, Token(1), Interest::READABLE)?;
             reg.register(&mut clock_sub, Token(2), Interest::READABLE)?;
             let next = fastrtps.register(reg, 3)?;
-            cyclone.register(reg, next)?;
+            let next = cyclone.register(reg, next)?;
+            sim.register(reg, next)?;
         }
         Ok(Self {
             node,
@@ -1385,6 +1412,9 @@ impl Endpoints {
                 clock_sub,
                 fastrtps,
                 cyclone,
+                sim,
+                sim_sync: Default::default(),
+                publish_every: plan.publish_every,
                 diag_pub,
                 participant,
             },
@@ -1728,7 +1758,32 @@ fn ros_thread(
             io.fastrtps.serve(ros, &mut readers);
             io.cyclone.serve(ros, &mut readers);
         }
-        poll_timeout = if io.fastrtps.pending() + io.cyclone.pending() > 0 {
+        {
+            let mut readers = services::Readers::new(&io.participant);
+            let mut link = sim_services::LoopLink {
+                commands: &mut ros.commands,
+                loop_thread: ros.loop_thread.as_ref(),
+                sync: &io.sim_sync,
+                stats: &stats,
+                publish_every: io.publish_every,
+            };
+            let mut errors = Vec::new();
+            io.sim
+                .serve(&mut link, &mut readers, &mut |e| errors.push(e));
+            for e in errors {
+                services::ParamHandler::service_error(ros, e);
+            }
+        }
+        // QUITTING: the node ends once its replies are out (or could not be, in time).
+        if let Some(since) = io.sim.quitting_since() {
+            if !io.sim.busy() || since.elapsed() > services::REPLY_HOLD_LIMIT {
+                break;
+            }
+        }
+        poll_timeout = if io.sim.busy() {
+            // Steps are answered as soon as they are published.
+            Duration::from_millis(1)
+        } else if io.fastrtps.pending() + io.cyclone.pending() > 0 {
             Duration::from_millis(5)
         } else {
             Duration::from_millis(50)

@@ -499,6 +499,7 @@ mod tests {
             road_timeout_ns: 100_000_000,
             spin_ns: 0,
             stall: None,
+            start_paused: false,
         };
         let mut the_loop = rt::build(cfg, io).unwrap();
         plan.feeder.fill(&mut in_tx);

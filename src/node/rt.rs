@@ -17,7 +17,7 @@
 //!
 //! Step `n` (1, 2, ...) is the state at time `t0 + n * period`, after `n` steps from rest.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
@@ -27,6 +27,7 @@ use crate::road::{RoadSource, SampleRejection};
 
 use super::ring::{Consumer, Producer};
 use super::sched::{OverrunPolicy, Schedule};
+use super::sim_control::Order;
 use super::stats::Stats;
 
 /// How steps are timed.
@@ -70,6 +71,21 @@ pub enum Command {
     /// Switch between `wall` and `sim` (`use_sim_time` set at run time): the step count goes
     /// on; from the next step, stepping and stamps follow the new clock.
     Clock(ClockMode),
+    /// Simulation control ([`super::sim_control`]): pause, play, take N steps while paused,
+    /// cancel them, reset. Acknowledged through [`SimSync`].
+    Sim(Order),
+}
+
+/// What the loop tells simulation control's service glue ([`super::sim_services`]).
+#[derive(Debug, Default)]
+pub struct SimSync {
+    /// Simulation commands applied so far (stored with Release after `step_target`).
+    pub applied: AtomicU64,
+    /// The step count at which the last stepping request ends: set when a `Step` is applied
+    /// (the step count then plus the steps asked) or a `CancelSteps` (the step count then).
+    pub step_target: AtomicU64,
+    /// Set while the loop holds (paused, no steps left to take).
+    pub holding: AtomicBool,
 }
 
 /// A timed input.
@@ -146,6 +162,8 @@ pub struct LoopConfig {
     /// in the node.
     #[doc(hidden)]
     pub stall: Option<(u64, u64)>,
+    /// Start paused: no step until a `Play` or `Step` command (`run --paused`).
+    pub start_paused: bool,
 }
 
 /// The loop's queues and shared flags.
@@ -169,6 +187,8 @@ pub struct LoopIo {
     pub road_stale: Arc<AtomicBool>,
     /// Statistics.
     pub stats: Arc<Stats>,
+    /// Simulation control's acknowledgements.
+    pub sim: Arc<SimSync>,
 }
 
 /// The loop's state.
@@ -185,6 +205,12 @@ pub struct Loop {
     held: Option<(u64, Replayed)>,
     /// Whether a replay feeds the loop (a replayed input has been seen).
     replaying: bool,
+    /// Paused by simulation control: steps only the `budget`.
+    paused: bool,
+    /// Steps still to take while paused.
+    budget: u64,
+    /// The step at which the built-in road's time starts (moved by a reset of the state).
+    road_origin: u64,
 }
 
 /// Builds the loop (allocating everything it needs) or says why the parameters do not run.
@@ -201,6 +227,7 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         ClockMode::Fast => Some(0),
         ClockMode::Sim | ClockMode::LockStep => None,
     };
+    let paused = cfg.start_paused;
     Ok(Loop {
         cfg,
         io,
@@ -212,6 +239,9 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         lockstep_prev_r: None,
         held: None,
         replaying: false,
+        paused,
+        budget: 0,
+        road_origin: 0,
     })
 }
 
@@ -288,7 +318,48 @@ impl Loop {
                         self.t0_ns = None;
                     }
                 }
+                Command::Sim(order) => {
+                    self.apply_sim(order);
+                    self.io.sim.applied.fetch_add(1, Ordering::Release);
+                }
             }
+        }
+    }
+
+    /// A simulation-control order (validated by [`super::sim_control::SimControl`]).
+    fn apply_sim(&mut self, order: Order) {
+        match order {
+            Order::Pause => self.paused = true,
+            Order::Play => {
+                self.paused = false;
+                self.budget = 0;
+                if self.cfg.mode == ClockMode::Sim {
+                    // Rebased by the next /clock, so the time paused is not stepped through.
+                    self.t0_ns = None;
+                }
+            }
+            Order::Step(n) => {
+                self.budget = self.budget.saturating_add(n);
+                let target = self.step.saturating_add(self.budget);
+                self.io.sim.step_target.store(target, Ordering::Relaxed);
+            }
+            Order::CancelSteps => {
+                self.budget = 0;
+                self.io.sim.step_target.store(self.step, Ordering::Relaxed);
+            }
+            Order::Reset { state, time } => {
+                if state {
+                    self.model.set_state(Default::default());
+                    self.last_good = Default::default();
+                    self.road_origin = self.step;
+                    self.lockstep_prev_r = None;
+                }
+                if time {
+                    // The next step is stamped one period (the step count goes on).
+                    self.t0_ns = Some(-(self.step as i64) * self.cfg.period_ns as i64);
+                }
+            }
+            Order::Quit => {}
         }
     }
 
@@ -406,7 +477,13 @@ impl Loop {
             }
             self.io.road_stale.store(stale, Ordering::Relaxed);
         }
-        crate::road::span(&*self.road, self.step, dt_s)
+        // A sampled road is timed by its samples' stamps; the built-in ones restart at a reset.
+        let k = if self.road.sampled_mut().is_some() {
+            self.step
+        } else {
+            self.step - self.road_origin
+        };
+        crate::road::span(&*self.road, k, dt_s)
     }
 
     fn advance(&mut self, span: RoadSpan, stamp_ns: i64, due: Instant, wait_for_room: bool) {
@@ -485,11 +562,18 @@ impl Loop {
         });
         // The wall and sim loops also return when a command switches between them.
         while !self.done() {
+            if self.paused {
+                self.run_paused();
+                continue;
+            }
             match self.cfg.mode {
                 ClockMode::Wall => self.run_wall(),
                 ClockMode::Fast => {
                     while !self.done() {
                         self.apply_commands();
+                        if self.paused {
+                            break;
+                        }
                         self.take_inputs();
                         // A replay is stepped no further than it has been fed.
                         if self.replaying && self.held.is_none() {
@@ -504,6 +588,41 @@ impl Loop {
             }
         }
         self.io.publisher.unpark();
+    }
+
+    /// Paused: no steps but those asked for (each published and recorded, none dropped), then
+    /// hold until played.
+    fn run_paused(&mut self) {
+        while !self.done() {
+            self.apply_commands();
+            if !self.paused {
+                self.io.sim.holding.store(false, Ordering::Release);
+                return;
+            }
+            if self.budget == 0 {
+                self.io.sim.holding.store(true, Ordering::Release);
+                // Woken by the ROS thread with each command; the timeout only bounds a stop.
+                std::thread::park_timeout(Duration::from_millis(20));
+                continue;
+            }
+            self.io.sim.holding.store(false, Ordering::Release);
+            self.take_inputs();
+            if self.cfg.mode == ClockMode::LockStep {
+                // No sample drives these steps: the road holds its last value.
+                let r = self.lockstep_prev_r.unwrap_or(0.0);
+                let t0 = self.t0_ns.unwrap_or(0);
+                let stamp = t0 + (self.step as i64 + 1) * self.cfg.period_ns as i64;
+                let span = RoadSpan {
+                    start_m: r,
+                    mid_m: r,
+                    end_m: r,
+                };
+                self.advance(span, stamp, Instant::now(), true);
+            } else {
+                self.step_on_grid(Instant::now(), true);
+            }
+            self.budget -= 1;
+        }
     }
 
     fn run_wall(&mut self) {
@@ -532,7 +651,7 @@ impl Loop {
                 }
             }
             self.apply_commands();
-            if self.cfg.mode != ClockMode::Wall {
+            if self.cfg.mode != ClockMode::Wall || self.paused {
                 return;
             }
             self.take_inputs();
@@ -567,7 +686,7 @@ impl Loop {
         let p = self.cfg.period_ns as i64;
         while !self.done() {
             self.apply_commands();
-            if self.cfg.mode != ClockMode::Sim {
+            if self.cfg.mode != ClockMode::Sim || self.paused {
                 return;
             }
             let clock = self.take_inputs();
@@ -586,6 +705,9 @@ impl Loop {
     fn run_lockstep(&mut self) {
         while !self.done() {
             self.apply_commands();
+            if self.paused {
+                return;
+            }
             let mut any = false;
             while let Some(i) = self.io.inputs.try_pop() {
                 // A replayed lock-step run queues each parameter set just before the sample
@@ -697,6 +819,7 @@ pub(crate) fn test_io(
         stop: Arc::new(AtomicBool::new(false)),
         road_stale: Arc::new(AtomicBool::new(false)),
         stats: Arc::clone(stats),
+        sim: Default::default(),
     }
 }
 
@@ -764,6 +887,7 @@ mod tests {
             stop: Arc::new(AtomicBool::new(false)),
             road_stale: Arc::new(AtomicBool::new(false)),
             stats: Arc::clone(&stats),
+            sim: Default::default(),
         };
         let mut l = build(c, io).unwrap();
         let t0 = ros2_client::builtin_interfaces::Time::now().to_nanos();
@@ -872,6 +996,7 @@ mod tests {
             road_timeout_ns: 100_000_000,
             spin_ns: 0,
             stall: None,
+            start_paused: false,
         }
     }
 

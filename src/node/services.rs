@@ -59,17 +59,159 @@ struct Pending<Resp> {
     resp: Resp,
     since: Instant,
     discovered: Option<Instant>,
+    /// Whether a flush has looked for the client's reply reader yet.
+    looked: bool,
 }
 
-struct One<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static> {
-    server: Server<Req, Resp>,
+/// Replies held back until the client's reply reader is matched, for one server in one mapping
+/// (also the servers inside an action server, which it does not own).
+pub struct Held<Resp> {
+    mapping: ServiceMapping,
     reply_topic: String,
     pending: Vec<Pending<Resp>>,
 }
 
+impl<Resp: ros2_client::Message + 'static> Held<Resp> {
+    /// For the service `full` (resolved name) in `mapping`.
+    pub fn new(mapping: ServiceMapping, full: &str) -> Self {
+        Self {
+            mapping,
+            reply_topic: format!("rr{full}Reply"),
+            pending: Vec::new(),
+        }
+    }
+
+    /// Queues the reply to `id`, sent by [`Held::flush`] once the client can hear it.
+    pub fn reply(&mut self, id: RmwRequestId, resp: Resp) {
+        self.pending.push(Pending {
+            id,
+            resp,
+            since: Instant::now(),
+            discovered: None,
+            looked: false,
+        });
+    }
+
+    /// Sends through `server` the replies whose client's reply reader is now matched (or that
+    /// waited [`REPLY_HOLD_LIMIT`]); a failed send is described to `on_error`.
+    pub fn flush<Req: ros2_client::Message + 'static>(
+        &mut self,
+        server: &Server<Req, Resp>,
+        readers: &mut Readers<'_>,
+        on_error: &mut dyn FnMut(String),
+        label: &str,
+    ) {
+        let now = Instant::now();
+        let mut i = 0;
+        while i < self.pending.len() {
+            let p = &mut self.pending[i];
+            if p.discovered.is_none() && readers.known(&self.reply_topic, &p.id) {
+                // Known at the first look: matched long ago.
+                p.discovered = Some(if p.looked { now } else { now - MATCH_GRACE });
+            }
+            p.looked = true;
+            let due = p.discovered.is_some_and(|d| now >= d + MATCH_GRACE)
+                || now >= p.since + REPLY_HOLD_LIMIT;
+            if due {
+                let p = self.pending.swap_remove(i);
+                if let Err(e) = server.send_response(p.id, p.resp) {
+                    on_error(format!(
+                        "{label} response ({:?} mapping) failed: {e:?}",
+                        self.mapping
+                    ));
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+
+    /// Replies still held back.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+}
+
+/// One service server in one mapping, its replies held back ([`Held`]).
+pub struct One<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static> {
+    server: Server<Req, Resp>,
+    held: Held<Resp>,
+}
+
+impl<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>
+    One<Req, Resp>
+{
+    /// The server of `full` (a resolved service name) of type `pkg/srv/ty` in `mapping`.
+    pub fn new(
+        node: &mut Node,
+        mapping: ServiceMapping,
+        full: &str,
+        pkg: &str,
+        ty: &str,
+    ) -> anyhow::Result<Self> {
+        let qos = service_qos();
+        Ok(Self {
+            server: node
+                .create_server(
+                    mapping,
+                    &Name::parse(full)
+                        .map_err(|e| anyhow::anyhow!("service name {full}: {e:?}"))?,
+                    &ServiceTypeName::new(pkg, ty),
+                    qos.clone(),
+                    qos,
+                )
+                .map_err(|e| anyhow::anyhow!("creating service {full} ({mapping:?}): {e:?}"))?,
+            held: Held::new(mapping, full),
+        })
+    }
+
+    /// The next request of this mapping, if any (the other mapping's requests, which reach
+    /// this reader too, are skipped when they do not parse as ours or fail the header check).
+    pub fn receive(&mut self) -> Option<(RmwRequestId, Req)> {
+        loop {
+            match self.server.receive_request() {
+                Ok(Some((id, req))) => {
+                    if self.held.mapping == ServiceMapping::Cyclone
+                        && !plausible_cyclone_request(&id)
+                    {
+                        continue; // a request of the other mapping, answered there
+                    }
+                    return Some((id, req));
+                }
+                Ok(None) => return None,
+                Err(_) => continue, // expected for the other mapping's requests
+            }
+        }
+    }
+
+    /// Queues the reply to `id` ([`Held::reply`]).
+    pub fn reply(&mut self, id: RmwRequestId, resp: Resp) {
+        self.held.reply(id, resp);
+    }
+
+    /// Sends the replies whose client can now hear them ([`Held::flush`]).
+    pub fn flush(
+        &mut self,
+        readers: &mut Readers<'_>,
+        on_error: &mut dyn FnMut(String),
+        label: &str,
+    ) {
+        self.held.flush(&self.server, readers, on_error, label);
+    }
+
+    /// Replies still held back.
+    pub fn pending(&self) -> usize {
+        self.held.pending()
+    }
+
+    /// The server, to register with a poll.
+    pub fn server_mut(&mut self) -> &mut Server<Req, Resp> {
+        &mut self.server
+    }
+}
+
 /// The six servers of one mapping.
 pub struct ParamServers {
-    mapping: ServiceMapping,
     get: One<GetParametersRequest, GetParametersResponse>,
     get_types: One<GetParameterTypesRequest, GetParameterTypesResponse>,
     set: One<SetParametersRequest, SetParametersResponse>,
@@ -134,54 +276,12 @@ pub fn plausible_cyclone_request(id: &RmwRequestId) -> bool {
 
 macro_rules! serve {
     ($self:ident, $h:ident, $readers:ident, $one:ident, $method:ident, $label:literal) => {{
-        let now = Instant::now();
         let one = &mut $self.$one;
-        loop {
-            match one.server.receive_request() {
-                Ok(Some((id, req))) => {
-                    if $self.mapping == ServiceMapping::Cyclone && !plausible_cyclone_request(&id) {
-                        continue; // a request of the other mapping, answered there
-                    }
-                    let resp = $h.$method(req);
-                    one.pending.push(Pending {
-                        id,
-                        resp,
-                        since: now,
-                        discovered: None,
-                    });
-                }
-                Ok(None) => break,
-                Err(e) => {
-                    // Expected for the other mapping's requests: they do not parse as ours.
-                    let _ = e;
-                }
-            }
+        while let Some((id, req)) = one.receive() {
+            let resp = $h.$method(req);
+            one.reply(id, resp);
         }
-        let mut i = 0;
-        while i < one.pending.len() {
-            let p = &mut one.pending[i];
-            if p.discovered.is_none() && $readers.known(&one.reply_topic, &p.id) {
-                // Known before the request was even answered: matched long ago.
-                p.discovered = Some(if p.since == now {
-                    now - MATCH_GRACE
-                } else {
-                    now
-                });
-            }
-            let due = p.discovered.is_some_and(|d| now >= d + MATCH_GRACE)
-                || now >= p.since + REPLY_HOLD_LIMIT;
-            if due {
-                let p = one.pending.swap_remove(i);
-                if let Err(e) = one.server.send_response(p.id, p.resp) {
-                    $h.service_error(format!(
-                        concat!($label, " response ({:?} mapping) failed: {:?}"),
-                        $self.mapping, e
-                    ));
-                }
-            } else {
-                i += 1;
-            }
-        }
+        one.flush($readers, &mut |what| $h.service_error(what), $label);
     }};
 }
 
@@ -194,30 +294,12 @@ impl ParamServers {
         resolve: &dyn Fn(&str) -> anyhow::Result<String>,
         mapping: ServiceMapping,
     ) -> anyhow::Result<Self> {
-        let qos = service_qos();
         macro_rules! server {
-            ($name:literal, $ty:literal) => {{
-                let full = resolve($name)?;
-                One {
-                    server: node
-                        .create_server(
-                            mapping,
-                            &Name::parse(&full)
-                                .map_err(|e| anyhow::anyhow!("service name {full}: {e:?}"))?,
-                            &ServiceTypeName::new("rcl_interfaces", $ty),
-                            qos.clone(),
-                            qos.clone(),
-                        )
-                        .map_err(|e| {
-                            anyhow::anyhow!("creating service {full} ({mapping:?}): {e:?}")
-                        })?,
-                    reply_topic: format!("rr{full}Reply"),
-                    pending: Vec::new(),
-                }
-            }};
+            ($name:literal, $ty:literal) => {
+                One::new(node, mapping, &resolve($name)?, "rcl_interfaces", $ty)?
+            };
         }
         Ok(Self {
-            mapping,
             get: server!("get_parameters", "GetParameters"),
             get_types: server!("get_parameter_types", "GetParameterTypes"),
             set: server!("set_parameters", "SetParameters"),
@@ -274,12 +356,12 @@ impl ParamServers {
 
     /// Replies still held back.
     pub fn pending(&self) -> usize {
-        self.get.pending.len()
-            + self.get_types.pending.len()
-            + self.set.pending.len()
-            + self.set_atomically.pending.len()
-            + self.list.pending.len()
-            + self.describe.pending.len()
+        self.get.pending()
+            + self.get_types.pending()
+            + self.set.pending()
+            + self.set_atomically.pending()
+            + self.list.pending()
+            + self.describe.pending()
     }
 }
 

@@ -260,6 +260,9 @@ pub struct Stats {
     pub output_queue_max: HighWater,
     /// States published.
     pub published: Counter,
+    /// The step of the newest state handed to DDS (written or failed), for simulation control:
+    /// a stepping request is answered once its last state is out.
+    pub last_published_step: Counter,
     /// DDS write errors.
     pub publish_errors: Counter,
     /// Road samples accepted into the loop.

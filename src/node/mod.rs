@@ -350,6 +350,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         &stats,
         &loop_done,
         plan.mode == ClockMode::Fast,
+        &ep.polled.sim_sync,
     )?;
     let cfg = LoopConfig {
         period_ns: plan.period_ns,

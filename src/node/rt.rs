@@ -86,6 +86,9 @@ pub struct SimSync {
     pub step_target: AtomicU64,
     /// Set while the loop holds (paused, no steps left to take).
     pub holding: AtomicBool,
+    /// Set while paused: every state then is one a harness asked for, and the publisher
+    /// waits out a full send window rather than drop it.
+    pub paused: AtomicBool,
 }
 
 /// A timed input.
@@ -228,6 +231,7 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         ClockMode::Sim | ClockMode::LockStep => None,
     };
     let paused = cfg.start_paused;
+    io.sim.paused.store(paused, Ordering::Relaxed);
     Ok(Loop {
         cfg,
         io,
@@ -329,9 +333,13 @@ impl Loop {
     /// A simulation-control order (validated by [`super::sim_control::SimControl`]).
     fn apply_sim(&mut self, order: Order) {
         match order {
-            Order::Pause => self.paused = true,
+            Order::Pause => {
+                self.paused = true;
+                self.io.sim.paused.store(true, Ordering::Relaxed);
+            }
             Order::Play => {
                 self.paused = false;
+                self.io.sim.paused.store(false, Ordering::Relaxed);
                 self.budget = 0;
                 if self.cfg.mode == ClockMode::Sim {
                     // Rebased by the next /clock, so the time paused is not stepped through.

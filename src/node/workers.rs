@@ -30,6 +30,7 @@ pub(super) fn publisher_loop(
     stats: Arc<Stats>,
     loop_done: Arc<AtomicBool>,
     retry_when_full: bool,
+    sim: Arc<rt::SimSync>,
 ) {
     // How long a full send window is waited out in fast mode, where no sample may be lost and
     // no deadline can be missed; past it the sample counts as a publish error.
@@ -47,6 +48,8 @@ pub(super) fn publisher_loop(
                 &s.outputs,
             );
             let first_try = Instant::now();
+            // The steps a harness asked for while paused are as precious as fast mode's.
+            let retry_when_full = retry_when_full || sim.paused.load(Ordering::Relaxed);
             loop {
                 match publisher.publish(msg.clone()) {
                     Ok(()) => {
@@ -174,12 +177,14 @@ pub(super) fn spawn_publisher(
     stats: &Arc<Stats>,
     loop_done: &Arc<AtomicBool>,
     fast: bool,
+    sim: &Arc<rt::SimSync>,
 ) -> anyhow::Result<std::thread::JoinHandle<()>> {
     let stats = Arc::clone(stats);
     let loop_done = Arc::clone(loop_done);
+    let sim = Arc::clone(sim);
     std::thread::Builder::new()
         .name("qc-publish".into())
-        .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast))
+        .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast, sim))
         .context("spawning the publisher thread")
 }
 

@@ -84,6 +84,8 @@ pub struct SimSync {
     /// The step count at which the last stepping request ends: set when a `Step` is applied
     /// (the step count then plus the steps asked) or a `CancelSteps` (the step count then).
     pub step_target: AtomicU64,
+    /// The step count when the last `Step` was applied (where its request starts).
+    pub step_start: AtomicU64,
     /// Set while the loop holds (paused, no steps left to take).
     pub holding: AtomicBool,
     /// Set while paused: every state then is one a harness asked for, and the publisher
@@ -347,6 +349,7 @@ impl Loop {
                 }
             }
             Order::Step(n) => {
+                self.io.sim.step_start.store(self.step, Ordering::Relaxed);
                 self.budget = self.budget.saturating_add(n);
                 let target = self.step.saturating_add(self.budget);
                 self.io.sim.step_target.store(target, Ordering::Relaxed);

@@ -32,7 +32,7 @@ use ros2_client::{ActionTypeName, Name};
 use super::ring::Producer;
 use super::rt::{Command, SimSync};
 use super::services::{service_qos, Held, One, Readers};
-use super::sim_control::{Order, SimControl, Stepper};
+use super::sim_control::{Order, RunState, SimControl, Stepper};
 use super::sim_msgs::{
     result, EmptyRequest, GetSimulationStateResponse, GetSimulatorFeaturesResponse,
     ResetSimulationRequest, ResultResponse, SetSimulationStateRequest, SimResult,
@@ -118,6 +118,9 @@ struct AfterAck {
     via: Via,
     id: RmwRequestId,
     resp: ResultResponse,
+    /// Also wait until every state stepped so far is published (the simulation holds after
+    /// the order, so no state follows the reply; while playing the steps never catch up).
+    wait_published: bool,
 }
 
 /// Who waits for a stepping request.
@@ -435,12 +438,14 @@ impl SimServices {
         match decided {
             Ok(orders) => {
                 let seq = self.send(link, &orders);
+                let wait_published = self.control.state() != RunState::Playing;
                 self.after_ack.push(AfterAck {
                     seq,
                     mapping,
                     via,
                     id,
                     resp: resp(SimResult::ok()),
+                    wait_published,
                 });
             }
             Err(why) => {
@@ -459,7 +464,8 @@ impl SimServices {
         let caught_up = link.published_through(link.stats.steps.get());
         let mut i = 0;
         while i < self.after_ack.len() {
-            if self.after_ack[i].seq <= applied && caught_up {
+            let a = &self.after_ack[i];
+            if a.seq <= applied && (caught_up || !a.wait_published) {
                 let a = self.after_ack.swap_remove(i);
                 let s = &mut self.servers[a.mapping];
                 match a.via {
@@ -482,22 +488,35 @@ impl SimServices {
             return;
         }
         let target = link.sync.step_target.load(Ordering::Relaxed);
-        let start = *run.start.get_or_insert(target - run.steps);
+        let start = *run
+            .start
+            .get_or_insert(link.sync.step_start.load(Ordering::Relaxed));
         let taken = link.stats.steps.get().min(target);
         let completed = taken.saturating_sub(start);
+        let done = taken >= target && link.published_through(target);
         if let Waiter::Goal { info } = &run.waiter {
-            if completed != run.last_feedback {
-                run.last_feedback = completed;
+            // Steps count as completed once published: what the harness can see.
+            let seen = if done {
+                completed
+            } else {
+                link.stats
+                    .last_published_step
+                    .get()
+                    .min(taken)
+                    .saturating_sub(start)
+            };
+            if seen != run.last_feedback {
+                run.last_feedback = seen;
                 let _ = self.action.server.send_feedback(
                     info.goal_id.clone(),
                     SimulateStepsFeedback {
-                        completed_steps: completed,
-                        remaining_steps: run.steps - completed,
+                        completed_steps: seen,
+                        remaining_steps: run.steps.saturating_sub(seen),
                     },
                 );
             }
         }
-        if taken < target || !link.published_through(target) {
+        if !done {
             return;
         }
         let Some(run) = self.run.take() else {

@@ -25,7 +25,7 @@ from typing import Any, Callable, Dict
 
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.annotations import final
-from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint32, uint64
+from cyclonedds.idl.types import float64, int32, int64, sequence, uint8, uint16, uint32, uint64
 
 
 # --- builtin_interfaces, std_msgs --------------------------------------------------------
@@ -164,6 +164,42 @@ SRV_FIELDS: Dict[str, Any] = {
                                 {"result": SetParametersResult}),
 }
 
+# --- simulation_interfaces (Jazzy 1.5.1; ros/simulation_interfaces) ----------------------
+
+@final
+@dataclass
+class SimResult(IdlStruct, typename="simulation_interfaces::msg::dds_::Result_"):
+    result: uint8 = 0
+    error_message: str = ""
+
+
+@final
+@dataclass
+class SimulationState(IdlStruct, typename="simulation_interfaces::msg::dds_::SimulationState_"):
+    state: uint8 = 0
+
+
+@final
+@dataclass
+class SimulatorFeatures(IdlStruct,
+                        typename="simulation_interfaces::msg::dds_::SimulatorFeatures_"):
+    features: sequence[uint16] = field(default_factory=list)
+    spawn_formats: sequence[str] = field(default_factory=list)
+    custom_info: str = ""
+
+
+#: simulation_interfaces service type -> (request fields, response fields), in .srv order
+#: (an empty request carries the one byte every RMW adds).
+SIM_SRV_FIELDS: Dict[str, Any] = {
+    "GetSimulatorFeatures": ({"structure_needs_at_least_one_member": uint8},
+                             {"features": SimulatorFeatures}),
+    "GetSimulationState": ({"structure_needs_at_least_one_member": uint8},
+                           {"state": SimulationState, "result": SimResult}),
+    "SetSimulationState": ({"state": SimulationState}, {"result": SimResult}),
+    "ResetSimulation": ({"scope": uint8}, {"result": SimResult}),
+    "StepSimulation": ({"steps": uint64}, {"result": SimResult}),
+}
+
 #: The rmw_cyclonedds request/reply header (serdata.hpp, cdds_request_header_t).
 CYCLONE_HEADER_FIELDS: Dict[str, Any] = {"client_guid": uint64, "sequence_number": int64}
 
@@ -198,6 +234,13 @@ srv = _pytypes.SimpleNamespace()
 for _name, (_req, _rep) in SRV_FIELDS.items():
     for _kind, _fields in (("Request", _req), ("Response", _rep)):
         _typename = f"rcl_interfaces::srv::dds_::{_name}_{_kind}_"
+        setattr(srv, f"{_name}_{_kind}", _make_struct(f"{_name}_{_kind}", _typename, _fields))
+        setattr(srv, f"Cyclone{_name}_{_kind}",
+                _make_struct(f"Cyclone{_name}_{_kind}", _typename,
+                             {**CYCLONE_HEADER_FIELDS, **_fields}))
+for _name, (_req, _rep) in SIM_SRV_FIELDS.items():
+    for _kind, _fields in (("Request", _req), ("Response", _rep)):
+        _typename = f"simulation_interfaces::srv::dds_::{_name}_{_kind}_"
         setattr(srv, f"{_name}_{_kind}", _make_struct(f"{_name}_{_kind}", _typename, _fields))
         setattr(srv, f"Cyclone{_name}_{_kind}",
                 _make_struct(f"Cyclone{_name}_{_kind}", _typename,

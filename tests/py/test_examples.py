@@ -187,3 +187,16 @@ def test_hil_lock_step_is_deterministic_and_matches_an_independent_simulation(tm
     y2 = lsim_sprung(t, r)[1:]
     assert np.max(np.abs(y2 - data["sprung_displacement"])) < 1e-12  # measured: 7e-16 m
     assert a["peak_sprung_displacement_m"] == pytest.approx(float(np.max(y2)), rel=1e-6)
+
+
+def test_sim_control_harness_runs_the_damping_cases_against_one_node():
+    r = run_example(["run", "--paused", "--clock", "fast"], "sim_control_harness.py", "--json")
+    cases = r["result"]["cases"]
+    assert [c["damping_ratio"] for c in cases] == [0.1, 0.2, 0.4, 1.0, 2.0]
+    for c in cases:
+        zeta = c["damping_ratio"]
+        gain, _, _ = response(1.0, "--damping-ratio", repr(zeta))
+        assert c["theory_gain_m_per_m"] == pytest.approx(gain, rel=1e-9), c
+        assert c["states"] == 25000, c  # exactly the steps asked for, after each reset
+        # each case from rest on one node: 20 s settle, 5 s measured, at 1 kHz
+        assert abs(c["gain_m_per_m"] - gain) < 1e-4, c

@@ -115,6 +115,16 @@ def main() -> None:
                               "gaps": qc_peers.step_gaps([r[0] for r in got])}
                 return got
 
+            def drain() -> None:
+                """Waits until no state has come for 0.5 s: under `fast` a PLAYING node
+                publishes far faster than rclpy's Python callbacks take the states, which
+                DDS has already delivered into this reader's history."""
+                deadline = time.monotonic() + 60.0
+                last = -1
+                while time.monotonic() < deadline and count() != last:
+                    last = count()
+                    time.sleep(0.5)
+
             def ref_error(got: list) -> float:
                 """Largest relative difference from the model stepped len(got) times from
                 rest on the sine road from t = 0."""
@@ -247,7 +257,7 @@ def main() -> None:
             calls["goal while playing"] = [int(g.result().result.result.result),
                                            g.result().result.result.error_message]
             set_state("pause", 2)
-            time.sleep(0.3)  # samples in flight when the pause was answered
+            drain()  # the states published before the pause was answered
             k = count()
             held_step = since(k - 1)[0][0]
             time.sleep(2.0)
@@ -258,7 +268,7 @@ def main() -> None:
             after = since(k)
             out["first_step_after_pause"] = [held_step, after[0][0] if after else None]
             set_state("pause again", 2)
-            time.sleep(0.3)
+            drain()
 
             # STOPPED: paused and reset; pausing it is an incorrect transition; a step leaves
             # it PAUSED, and that step is the first one from rest.
@@ -299,6 +309,15 @@ def main() -> None:
 
             with lock:
                 all_steps = [r[0] for r in rows]
+            # Runs of states whose stamps go on by one period: where time was reset.
+            with lock:
+                segs = []
+                for step, stamp, _v in rows:
+                    if segs and step == segs[-1][1] + 1 and stamp == segs[-1][3] + 1_000_000:
+                        segs[-1][1], segs[-1][3] = step, stamp
+                    else:
+                        segs.append([step, step, stamp, stamp])
+            out["stamp_segments"] = segs[:50]
             out["gaps_overall"] = qc_peers.step_gaps(all_steps)
             out["received"] = len(all_steps)
             out["last_step"] = all_steps[-1] if all_steps else None

@@ -124,6 +124,7 @@ fn node_loop(seconds: u64, spin_us: u64, realtime: bool) -> Row {
         road_timeout_ns: 100_000_000,
         spin_ns: spin_us * 1000,
         stall: None,
+        start_paused: false,
     };
     let io = LoopIo {
         commands: cmd_rx,
@@ -135,6 +136,7 @@ fn node_loop(seconds: u64, spin_us: u64, realtime: bool) -> Row {
         stop: Arc::new(AtomicBool::new(false)),
         road_stale: Arc::new(AtomicBool::new(false)),
         stats: Arc::clone(&stats),
+        sim: Default::default(),
     };
     let mut l = rt::build(cfg, io).expect("loop");
     let granted = std::thread::spawn(move || {

@@ -508,7 +508,7 @@ impl SimServices {
             if seen != run.last_feedback {
                 run.last_feedback = seen;
                 let _ = self.action.server.send_feedback(
-                    info.goal_id.clone(),
+                    info.goal_id,
                     SimulateStepsFeedback {
                         completed_steps: seen,
                         remaining_steps: run.steps.saturating_sub(seen),

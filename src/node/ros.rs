@@ -585,6 +585,11 @@ pub(super) fn ros_thread(
             for e in errors {
                 services::ParamHandler::service_error(ros, e);
             }
+            // What simulation control did, on /diagnostics and in the recording.
+            for msg in io.sim.take_events(&ros.fqn) {
+                record_diagnostics(ros, &stats, &msg);
+                let _ = io.diag_pub.publish(msg);
+            }
         }
         // QUITTING: the node ends once its replies are out (or could not be, in time).
         if let Some(since) = io.sim.quitting_since() {
@@ -640,16 +645,9 @@ pub(super) fn ros_thread(
                 }
             }
             let (period, report) = periods.next(&stats);
-            let msg = diagnostics_message(&ros.fqn, stale, &period, &report);
-            if let Some(r) = ros.record.as_mut() {
-                let item = crate::record::RecordItem::Diagnostics {
-                    stamp_ns: now_ns().max(0) as u64,
-                    array: msg.clone(),
-                };
-                if r.try_push(item).is_err() {
-                    stats.record_drops.inc();
-                }
-            }
+            let mut msg = diagnostics_message(&ros.fqn, stale, &period, &report);
+            io.sim.add_diagnostics(&mut msg);
+            record_diagnostics(ros, &stats, &msg);
             let _ = io.diag_pub.publish(msg);
         }
         if os::stop_requested() || loop_done.load(Ordering::Acquire) {
@@ -657,6 +655,19 @@ pub(super) fn ros_thread(
         }
     }
     Ok(RosThreadEnd { started, dds_lost })
+}
+
+/// Queues a /diagnostics message for the recording, if there is one.
+fn record_diagnostics(ros: &mut Ros, stats: &Stats, msg: &DiagnosticArray) {
+    if let Some(r) = ros.record.as_mut() {
+        let item = crate::record::RecordItem::Diagnostics {
+            stamp_ns: now_ns().max(0) as u64,
+            array: msg.clone(),
+        };
+        if r.try_push(item).is_err() {
+            stats.record_drops.inc();
+        }
+    }
 }
 
 /// Stale road: warn on the first episode, then at most every 10 s (a peer that stutters must

@@ -86,6 +86,8 @@ pub struct SimSync {
     pub step_target: AtomicU64,
     /// The step count when the last `Step` was applied (where its request starts).
     pub step_start: AtomicU64,
+    /// The step count when the last simulation command was applied.
+    pub applied_at_step: AtomicU64,
     /// Set while the loop holds (paused, no steps left to take).
     pub holding: AtomicBool,
     /// Set while paused: every state then is one a harness asked for, and the publisher
@@ -326,6 +328,10 @@ impl Loop {
                 }
                 Command::Sim(order) => {
                     self.apply_sim(order);
+                    self.io
+                        .sim
+                        .applied_at_step
+                        .store(self.step, Ordering::Relaxed);
                     self.io.sim.applied.fetch_add(1, Ordering::Release);
                 }
             }

@@ -41,12 +41,32 @@ impl RunState {
         }
     }
 
-    fn name(self) -> &'static str {
+    /// The standard's name of the state.
+    pub fn name(self) -> &'static str {
         match self {
             RunState::Stopped => "STOPPED",
             RunState::Playing => "PLAYING",
             RunState::Paused => "PAUSED",
             RunState::Quitting => "QUITTING",
+        }
+    }
+}
+
+impl Order {
+    /// What it does, for /diagnostics and the recording.
+    pub fn describe(self) -> String {
+        match self {
+            Order::Pause => "paused".into(),
+            Order::Play => "playing".into(),
+            Order::Step(n) => format!("{n} steps asked"),
+            Order::CancelSteps => "steps cancelled".into(),
+            Order::Reset { state, time } => match (state, time) {
+                (true, true) => "reset: state and time".into(),
+                (true, false) => "reset: state".into(),
+                (false, true) => "reset: time".into(),
+                (false, false) => "reset: nothing".into(),
+            },
+            Order::Quit => "quitting".into(),
         }
     }
 }

@@ -39,6 +39,7 @@ use super::sim_msgs::{
     SimulateStepsFeedback, SimulateStepsGoal, SimulationState, StepSimulationRequest, PACKAGE,
 };
 use super::stats::Stats;
+use crate::msgs::{DiagnosticArray, DiagnosticStatus, Header, KeyValue};
 
 /// What the services need of the rest of the node, lent for one round.
 pub struct LoopLink<'a> {
@@ -121,6 +122,8 @@ struct AfterAck {
     /// Also wait until every state stepped so far is published (the simulation holds after
     /// the order, so no state follows the reply; while playing the steps never catch up).
     wait_published: bool,
+    /// What it did, for [`SimServices::take_events`].
+    what: String,
 }
 
 /// Who waits for a stepping request.
@@ -172,6 +175,12 @@ pub struct SimServices {
     sent: u64,
     /// When QUITTING was accepted.
     quitting_since: Option<Instant>,
+    /// What happened since [`SimServices::take_events`] was last called, each with the step
+    /// count then.
+    events: Vec<(String, u64)>,
+    /// Steps taken on request, and resets, since the start (for /diagnostics).
+    steps_requested: u64,
+    resets: u64,
 }
 
 /// Mapping indices.
@@ -249,6 +258,9 @@ impl SimServices {
             after_ack: Vec::new(),
             sent: 0,
             quitting_since: None,
+            events: Vec::new(),
+            steps_requested: 0,
+            resets: 0,
         })
     }
 
@@ -276,6 +288,68 @@ impl SimServices {
         reg(self.action.server.cancel_server())?;
         reg(self.action.server.result_server())?;
         Ok(t)
+    }
+
+    /// What simulation control did since the last call (each with the step count when the loop
+    /// applied it: every state up to that step came before), as /diagnostics events, which
+    /// the recording keeps too.
+    pub fn take_events(&mut self, fqn: &str) -> Vec<DiagnosticArray> {
+        let events = std::mem::take(&mut self.events);
+        for (what, _) in &events {
+            if what.contains("reset") {
+                self.resets += 1;
+            }
+        }
+        events
+            .into_iter()
+            .map(|(what, step)| DiagnosticArray {
+                header: Header {
+                    stamp: Time::now(),
+                    frame_id: String::new(),
+                },
+                status: vec![DiagnosticStatus {
+                    level: DiagnosticStatus::OK,
+                    name: format!("{fqn}: simulation control"),
+                    message: what,
+                    hardware_id: fqn.to_string(),
+                    values: vec![
+                        KeyValue {
+                            key: "simulation_state".into(),
+                            value: self.control.state().name().into(),
+                        },
+                        KeyValue {
+                            key: "step".into(),
+                            value: step.to_string(),
+                        },
+                    ],
+                }],
+            })
+            .collect()
+    }
+
+    /// Adds the simulation state, the steps taken on request and the resets to the loop's
+    /// periodic /diagnostics status; its message says when the simulation is not playing.
+    pub fn add_diagnostics(&self, msg: &mut DiagnosticArray) {
+        let Some(s) = msg.status.first_mut() else {
+            return;
+        };
+        let state = self.control.state();
+        if state != RunState::Playing && s.level == DiagnosticStatus::OK {
+            s.message = format!("simulation {}", state.name());
+        }
+        for (key, value) in [
+            ("simulation_state", state.name().to_string()),
+            (
+                "simulation_steps_requested",
+                self.steps_requested.to_string(),
+            ),
+            ("simulation_resets", self.resets.to_string()),
+        ] {
+            s.values.push(KeyValue {
+                key: key.into(),
+                value,
+            });
+        }
     }
 
     /// When QUITTING was accepted (the node ends once its replies are out).
@@ -439,6 +513,11 @@ impl SimServices {
             Ok(orders) => {
                 let seq = self.send(link, &orders);
                 let wait_published = self.control.state() != RunState::Playing;
+                let what = orders
+                    .iter()
+                    .map(|o| o.describe())
+                    .collect::<Vec<_>>()
+                    .join(", ");
                 self.after_ack.push(AfterAck {
                     seq,
                     mapping,
@@ -446,6 +525,7 @@ impl SimServices {
                     id,
                     resp: resp(SimResult::ok()),
                     wait_published,
+                    what,
                 });
             }
             Err(why) => {
@@ -467,6 +547,8 @@ impl SimServices {
             let a = &self.after_ack[i];
             if a.seq <= applied && (caught_up || !a.wait_published) {
                 let a = self.after_ack.swap_remove(i);
+                let at = link.sync.applied_at_step.load(Ordering::Relaxed);
+                self.events.push((a.what, at));
                 let s = &mut self.servers[a.mapping];
                 match a.via {
                     Via::SetState => s.set_state.reply(a.id, a.resp),
@@ -523,6 +605,21 @@ impl SimServices {
             return;
         };
         self.control.end_steps();
+        self.steps_requested += completed;
+        let who = match run.waiter {
+            Waiter::Call { .. } => "StepSimulation",
+            Waiter::Goal { .. } => "SimulateSteps",
+        };
+        self.events.push((
+            format!(
+                "{who}: {completed} of {} steps taken{}, steps {} to {}",
+                run.steps,
+                if run.cancelled { " (cancelled)" } else { "" },
+                start + 1,
+                start + completed
+            ),
+            start + completed,
+        ));
         let result = if run.cancelled {
             SimResult::failed(
                 result::OK,

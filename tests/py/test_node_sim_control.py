@@ -39,6 +39,18 @@ def code(run, label):
     return run["calls"][label][0]
 
 
+def test_rclpy_sees_the_services_and_the_action_with_the_standard_types(run):
+    got = dict((t, ty) for t, ty in run["node_services"])
+    for name, ty in [("get_simulator_features", "GetSimulatorFeatures"),
+                     ("get_simulation_state", "GetSimulationState"),
+                     ("set_simulation_state", "SetSimulationState"),
+                     ("reset_simulation", "ResetSimulation"),
+                     ("step_simulation", "StepSimulation")]:
+        assert got[f"/quarter_car/{name}"] == [f"simulation_interfaces/srv/{ty}"]
+    for part in ("send_goal", "cancel_goal", "get_result"):
+        assert f"/quarter_car/simulate_steps/_action/{part}" in got, got
+
+
 def test_features_list_exactly_what_works(run):
     want = [20, 22, 24, 25, 26, 31, 32, 33]
     if run["clock"] == "fast":

@@ -135,6 +135,9 @@ def main() -> None:
                         err = max(err, abs(v - want[name]) / max(1.0, abs(want[name])))
                 return err
 
+            out["node_services"] = sorted(
+                [t, sorted(ty)] for t, ty in n.get_service_names_and_types_by_node("quarter_car", "/")
+                if "simulat" in t)
             features, _ = call("get_simulator_features")
             out["features"] = sorted(int(f) for f in features.features.features)
             out["spawn_formats"] = list(features.features.spawn_formats)

@@ -183,3 +183,24 @@ def test_every_service_answers_in_the_rmw_cyclonedds_mapping():
     # each request answered once, in its own mapping: 350 states, no gap
     assert r["after_step_50"] == [350, [350], 0]
     assert r["node_exited_by_itself"] and r["node_rc"] == 0
+
+
+def test_the_recording_says_what_simulation_control_did(run):
+    ev = run["recorded_events"]
+    assert ev[:3] == [
+        ["StepSimulation: 1000 of 1000 steps taken, steps 1 to 1000", 1000, "PAUSED"],
+        ["reset: state", 1000, "PAUSED"],
+        ["StepSimulation: 500 of 500 steps taken, steps 1001 to 1500", 1500, "PAUSED"],
+    ]
+    whats = [e[0] for e in ev]
+    taken = run["long_goal_taken"]
+    assert (f"SimulateSteps: {taken} of 1000000 steps taken (cancelled), steps 3501 to "
+            f"{3500 + taken}") in whats
+    both = run["clock"] == "fast"  # where the node owns time, a full reset includes it
+    full = "reset: state and time" if both else "reset: state"
+    # the stop and the twenty cases' resets, each where the loop applied it
+    assert whats.count(full) == 21
+    assert whats.count("paused") == 2 and whats.count("playing") == 2
+    assert whats[-1] == "quitting"
+    steps = [e[1] for e in ev]
+    assert steps == sorted(steps)

@@ -60,12 +60,15 @@ def main() -> None:
         "step_simulation": StepSimulation,
     }
     clock_args = [] if clock == "wall" else ["--clock", clock]
+    import tempfile
+    record = Path(tempfile.mkdtemp(prefix="qc_simctl_")) / "run.mcap"
     with qc_peers.rclpy_node("qc_harness") as n:
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE,
                          history=HistoryPolicy.KEEP_LAST, depth=100000)
         n.create_subscription(QuarterCarState, "/quarter_car/state", on_state, qos)
-        node = qc_peers.NodeProcess("run", "--paused", *clock_args, "--json")
+        node = qc_peers.NodeProcess("run", "--paused", *clock_args, "--record", str(record),
+                                    "--json")
         with node:
             clients = {k: n.create_client(t, f"/quarter_car/{k}") for k, t in services.items()}
             # A second harness, as another script would be.
@@ -335,6 +338,18 @@ def main() -> None:
         out["node_rc"] = node.returncode
         out["node_report"] = qc_peers.last_json_line(node.stdout)
         out["node_stderr_tail"] = node.stderr[-3000:]
+    # What the recording says simulation control did (its /diagnostics events).
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    events = []
+    with open(record, "rb") as f:
+        for _s, _c, _m, msg in make_reader(f, decoder_factories=[DecoderFactory()]) \
+                .iter_decoded_messages(topics=["/diagnostics"]):
+            for st in msg.status:
+                if st.name.endswith(": simulation control"):
+                    v = {kv.key: kv.value for kv in st.values}
+                    events.append([st.message, int(v["step"]), v["simulation_state"]])
+    out["recorded_events"] = events
     out["ok"] = True
     qc_peers.emit(out)
 

@@ -295,6 +295,8 @@ pub struct Stats {
     pub record_drops: Counter,
     /// Replayed inputs taken in after the step they were recorded at (the feeder fell behind).
     pub replay_late_inputs: Counter,
+    /// The closed loop's actuator commands.
+    pub commands: super::actuator::CommandStats,
 }
 
 /// A snapshot of the statistics, for printing and `/diagnostics`.
@@ -358,6 +360,9 @@ pub struct Report {
     pub record_drops: u64,
     /// Replayed inputs taken in late (`run --replay`).
     pub replay_late_inputs: u64,
+    /// The closed loop's actuator commands.
+    #[serde(flatten)]
+    pub commands: super::actuator::CommandReport,
 }
 
 fn us(ns: u64) -> f64 {
@@ -397,6 +402,7 @@ impl Stats {
             non_finite_steps: self.non_finite_steps.get(),
             record_drops: self.record_drops.get(),
             replay_late_inputs: self.replay_late_inputs.get(),
+            commands: self.commands.report(),
         }
     }
 }
@@ -440,6 +446,10 @@ pub struct PeriodReport {
     pub period_publish_latency_max_us: f64,
     /// Items dropped on the way to the recorder.
     pub period_record_drops: u64,
+    /// The closed loop's actuator commands in the period (keys prefixed `period_` on
+    /// `/diagnostics`).
+    #[serde(skip)]
+    pub commands: super::actuator::CommandReport,
 }
 
 /// What the publishing thread keeps to cut the statistics into periods.
@@ -447,6 +457,7 @@ pub struct PeriodStats {
     wake: HistogramMark,
     work: HistogramMark,
     publish: HistogramMark,
+    commands: super::actuator::CommandMarks,
     last: Report,
     since: Instant,
 }
@@ -458,6 +469,7 @@ impl PeriodStats {
             wake: HistogramMark::default(),
             work: HistogramMark::default(),
             publish: HistogramMark::default(),
+            commands: Default::default(),
             last: stats.report(),
             since: Instant::now(),
         }
@@ -490,6 +502,7 @@ impl PeriodStats {
             period_publish_latency_p99_us: us(publish.p99_ns),
             period_publish_latency_max_us: us(publish.max_ns),
             period_record_drops: total.record_drops - last.record_drops,
+            commands: stats.commands.period(&mut self.commands),
         };
         self.since = now;
         (period, total)

@@ -13,7 +13,8 @@ use ros2_client::{Name, NodeName};
 use rustdds::mio1;
 
 use super::plan::RunPlan;
-use super::services;
+use super::rt::{ClockMode, SimSync};
+use super::{services, sim_control, sim_services};
 use crate::msgs::{
     ActuatorCommand, Clock, DiagnosticArray, QuarterCarState, RoadProfile, RosType,
     SuspensionParams,
@@ -94,6 +95,10 @@ pub(super) struct Polled {
     pub(super) actuator_sub: Subscription<ActuatorCommand>,
     pub(super) fastrtps: services::ParamServers,
     pub(super) cyclone: services::ParamServers,
+    /// Simulation control (simulation_interfaces), with what the loop tells it.
+    pub(super) sim: sim_services::SimServices,
+    pub(super) sim_sync: std::sync::Arc<SimSync>,
+    pub(super) publish_every: u64,
     pub(super) diag_pub: Publisher<DiagnosticArray>,
     /// For the service servers' matching and the discovery log; last, as it was made first.
     pub(super) participant: rustdds::DomainParticipant,
@@ -201,6 +206,15 @@ impl Endpoints {
         let mut cyclone =
             services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Cyclone)?;
         let get_parameters_name = resolve_service("get_parameters")?;
+        let clock_name = match plan.mode {
+            ClockMode::Wall => "wall",
+            ClockMode::Sim => "sim",
+            ClockMode::LockStep => "lock-step",
+            ClockMode::Fast => "fast",
+        };
+        let owns_time = matches!(plan.mode, ClockMode::Fast | ClockMode::LockStep);
+        let control = sim_control::SimControl::new(plan.paused, owns_time, clock_name);
+        let mut sim = sim_services::SimServices::new(&mut node, &resolve_service, control)?;
 
         let poll = mio1::Poll::new().context("mio poll")?;
         {
@@ -211,7 +225,8 @@ impl Endpoints {
             reg.register(&mut clock_sub, Token(2), Interest::READABLE)?;
             reg.register(&mut actuator_sub, Token(3), Interest::READABLE)?;
             let next = fastrtps.register(reg, 4)?;
-            cyclone.register(reg, next)?;
+            let next = cyclone.register(reg, next)?;
+            sim.register(reg, next)?;
         }
         Ok(Self {
             node,
@@ -225,6 +240,9 @@ impl Endpoints {
                 actuator_sub,
                 fastrtps,
                 cyclone,
+                sim,
+                sim_sync: Default::default(),
+                publish_every: plan.publish_every,
                 diag_pub,
                 participant,
             },

@@ -63,6 +63,9 @@ pub mod ring;
 pub mod rt;
 pub mod sched;
 pub mod services;
+pub mod sim_control;
+pub mod sim_msgs;
+pub mod sim_services;
 pub mod stats;
 
 mod endpoints;
@@ -116,6 +119,11 @@ pub struct RunArgs {
     /// before discovery completes are lost; default: start at once).
     #[arg(long = "wait-for-subscriber", value_name = "S")]
     pub wait_for_subscriber_s: Option<f64>,
+    /// Start paused (simulation control: STATE_PAUSED), taking no step until a
+    /// `~/set_simulation_state` to PLAYING, a `~/step_simulation` or a `~/simulate_steps` goal,
+    /// so a harness can set the node up first.
+    #[arg(long)]
+    pub paused: bool,
     /// Run the loop under SCHED_FIFO with locked memory (says what the system refused).
     #[arg(long)]
     pub realtime: bool,
@@ -179,6 +187,7 @@ impl Default for RunArgs {
             duration_s: None,
             steps: None,
             wait_for_subscriber_s: None,
+            paused: false,
             realtime: false,
             rt_priority: 80,
             cpu: None,
@@ -357,6 +366,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         &stats,
         &loop_done,
         plan.mode == ClockMode::Fast,
+        &ep.polled.sim_sync,
     )?;
     let cfg = LoopConfig {
         period_ns: plan.period_ns,
@@ -372,6 +382,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         command_timeout_ns: (ros.store.command_timeout_s() * 1e9) as i64,
         spin_ns: args.spin_us * 1000,
         stall: None,
+        start_paused: plan.paused,
     };
     let io = LoopIo {
         commands: cmd_rx,
@@ -383,6 +394,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         stop: Arc::clone(&stop),
         road_stale: Arc::clone(&road_stale),
         stats: Arc::clone(&stats),
+        sim: Arc::clone(&ep.polled.sim_sync),
     };
     let the_loop = rt::build(cfg, io).map_err(|e| anyhow!("the loop: {e}"))?;
     let mut replay = plan.replay;

@@ -150,6 +150,8 @@ pub(super) struct RunPlan {
     pub(super) mode: ClockMode,
     /// `--steps`, `--duration` or the replay's length; `None`: until SIGINT/SIGTERM.
     pub(super) max_steps: Option<u64>,
+    /// `--paused`.
+    pub(super) paused: bool,
 }
 
 impl RunPlan {
@@ -286,6 +288,7 @@ impl RunPlan {
             checker,
             mode,
             max_steps,
+            paused: args.paused,
         })
     }
 }

@@ -17,7 +17,7 @@
 //!
 //! Step `n` (1, 2, ...) is the state at time `t0 + n * period`, after `n` steps from rest.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
@@ -29,6 +29,7 @@ use crate::road::{RoadSource, SampleRejection};
 use super::actuator::{CommandIn, Commands};
 use super::ring::{Consumer, Producer};
 use super::sched::{OverrunPolicy, Schedule};
+use super::sim_control::Order;
 use super::stats::Stats;
 
 /// How steps are timed.
@@ -72,10 +73,32 @@ pub enum Command {
     /// Switch between `wall` and `sim` (`use_sim_time` set at run time): the step count goes
     /// on; from the next step, stepping and stamps follow the new clock.
     Clock(ClockMode),
+    /// Simulation control ([`super::sim_control`]): pause, play, take N steps while paused,
+    /// cancel them, reset. Acknowledged through [`SimSync`].
+    Sim(Order),
     /// A new `command_timeout` [ns].
     CommandTimeout(i64),
     /// `~/state` has a subscriber: a lock-step closed loop may publish its first state.
     StateSubscribed,
+}
+
+/// What the loop tells simulation control's service glue ([`super::sim_services`]).
+#[derive(Debug, Default)]
+pub struct SimSync {
+    /// Simulation commands applied so far (stored with Release after `step_target`).
+    pub applied: AtomicU64,
+    /// The step count at which the last stepping request ends: set when a `Step` is applied
+    /// (the step count then plus the steps asked) or a `CancelSteps` (the step count then).
+    pub step_target: AtomicU64,
+    /// The step count when the last `Step` was applied (where its request starts).
+    pub step_start: AtomicU64,
+    /// The step count when the last simulation command was applied.
+    pub applied_at_step: AtomicU64,
+    /// Set while the loop holds (paused, no steps left to take).
+    pub holding: AtomicBool,
+    /// Set while paused: every state then is one a harness asked for, and the publisher
+    /// waits out a full send window rather than drop it.
+    pub paused: AtomicBool,
 }
 
 /// A timed input.
@@ -159,6 +182,8 @@ pub struct LoopConfig {
     /// in the node.
     #[doc(hidden)]
     pub stall: Option<(u64, u64)>,
+    /// Start paused: no step until a `Play` or `Step` command (`run --paused`).
+    pub start_paused: bool,
 }
 
 /// The loop's queues and shared flags.
@@ -182,6 +207,8 @@ pub struct LoopIo {
     pub road_stale: Arc<AtomicBool>,
     /// Statistics.
     pub stats: Arc<Stats>,
+    /// Simulation control's acknowledgements.
+    pub sim: Arc<SimSync>,
 }
 
 /// The loop's state.
@@ -198,6 +225,12 @@ pub struct Loop {
     held: Option<(u64, Replayed)>,
     /// Whether a replay feeds the loop (a replayed input has been seen).
     replaying: bool,
+    /// Paused by simulation control: steps only the `budget`.
+    paused: bool,
+    /// Steps still to take while paused.
+    budget: u64,
+    /// The step at which the built-in road's time starts (moved by a reset of the state).
+    road_origin: u64,
     /// The closed loop's commands.
     commands: Commands,
     /// Lock-step closed loop with a topic road: samples taken, not yet stepped over (allocated
@@ -226,6 +259,8 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         ClockMode::Fast => Some(0),
         ClockMode::Sim | ClockMode::LockStep => None,
     };
+    let paused = cfg.start_paused;
+    io.sim.paused.store(paused, Ordering::Relaxed);
     Ok(Loop {
         cfg,
         io,
@@ -237,6 +272,9 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         lockstep_prev_r: None,
         held: None,
         replaying: false,
+        paused,
+        budget: 0,
+        road_origin: 0,
         commands: Commands::default(),
         lockstep_roads: std::collections::VecDeque::with_capacity(LOCKSTEP_ROAD_BACKLOG),
         last_stamp_ns: t0_ns.unwrap_or(0),
@@ -328,7 +366,57 @@ impl Loop {
                         self.t0_ns = None;
                     }
                 }
+                Command::Sim(order) => {
+                    self.apply_sim(order);
+                    self.io
+                        .sim
+                        .applied_at_step
+                        .store(self.step, Ordering::Relaxed);
+                    self.io.sim.applied.fetch_add(1, Ordering::Release);
+                }
             }
+        }
+    }
+
+    /// A simulation-control order (validated by [`super::sim_control::SimControl`]).
+    fn apply_sim(&mut self, order: Order) {
+        match order {
+            Order::Pause => {
+                self.paused = true;
+                self.io.sim.paused.store(true, Ordering::Relaxed);
+            }
+            Order::Play => {
+                self.paused = false;
+                self.io.sim.paused.store(false, Ordering::Relaxed);
+                self.budget = 0;
+                if self.cfg.mode == ClockMode::Sim {
+                    // Rebased by the next /clock, so the time paused is not stepped through.
+                    self.t0_ns = None;
+                }
+            }
+            Order::Step(n) => {
+                self.io.sim.step_start.store(self.step, Ordering::Relaxed);
+                self.budget = self.budget.saturating_add(n);
+                let target = self.step.saturating_add(self.budget);
+                self.io.sim.step_target.store(target, Ordering::Relaxed);
+            }
+            Order::CancelSteps => {
+                self.budget = 0;
+                self.io.sim.step_target.store(self.step, Ordering::Relaxed);
+            }
+            Order::Reset { state, time } => {
+                if state {
+                    self.model.set_state(Default::default());
+                    self.last_good = Default::default();
+                    self.road_origin = self.step;
+                    self.lockstep_prev_r = None;
+                }
+                if time {
+                    // The next step is stamped one period (the step count goes on).
+                    self.t0_ns = Some(-(self.step as i64) * self.cfg.period_ns as i64);
+                }
+            }
+            Order::Quit => {}
         }
     }
 
@@ -487,7 +575,13 @@ impl Loop {
             }
             self.io.road_stale.store(stale, Ordering::Relaxed);
         }
-        crate::road::span(&*self.road, self.step, dt_s)
+        // A sampled road is timed by its samples' stamps; the built-in ones restart at a reset.
+        let k = if self.road.sampled_mut().is_some() {
+            self.step
+        } else {
+            self.step - self.road_origin
+        };
+        crate::road::span(&*self.road, k, dt_s)
     }
 
     /// One step over `span`, ending at `stamp_ns`: recorded, published; returns the state.
@@ -591,11 +685,18 @@ impl Loop {
         self.record_mode();
         // The wall and sim loops also return when a command switches between them.
         while !self.done() {
+            if self.paused {
+                self.run_paused();
+                continue;
+            }
             match self.cfg.mode {
                 ClockMode::Wall => self.run_wall(),
                 ClockMode::Fast => {
                     while !self.done() {
                         self.apply_commands();
+                        if self.paused {
+                            break;
+                        }
                         self.take_inputs();
                         // A replay is stepped no further than it has been fed.
                         if self.replaying && self.held.is_none() {
@@ -610,6 +711,41 @@ impl Loop {
             }
         }
         self.io.publisher.unpark();
+    }
+
+    /// Paused: no steps but those asked for (each published and recorded, none dropped), then
+    /// hold until played.
+    fn run_paused(&mut self) {
+        while !self.done() {
+            self.apply_commands();
+            if !self.paused {
+                self.io.sim.holding.store(false, Ordering::Release);
+                return;
+            }
+            if self.budget == 0 {
+                self.io.sim.holding.store(true, Ordering::Release);
+                // Woken by the ROS thread with each command; the timeout only bounds a stop.
+                std::thread::park_timeout(Duration::from_millis(20));
+                continue;
+            }
+            self.io.sim.holding.store(false, Ordering::Release);
+            self.take_inputs();
+            if self.cfg.mode == ClockMode::LockStep {
+                // No sample drives these steps: the road holds its last value.
+                let r = self.lockstep_prev_r.unwrap_or(0.0);
+                let t0 = self.t0_ns.unwrap_or(0);
+                let stamp = t0 + (self.step as i64 + 1) * self.cfg.period_ns as i64;
+                let span = RoadSpan {
+                    start_m: r,
+                    mid_m: r,
+                    end_m: r,
+                };
+                self.advance(span, stamp, Instant::now(), true);
+            } else {
+                self.step_on_grid(Instant::now(), true);
+            }
+            self.budget -= 1;
+        }
     }
 
     fn run_wall(&mut self) {
@@ -638,7 +774,7 @@ impl Loop {
                 }
             }
             self.apply_commands();
-            if self.cfg.mode != ClockMode::Wall {
+            if self.cfg.mode != ClockMode::Wall || self.paused {
                 return;
             }
             self.take_inputs();
@@ -673,7 +809,7 @@ impl Loop {
         let p = self.cfg.period_ns as i64;
         while !self.done() {
             self.apply_commands();
-            if self.cfg.mode != ClockMode::Sim {
+            if self.cfg.mode != ClockMode::Sim || self.paused {
                 return;
             }
             let clock = self.take_inputs();
@@ -695,6 +831,9 @@ impl Loop {
         }
         while !self.done() {
             self.apply_commands();
+            if self.paused {
+                return;
+            }
             if self.closed_loop().is_some() {
                 return; // switched into a closed loop: its lock-step rule from the next step
             }
@@ -773,7 +912,7 @@ impl Loop {
         let mut sent: Option<Instant> = None;
         while !self.done() {
             self.apply_commands();
-            if self.closed_loop().is_none() {
+            if self.closed_loop().is_none() || self.paused {
                 return;
             }
             while let Some(i) = self.io.inputs.try_pop() {
@@ -920,6 +1059,7 @@ pub(crate) fn test_io(
         stop: Arc::new(AtomicBool::new(false)),
         road_stale: Arc::new(AtomicBool::new(false)),
         stats: Arc::clone(stats),
+        sim: Default::default(),
     }
 }
 
@@ -987,6 +1127,7 @@ mod tests {
             stop: Arc::new(AtomicBool::new(false)),
             road_stale: Arc::new(AtomicBool::new(false)),
             stats: Arc::clone(&stats),
+            sim: Default::default(),
         };
         let mut l = build(c, io).unwrap();
         let t0 = ros2_client::builtin_interfaces::Time::now().to_nanos();
@@ -1181,6 +1322,7 @@ mod tests {
             command_timeout_ns: 50_000_000,
             spin_ns: 0,
             stall: None,
+            start_paused: false,
         }
     }
 

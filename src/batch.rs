@@ -10,7 +10,7 @@ use ros2_client::builtin_interfaces::Time;
 use crate::model::{Outputs, Params, SuspensionMode};
 use crate::msgs::{Header, QuarterCarState, SuspensionParams};
 use crate::record::metadata::{self, RoadReport, RunMetadata, Segment, SineRoad};
-use crate::record::{schema, ChannelId, Qos, RecordError, Recorder};
+use crate::record::{schema, ChannelId, Overwrite, Qos, RecordError, Recorder};
 use crate::sim::{self, SimError, SineRun, SineRunResult};
 
 /// What can go wrong recording a batch run.
@@ -42,8 +42,9 @@ impl BatchWriter {
         path: &Path,
         params: &Params,
         metadata: RunMetadata,
+        overwrite: Overwrite,
     ) -> Result<Self, RecordError> {
-        let mut recorder = Recorder::create(path)?;
+        let mut recorder = Recorder::create(path, overwrite)?;
         let states = recorder.add_channel(
             &format!("/{NODE_NAME}/state"),
             &schema::QUARTER_CAR_STATE,
@@ -128,6 +129,7 @@ pub fn record_sweep(
     template: &SineRun,
     frequencies_hz: &[f64],
     settle_option: &str,
+    overwrite: Overwrite,
 ) -> Result<Vec<SineRunResult>, BatchError> {
     let template = &sim::effective_run(params, mode, template)?;
     // Plan every run first, so the metadata (written before any state) names every segment.
@@ -167,7 +169,7 @@ pub fn record_sweep(
         suspension: Some(*mode),
         ..RunMetadata::default()
     };
-    let mut writer = BatchWriter::create(path, params, metadata)?;
+    let mut writer = BatchWriter::create(path, params, metadata, overwrite)?;
     let mut results = Vec::with_capacity(frequencies_hz.len());
     let mut offset = 0u64;
     for &frequency_hz in frequencies_hz {

@@ -216,8 +216,19 @@ pub fn frequency_grid(
     if count > 10_000_000 {
         bail!("{step} {step_hz} is too fine: the grid would have {count} points");
     }
-    // Each point from its index, so no error accumulates along the grid.
-    Ok((0..count).map(|i| from_hz + i as f64 * step_hz).collect())
+    // Each point from its index, so no error accumulates along the grid, rounded to the decimals
+    // the bounds and step were written with: 0.1 + 2 x 0.1 is 0.3, not 0.30000000000000004.
+    let decimals = |v: f64| {
+        let text = format!("{v}");
+        text.split_once('.').map_or(0, |(_, d)| d.len())
+    };
+    let places = decimals(from_hz).max(decimals(step_hz));
+    Ok((0..count)
+        .map(|i| {
+            let f = from_hz + i as f64 * step_hz;
+            format!("{f:.places$}").parse().unwrap_or(f)
+        })
+        .collect())
 }
 
 /// The road of `quarter-car simulate`.

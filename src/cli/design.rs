@@ -3,7 +3,7 @@
 use anyhow::Result;
 use clap::Args;
 
-use quarter_car::model::{Modes, Params};
+use quarter_car::model::{Modes, Params, Poles};
 
 use super::args::ParamArgs;
 use super::output::{params_json, print_json};
@@ -65,11 +65,29 @@ fn print_params(p: &Params) {
         p.wheel_hop_frequency_hz()
     );
     println!("Modes (eigenvalues of the state matrix)");
-    for (name, m) in [("body bounce", modes.body), ("wheel hop", modes.wheel_hop)] {
-        println!(
-            "  {name:<12} natural {:.6} Hz, damped {:.6} Hz, damping ratio {:.6}, decay {:.6} 1/s",
-            m.natural_frequency_hz, m.damped_frequency_hz, m.damping_ratio, m.decay_rate_per_s
-        );
+    for m in &modes.pairs {
+        match m.poles {
+            Poles::Oscillatory {
+                natural_frequency_hz,
+                damped_frequency_hz,
+                damping_ratio,
+            } => println!(
+                "  {:<24} natural {natural_frequency_hz:.6} Hz, damped {damped_frequency_hz:.6} Hz, damping ratio {damping_ratio:.6}, decay {:.6} 1/s",
+                m.kind.words(),
+                m.decay_rate_per_s
+            ),
+            Poles::Overdamped {
+                rates_per_s,
+                time_constants_s,
+            } => println!(
+                "  {:<24} two real poles -{:.6} and -{:.6} 1/s: time constants {:.6} s and {:.6} s (no natural frequency or damping ratio)",
+                m.kind.words(),
+                rates_per_s[0],
+                rates_per_s[1],
+                time_constants_s[0],
+                time_constants_s[1]
+            ),
+        }
     }
 }
 

@@ -15,8 +15,11 @@ use super::output::print_json;
 pub struct RecoverArgs {
     /// The truncated MCAP file.
     input: PathBuf,
-    /// Where to write the valid, indexed file (must differ from the input).
+    /// Where to write the valid, indexed file (never the input).
     output: PathBuf,
+    /// Replace the output file if it exists (else an existing file is an error).
+    #[arg(long)]
+    force: bool,
     /// Print one JSON document on stdout.
     #[arg(long)]
     json: bool,
@@ -24,17 +27,11 @@ pub struct RecoverArgs {
 
 /// `quarter-car recover`.
 pub fn run(args: &RecoverArgs) -> Result<()> {
-    let same = match (args.input.canonicalize(), args.output.canonicalize()) {
-        (Ok(a), Ok(b)) => a == b,
-        _ => false,
-    };
-    if same {
-        anyhow::bail!(
-            "recover: the output {} must not be the input",
-            args.output.display()
-        );
-    }
-    let report = record::recover(&args.input, &args.output)?;
+    let report = record::recover(
+        &args.input,
+        &args.output,
+        record::Overwrite::from_force(args.force),
+    )?;
     let (lo, hi) = report
         .log_time_bounds_ns
         .map_or((0.0, 0.0), |(a, b)| (a as f64 * 1e-9, b as f64 * 1e-9));
@@ -45,6 +42,9 @@ pub fn run(args: &RecoverArgs) -> Result<()> {
             "messages": report.messages,
             "messages_per_topic": report.messages_per_topic,
             "metadata_records": report.metadata_records,
+            "chunks_kept": report.chunks_kept,
+            "chunks_dropped": report.chunks_dropped.len(),
+            "dropped": report.chunks_dropped,
             "start_time_s": lo,
             "end_time_s": hi,
             "stopped_at": report.stopped_at,
@@ -59,9 +59,17 @@ pub fn run(args: &RecoverArgs) -> Result<()> {
     for (topic, n) in &report.messages_per_topic {
         println!("  {topic}: {n}");
     }
+    println!(
+        "kept {} chunks whose CRC and records check, left out {}",
+        report.chunks_kept,
+        report.chunks_dropped.len()
+    );
+    for reason in &report.chunks_dropped {
+        println!("  left out {reason}");
+    }
     match &report.stopped_at {
-        Some(reason) => println!("the input ends in an incomplete record ({reason}): what follows the last complete chunk is lost"),
-        None => println!("the input was readable to its end"),
+        Some(reason) => println!("reading stopped {reason}: what follows is lost"),
+        None => println!("the input's records were readable to its footer"),
     }
     Ok(())
 }

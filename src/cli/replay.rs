@@ -47,9 +47,12 @@ pub struct ReplayArgs {
     /// Replace the recorded tyre stiffness Kw [N/m] (default: the recorded value).
     #[arg(long, value_name = "N_PER_M", allow_negative_numbers = true)]
     tire_stiffness: Option<f64>,
-    /// Record the replayed states to this MCAP file.
+    /// Record the replayed states to this MCAP file (never the input).
     #[arg(long, value_name = "FILE.mcap")]
     out: Option<PathBuf>,
+    /// Replace the --out file if it exists (else an existing file is an error).
+    #[arg(long, requires = "out")]
+    force: bool,
     /// Print one JSON document on stdout.
     #[arg(long)]
     json: bool,
@@ -79,6 +82,9 @@ struct Comparison {
 pub fn run(args: &ReplayArgs) -> Result<()> {
     use quarter_car::replay::{self as rp, ReplayRoad};
 
+    if let Some(out) = &args.out {
+        record::refuse_own_input(out, &[&args.input])?;
+    }
     let rec = Recording::open(&args.input)?;
     let recorded = rp::read(&rec, args.road_topic.as_deref(), args.road_field.as_deref())?;
     let mut params = recorded.params;
@@ -115,6 +121,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
                 replayed_road: Some(road_description.clone()),
                 ..RunMetadata::default()
             },
+            record::Overwrite::from_force(args.force),
         )?),
         None => None,
     };

@@ -128,9 +128,9 @@ pub fn run(args: &ResponseArgs) -> Result<()> {
         for pk in pk {
             writeln!(
                 out,
-                "  {:<22} {:<9} at {:.9} Hz: gain {:.9} {}",
+                "  {:<22} {:<26} at {:.9} Hz: gain {:.9} {}",
                 o.name(),
-                pk.kind.name(),
+                pk.kind.describe(pk.frequency_hz),
                 pk.frequency_hz,
                 pk.gain,
                 o.gain_unit()

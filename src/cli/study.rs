@@ -16,6 +16,10 @@ pub struct StudyArgs {
     /// Print the study's numbers as one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Keep every case's MCAP recording in DIR (about 650 MB in all); by default each is removed
+    /// once analysed.
+    #[arg(long)]
+    pub keep_recordings: bool,
 }
 
 /// `quarter-car study`.
@@ -26,7 +30,10 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         bar.set_position(done);
     };
     let started = std::time::Instant::now();
-    let summary = quarter_car::study::run(&args.out, &progress)
+    let options = quarter_car::study::StudyOptions {
+        keep_recordings: args.keep_recordings,
+    };
+    let summary = quarter_car::study::run(&args.out, &options, &progress)
         .with_context(|| format!("study into {}", args.out.display()))?;
     bar.finish_and_clear();
     if args.json {

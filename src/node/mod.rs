@@ -63,6 +63,9 @@ pub mod ring;
 pub mod rt;
 pub mod sched;
 pub mod services;
+pub mod sim_control;
+pub mod sim_msgs;
+pub mod sim_services;
 pub mod stats;
 
 mod endpoints;
@@ -116,6 +119,11 @@ pub struct RunArgs {
     /// before discovery completes are lost; default: start at once).
     #[arg(long = "wait-for-subscriber", value_name = "S")]
     pub wait_for_subscriber_s: Option<f64>,
+    /// Start paused (simulation control: STATE_PAUSED), taking no step until a
+    /// `~/set_simulation_state` to PLAYING, a `~/step_simulation` or a `~/simulate_steps` goal,
+    /// so a harness can set the node up first.
+    #[arg(long)]
+    pub paused: bool,
     /// Run the loop under SCHED_FIFO with locked memory (says what the system refused).
     #[arg(long)]
     pub realtime: bool,
@@ -139,6 +147,10 @@ pub struct RunArgs {
     /// and /diagnostics to this MCAP file (written by its own thread from a bounded queue).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<std::path::PathBuf>,
+    /// Replace the --record file if it exists (else an existing file is an error; the
+    /// --replay input is never replaced).
+    #[arg(long, requires = "record")]
+    pub force: bool,
     /// Drive the node from this MCAP recording instead of its input topics: its road samples
     /// and parameter changes reach the loop at the steps they were recorded at, at the
     /// recorded rate (`--clock fast`: as fast as possible). A recording of this node replays
@@ -175,6 +187,7 @@ impl Default for RunArgs {
             duration_s: None,
             steps: None,
             wait_for_subscriber_s: None,
+            paused: false,
             realtime: false,
             rt_priority: 80,
             cpu: None,
@@ -182,6 +195,7 @@ impl Default for RunArgs {
             road_timeout_s: 0.1,
             diagnostics_period_s: 1.0,
             record: None,
+            force: false,
             replay: None,
             replay_topic: None,
             replay_field: None,
@@ -248,6 +262,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let record_extra = node
         .threads
         .stop(&mut node.ros, &node.stop, args.record.as_deref());
+    let record_failed = record_extra
+        .iter()
+        .find(|(k, _)| k == "record_error")
+        .map(|(_, v)| v.as_str().unwrap_or_default().to_string());
     print_exit_report(
         &node.ros,
         &args,
@@ -258,6 +276,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     );
     if end.dds_lost {
         bail!("{DDS_LOST}");
+    }
+    if let Some(e) = record_failed {
+        // The run went on, but its recording is not what was asked for: not a success.
+        bail!("the recording failed ({e}): it holds the record_states_written states of the statistics; `quarter-car recover` makes it a valid file");
     }
     Ok(())
 }
@@ -344,6 +366,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         &stats,
         &loop_done,
         plan.mode == ClockMode::Fast,
+        &ep.polled.sim_sync,
     )?;
     let cfg = LoopConfig {
         period_ns: plan.period_ns,
@@ -359,6 +382,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         command_timeout_ns: (ros.store.command_timeout_s() * 1e9) as i64,
         spin_ns: args.spin_us * 1000,
         stall: None,
+        start_paused: plan.paused,
     };
     let io = LoopIo {
         commands: cmd_rx,
@@ -370,6 +394,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         stop: Arc::clone(&stop),
         road_stale: Arc::clone(&road_stale),
         stats: Arc::clone(&stats),
+        sim: Arc::clone(&ep.polled.sim_sync),
     };
     let the_loop = rt::build(cfg, io).map_err(|e| anyhow!("the loop: {e}"))?;
     let mut replay = plan.replay;

@@ -280,7 +280,8 @@ impl ParamStore {
         at_startup: bool,
     ) -> Result<(&'static str, ParameterValue), String> {
         let d = self.decl(name).ok_or_else(|| {
-            // A near miss (a typo) is named; otherwise every name, so the user can pick.
+            // The nearest name, once: a near miss (a typo) as a question. Never the list of
+            // every name (a file of 20 k unknown keys printed it 20 k times: 12 MB).
             let nearest = self
                 .decls
                 .iter()
@@ -291,14 +292,12 @@ impl ParamStore {
                     "unknown parameter {name} = {}: did you mean {near}?",
                     show(value)
                 ),
-                _ => {
-                    let known: Vec<&str> = self.decls.iter().map(|d| d.name).collect();
-                    format!(
-                        "unknown parameter {name} = {}: this node has {}",
-                        show(value),
-                        known.join(", ")
-                    )
-                }
+                Some((_, near)) => format!(
+                    "unknown parameter {name} = {}: the nearest of this node's {} parameters is {near}",
+                    show(value),
+                    self.decls.len()
+                ),
+                None => format!("unknown parameter {name} = {}", show(value)),
             }
         })?;
         if d.read_only && !at_startup {
@@ -475,7 +474,8 @@ mod tests {
         assert_eq!(s.physical(), Params::paper_base_case());
         assert_eq!(s.road(), RoadSource::default());
         assert_eq!(s.suspension_mode(), SuspensionMode::Passive);
-        assert_eq!(s.names().len(), 5 + ROAD_PARAMETERS.len() + 1 + 5);
+        // physical, road, use_sim_time, suspension_mode and its four damper values, command_timeout
+        assert_eq!(s.names().len(), 5 + ROAD_PARAMETERS.len() + 1 + 5 + 1);
     }
 
     #[test]

@@ -517,6 +517,7 @@ mod tests {
             command_timeout_ns: 50_000_000,
             spin_ns: 0,
             stall: None,
+            start_paused: false,
         };
         let mut the_loop = rt::build(cfg, io).unwrap();
         plan.feeder.fill(&mut in_tx);

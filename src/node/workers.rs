@@ -30,6 +30,7 @@ pub(super) fn publisher_loop(
     stats: Arc<Stats>,
     loop_done: Arc<AtomicBool>,
     retry_when_full: bool,
+    sim: Arc<rt::SimSync>,
 ) {
     // How long a full send window is waited out in fast mode, where no sample may be lost and
     // no deadline can be missed; past it the sample counts as a publish error.
@@ -47,6 +48,8 @@ pub(super) fn publisher_loop(
                 &s.outputs,
             );
             let first_try = Instant::now();
+            // The steps a harness asked for while paused are as precious as fast mode's.
+            let retry_when_full = retry_when_full || sim.paused.load(Ordering::Relaxed);
             loop {
                 match publisher.publish(msg.clone()) {
                     Ok(()) => {
@@ -67,6 +70,7 @@ pub(super) fn publisher_loop(
                     }
                 }
             }
+            stats.last_published_step.max(s.step);
             stats
                 .publish_latency
                 .record(Instant::now().saturating_duration_since(s.due).as_nanos() as u64);
@@ -153,7 +157,11 @@ pub(super) fn spawn_recorder(
     }
     .to_map();
     log::info!("{fqn}: recording to {}", path.display());
-    let live = crate::record::LiveRecording::create(path, &topics, meta)
+    if let Some(input) = &args.replay {
+        crate::record::refuse_own_input(path, &[input]).context("--record")?;
+    }
+    let overwrite = crate::record::Overwrite::from_force(args.force);
+    let live = crate::record::LiveRecording::create(path, &topics, meta, overwrite)
         .with_context(|| format!("--record {}", path.display()))?;
     let (ltx, lrx) = ring::ring::<crate::record::RecordItem>(RECORD_QUEUE);
     let (rtx, rrx) = ring::ring::<crate::record::RecordItem>(RECORD_ROS_QUEUE);
@@ -178,12 +186,14 @@ pub(super) fn spawn_publisher(
     stats: &Arc<Stats>,
     loop_done: &Arc<AtomicBool>,
     fast: bool,
+    sim: &Arc<rt::SimSync>,
 ) -> anyhow::Result<std::thread::JoinHandle<()>> {
     let stats = Arc::clone(stats);
     let loop_done = Arc::clone(loop_done);
+    let sim = Arc::clone(sim);
     std::thread::Builder::new()
         .name("qc-publish".into())
-        .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast))
+        .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast, sim))
         .context("spawning the publisher thread")
 }
 
@@ -346,6 +356,7 @@ impl Threads {
                         "record_states_written".to_string(),
                         summary.states_written.into(),
                     ));
+                    extra.push(("record_states_lost".to_string(), summary.states_lost.into()));
                     extra.push((
                         "record_dropped_after_error".to_string(),
                         summary.dropped_after_error.into(),

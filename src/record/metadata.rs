@@ -29,7 +29,9 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::{DamperBounds, DamperLaw, Integrator, Mode, Modes, Params, SuspensionMode};
+use crate::model::{
+    DamperBounds, DamperLaw, Integrator, Mode, Modes, Params, Poles, SuspensionMode,
+};
 
 /// The name of the metadata record.
 pub const NAME: &str = "quarter_car";
@@ -95,42 +97,68 @@ impl ParamSet {
     }
 }
 
-/// One mode of vibration, as [`ParamReport`] gives it.
+/// One mode of vibration, as [`ParamReport`] gives it: a complex pair has a natural frequency,
+/// a damped frequency and a damping ratio; an overdamped mode two real poles and their time
+/// constants.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct ModeReport {
-    /// Undamped natural frequency [Hz].
-    pub natural_frequency_hz: f64,
-    /// Damped frequency [Hz].
-    pub damped_frequency_hz: f64,
-    /// Damping ratio.
-    pub damping_ratio: f64,
+    /// What moves: `body_bounce`, `wheel_hop` or `body_and_wheel`.
+    pub kind: &'static str,
+    /// Undamped natural frequency [Hz] (a complex pair).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub natural_frequency_hz: Option<f64>,
+    /// Damped frequency [Hz] (a complex pair).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damped_frequency_hz: Option<f64>,
+    /// Damping ratio (a complex pair).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub damping_ratio: Option<f64>,
+    /// The two real poles' decay rates, slower first [1/s] (overdamped).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pole_rates_per_s: Option<[f64; 2]>,
+    /// Their time constants, slower first [s] (overdamped).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_constants_s: Option<[f64; 2]>,
     /// Decay rate of the envelope [1/s].
     pub decay_rate_per_s: f64,
 }
 
-impl From<Mode> for ModeReport {
-    fn from(m: Mode) -> Self {
-        Self {
-            natural_frequency_hz: m.natural_frequency_hz,
-            damped_frequency_hz: m.damped_frequency_hz,
-            damping_ratio: m.damping_ratio,
+impl From<&Mode> for ModeReport {
+    fn from(m: &Mode) -> Self {
+        let mut report = Self {
+            kind: m.kind.name(),
+            natural_frequency_hz: None,
+            damped_frequency_hz: None,
+            damping_ratio: None,
+            pole_rates_per_s: None,
+            time_constants_s: None,
             decay_rate_per_s: m.decay_rate_per_s,
+        };
+        match m.poles {
+            Poles::Oscillatory {
+                natural_frequency_hz,
+                damped_frequency_hz,
+                damping_ratio,
+            } => {
+                report.natural_frequency_hz = Some(natural_frequency_hz);
+                report.damped_frequency_hz = Some(damped_frequency_hz);
+                report.damping_ratio = Some(damping_ratio);
+            }
+            Poles::Overdamped {
+                rates_per_s,
+                time_constants_s,
+            } => {
+                report.pole_rates_per_s = Some(rates_per_s);
+                report.time_constants_s = Some(time_constants_s);
+            }
         }
+        report
     }
-}
-
-/// The two modes.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ModesReport {
-    /// Body bounce.
-    pub body: ModeReport,
-    /// Wheel hop.
-    pub wheel_hop: ModeReport,
 }
 
 /// A parameter set and everything derived from it: what recordings write under `parameters`
 /// and what `design --json` prints.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ParamReport {
     /// The five values.
     #[serde(flatten)]
@@ -149,8 +177,8 @@ pub struct ParamReport {
     pub wheel_hop_frequency_rad_per_s: f64,
     /// The same [Hz].
     pub wheel_hop_frequency_hz: f64,
-    /// The eigenvalues of the state matrix as modes.
-    pub modes: ModesReport,
+    /// The eigenvalues of the state matrix as modes (a complex pair or two real poles each).
+    pub modes: Vec<ModeReport>,
 }
 
 impl ParamReport {
@@ -166,10 +194,7 @@ impl ParamReport {
             stiffness_ratio: p.stiffness_ratio(),
             wheel_hop_frequency_rad_per_s: p.wheel_hop_frequency_rad_per_s(),
             wheel_hop_frequency_hz: p.wheel_hop_frequency_hz(),
-            modes: ModesReport {
-                body: modes.body.into(),
-                wheel_hop: modes.wheel_hop.into(),
-            },
+            modes: modes.pairs.iter().map(ModeReport::from).collect(),
         }
     }
 }

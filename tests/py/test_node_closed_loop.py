@@ -64,10 +64,11 @@ def read_csv(path):
 def test_lock_step_skyhook_controller_reproduces_the_model_state_for_state_bit_identically(
         tmp_path):
     c_sky, force_n, f_hz, n = 2500.0, 200.0, 1.5, 2001
-    node = node_args(clock="lock-step", ros=["suspension_mode:=active", "road_amplitude:=0.0"])
     runs = []
     for i in range(2):
-        csv = tmp_path / f"sky{i}.csv"
+        csv, rec = tmp_path / f"sky{i}.csv", tmp_path / f"sky{i}.mcap"
+        node = node_args("--record", rec, clock="lock-step",
+                         ros=["suspension_mode:=active", "road_amplitude:=0.0"])
         r = run_example(node, "closed_loop.py", "--law", "skyhook", "--sky-damping", c_sky,
                         "--test-force", force_n, "--test-frequency", f_hz, "--states", n,
                         "--json", "--csv", csv)
@@ -94,6 +95,11 @@ def test_lock_step_skyhook_controller_reproduces_the_model_state_for_state_bit_i
     rep = a["node_report"]
     assert rep["commands_received"] >= n - 1 and rep["commands_rejected"] == 0, rep
     assert rep["command_delay_max_steps"] == 1 and rep["command_stale_steps"] == 0, rep
+    # The recording replays bit for bit (the commands re-applied at their steps).
+    batch = subprocess.run([str(qc_peers.qc_bin()), "replay", str(tmp_path / "sky0.mcap"),
+                            "--json"], capture_output=True, text=True, check=True)
+    b = json.loads(batch.stdout)
+    assert b["compared_states"] >= n - 1 and b["bit_identical_states"] == b["compared_states"], b
 
 
 def recorded(path, topic):

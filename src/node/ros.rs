@@ -21,7 +21,7 @@ use super::endpoints::{Polled, Resolved};
 use super::params::{self, Change, ParamStore};
 use super::rt::{ClockMode, Command, Input};
 use super::stats::{self, Stats};
-use super::{os, ring, ros_args, services};
+use super::{os, ring, ros_args, services, sim_services};
 use crate::model::{Integrator, Model, Params, SuspensionMode};
 use crate::msgs::{
     ActuatorCommand, Clock, DiagnosticArray, DiagnosticStatus, Header, KeyValue, RoadProfile,
@@ -664,7 +664,37 @@ pub(super) fn ros_thread(
             io.fastrtps.serve(ros, &mut readers);
             io.cyclone.serve(ros, &mut readers);
         }
-        poll_timeout = if io.fastrtps.pending() + io.cyclone.pending() > 0 {
+        {
+            let mut readers = services::Readers::new(&io.participant);
+            let mut link = sim_services::LoopLink {
+                commands: &mut ros.commands,
+                loop_thread: ros.loop_thread.as_ref(),
+                sync: &io.sim_sync,
+                stats: &stats,
+                publish_every: io.publish_every,
+            };
+            let mut errors = Vec::new();
+            io.sim
+                .serve(&mut link, &mut readers, &mut |e| errors.push(e));
+            for e in errors {
+                services::ParamHandler::service_error(ros, e);
+            }
+            // What simulation control did, on /diagnostics and in the recording.
+            for msg in io.sim.take_events(&ros.fqn) {
+                record_diagnostics(ros, &stats, &msg);
+                let _ = io.diag_pub.publish(msg);
+            }
+        }
+        // QUITTING: the node ends once its replies are out (or could not be, in time).
+        if let Some(since) = io.sim.quitting_since() {
+            if !io.sim.busy() || since.elapsed() > services::REPLY_HOLD_LIMIT {
+                break;
+            }
+        }
+        poll_timeout = if io.sim.busy() {
+            // Steps are answered as soon as they are published.
+            Duration::from_millis(1)
+        } else if io.fastrtps.pending() + io.cyclone.pending() > 0 {
             Duration::from_millis(5)
         } else {
             Duration::from_millis(50)
@@ -711,16 +741,9 @@ pub(super) fn ros_thread(
                 }
             }
             let (period, report) = periods.next(&stats);
-            let msg = diagnostics_message(&ros.fqn, stale, command_stale, &period, &report);
-            if let Some(r) = ros.record.as_mut() {
-                let item = crate::record::RecordItem::Diagnostics {
-                    stamp_ns: now_ns().max(0) as u64,
-                    array: msg.clone(),
-                };
-                if r.try_push(item).is_err() {
-                    stats.record_drops.inc();
-                }
-            }
+            let mut msg = diagnostics_message(&ros.fqn, stale, command_stale, &period, &report);
+            io.sim.add_diagnostics(&mut msg);
+            record_diagnostics(ros, &stats, &msg);
             let _ = io.diag_pub.publish(msg);
         }
         if os::stop_requested() || loop_done.load(Ordering::Acquire) {
@@ -728,6 +751,19 @@ pub(super) fn ros_thread(
         }
     }
     Ok(RosThreadEnd { started, dds_lost })
+}
+
+/// Queues a /diagnostics message for the recording, if there is one.
+fn record_diagnostics(ros: &mut Ros, stats: &Stats, msg: &DiagnosticArray) {
+    if let Some(r) = ros.record.as_mut() {
+        let item = crate::record::RecordItem::Diagnostics {
+            stamp_ns: now_ns().max(0) as u64,
+            array: msg.clone(),
+        };
+        if r.try_push(item).is_err() {
+            stats.record_drops.inc();
+        }
+    }
 }
 
 /// Stale road: warn on the first episode, then at most every 10 s (a peer that stutters must

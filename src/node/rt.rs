@@ -410,6 +410,9 @@ impl Loop {
                     self.last_good = Default::default();
                     self.road_origin = self.step;
                     self.lockstep_prev_r = None;
+                    // The held actuator command answered a state that is gone: the fallback
+                    // until the next one.
+                    self.commands.clear();
                 }
                 if time {
                     // The next step is stamped one period (the step count goes on).

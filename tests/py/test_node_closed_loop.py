@@ -64,10 +64,11 @@ def read_csv(path):
 def test_lock_step_skyhook_controller_reproduces_the_model_state_for_state_bit_identically(
         tmp_path):
     c_sky, force_n, f_hz, n = 2500.0, 200.0, 1.5, 2001
-    node = node_args(clock="lock-step", ros=["suspension_mode:=active", "road_amplitude:=0.0"])
     runs = []
     for i in range(2):
-        csv = tmp_path / f"sky{i}.csv"
+        csv, rec = tmp_path / f"sky{i}.csv", tmp_path / f"sky{i}.mcap"
+        node = node_args("--record", rec, clock="lock-step",
+                         ros=["suspension_mode:=active", "road_amplitude:=0.0"])
         r = run_example(node, "closed_loop.py", "--law", "skyhook", "--sky-damping", c_sky,
                         "--test-force", force_n, "--test-frequency", f_hz, "--states", n,
                         "--json", "--csv", csv)
@@ -94,6 +95,11 @@ def test_lock_step_skyhook_controller_reproduces_the_model_state_for_state_bit_i
     rep = a["node_report"]
     assert rep["commands_received"] >= n - 1 and rep["commands_rejected"] == 0, rep
     assert rep["command_delay_max_steps"] == 1 and rep["command_stale_steps"] == 0, rep
+    # The recording replays bit for bit (the commands re-applied at their steps).
+    batch = subprocess.run([str(qc_peers.qc_bin()), "replay", str(tmp_path / "sky0.mcap"),
+                            "--json"], capture_output=True, text=True, check=True)
+    b = json.loads(batch.stdout)
+    assert b["compared_states"] >= n - 1 and b["bit_identical_states"] == b["compared_states"], b
 
 
 def recorded(path, topic):
@@ -122,7 +128,11 @@ def test_wall_clock_closed_loop_at_1khz_then_stale_fallback_matches_its_recorded
         + rep["command_delay_more_steps"] + rep["commands_superseded"] == 2000, rep
     assert rep["command_delay_p50_steps"] >= 1 and rep["command_round_trip_p50_us"] > 0, rep
     # The controller stopped: the node fell back once, said so once, and went on stepping.
-    assert rep["command_stale_episodes"] == 1 and rep["command_stale_steps"] >= 900, rep
+    # (How many steps ran stale depends on when the node is stopped; which steps did is checked
+    # exactly against the recording below.)
+    # On a loaded machine the controller may also stall past command_timeout mid-run: another
+    # episode, counted, not logged again within 10 s.
+    assert rep["command_stale_episodes"] >= 1 and rep["command_stale_steps"] > 0, rep
     assert len(re.findall("actuator_command stopped coming", r["node_stderr"])) == 1
     assert rep["non_finite_steps"] == 0 and rep["output_drops"] == 0, rep
 

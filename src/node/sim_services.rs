@@ -124,6 +124,8 @@ struct AfterAck {
     wait_published: bool,
     /// What it did, for [`SimServices::take_events`].
     what: String,
+    /// Whether an order went to the loop (QUITTING alone does not).
+    to_loop: bool,
 }
 
 /// Who waits for a stepping request.
@@ -526,6 +528,7 @@ impl SimServices {
                     resp: resp(SimResult::ok()),
                     wait_published,
                     what,
+                    to_loop: orders.iter().any(|&o| o != Order::Quit),
                 });
             }
             Err(why) => {
@@ -547,7 +550,11 @@ impl SimServices {
             let a = &self.after_ack[i];
             if a.seq <= applied && (caught_up || !a.wait_published) {
                 let a = self.after_ack.swap_remove(i);
-                let at = link.sync.applied_at_step.load(Ordering::Relaxed);
+                let at = if a.to_loop {
+                    link.sync.applied_at_step.load(Ordering::Relaxed)
+                } else {
+                    link.stats.steps.get()
+                };
                 self.events.push((a.what, at));
                 let s = &mut self.servers[a.mapping];
                 match a.via {

@@ -147,6 +147,10 @@ pub struct RunArgs {
     /// and /diagnostics to this MCAP file (written by its own thread from a bounded queue).
     #[arg(long, value_name = "FILE.mcap")]
     pub record: Option<std::path::PathBuf>,
+    /// Replace the --record file if it exists (else an existing file is an error; the
+    /// --replay input is never replaced).
+    #[arg(long, requires = "record")]
+    pub force: bool,
     /// Drive the node from this MCAP recording instead of its input topics: its road samples
     /// and parameter changes reach the loop at the steps they were recorded at, at the
     /// recorded rate (`--clock fast`: as fast as possible). A recording of this node replays
@@ -191,6 +195,7 @@ impl Default for RunArgs {
             road_timeout_s: 0.1,
             diagnostics_period_s: 1.0,
             record: None,
+            force: false,
             replay: None,
             replay_topic: None,
             replay_field: None,
@@ -257,6 +262,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let record_extra = node
         .threads
         .stop(&mut node.ros, &node.stop, args.record.as_deref());
+    let record_failed = record_extra
+        .iter()
+        .find(|(k, _)| k == "record_error")
+        .map(|(_, v)| v.as_str().unwrap_or_default().to_string());
     print_exit_report(
         &node.ros,
         &args,
@@ -267,6 +276,10 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     );
     if end.dds_lost {
         bail!("{DDS_LOST}");
+    }
+    if let Some(e) = record_failed {
+        // The run went on, but its recording is not what was asked for: not a success.
+        bail!("the recording failed ({e}): it holds the record_states_written states of the statistics; `quarter-car recover` makes it a valid file");
     }
     Ok(())
 }

@@ -198,8 +198,8 @@ def test_the_recording_says_what_simulation_control_did(run):
             f"{3500 + taken}") in whats
     both = run["clock"] == "fast"  # where the node owns time, a full reset includes it
     full = "reset: state and time" if both else "reset: state"
-    # the stop and the twenty cases' resets, each where the loop applied it
-    assert whats.count(full) == 21
+    # the stop and the twenty cases' resets (under `wall` also the SCOPE_STATE one above)
+    assert whats.count(full) == (21 if both else 22)
     assert whats.count("paused") == 2 and whats.count("playing") == 2
     assert whats[-1] == "quitting"
     steps = [e[1] for e in ev]

@@ -33,11 +33,27 @@ pub use stepper::{Integrator, Model, Outputs, RoadSpan, State};
 
 use nalgebra::{Matrix4, Vector4};
 
+/// A number as a message shows it: as Rust prints it (shortest round trip) when its size is
+/// between 1e-4 and 1e15, else in exponent form, so 1e308 reads `1e308`, not 309 digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shown(pub f64);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let size = self.0.abs();
+        if size == 0.0 || !size.is_finite() || (1e-4..1e15).contains(&size) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 /// What can go wrong building or changing a model. Every variant names the offending value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
     /// A parameter broke its rule.
-    #[error("parameter {name} = {value} is invalid: it {rule}")]
+    #[error("parameter {name} = {} is invalid: it {rule}", Shown(*.value))]
     InvalidParameter {
         /// The parameter's name, as in ROS parameters and messages.
         name: &'static str,

@@ -93,11 +93,20 @@ use workers::{
 #[derive(clap::Args, Debug, Clone)]
 pub struct RunArgs {
     /// Step rate [Hz] (the model's step is 1 / rate).
-    #[arg(long = "rate", value_name = "HZ", default_value_t = 1000.0)]
+    #[arg(
+        long = "rate",
+        value_name = "HZ",
+        allow_negative_numbers = true,
+        default_value_t = 1000.0
+    )]
     pub rate_hz: f64,
     /// Publish rate of `~/state` [Hz]: every n-th step, n = rate / publish-rate rounded
     /// (default: every step).
-    #[arg(long = "publish-rate", value_name = "HZ")]
+    #[arg(
+        long = "publish-rate",
+        value_name = "HZ",
+        allow_negative_numbers = true
+    )]
     pub publish_rate_hz: Option<f64>,
     /// How steps are timed (default: `wall`, or `sim` when `use_sim_time` is set).
     #[arg(long, value_enum)]
@@ -106,20 +115,29 @@ pub struct RunArgs {
     #[arg(long, value_enum, default_value_t)]
     pub overrun: OverrunPolicy,
     /// Stop after this much simulated time [s] (default: run until SIGINT/SIGTERM).
-    #[arg(long = "duration", value_name = "S")]
+    #[arg(long = "duration", value_name = "S", allow_negative_numbers = true)]
     pub duration_s: Option<f64>,
     /// Stop after this many steps (default: run until SIGINT/SIGTERM; wins over --duration).
     #[arg(long, value_name = "N")]
     pub steps: Option<u64>,
     /// Wait up to this long [s] for a subscriber of `~/state` before stepping (samples sent
     /// before discovery completes are lost; default: start at once).
-    #[arg(long = "wait-for-subscriber", value_name = "S")]
+    #[arg(
+        long = "wait-for-subscriber",
+        value_name = "S",
+        allow_negative_numbers = true
+    )]
     pub wait_for_subscriber_s: Option<f64>,
     /// Run the loop under SCHED_FIFO with locked memory (says what the system refused).
     #[arg(long)]
     pub realtime: bool,
     /// SCHED_FIFO priority for --realtime (1-99).
-    #[arg(long = "rt-priority", value_name = "PRIO", default_value_t = 80)]
+    #[arg(
+        long = "rt-priority",
+        value_name = "PRIO",
+        allow_negative_numbers = true,
+        default_value_t = 80
+    )]
     pub rt_priority: i32,
     /// Pin the loop thread to this CPU core (default: not pinned, the OS chooses).
     #[arg(long = "cpu", value_name = "CORE")]
@@ -129,10 +147,20 @@ pub struct RunArgs {
     #[arg(long = "spin", value_name = "US", default_value_t = 0)]
     pub spin_us: u64,
     /// A `topic` road whose newest sample is older than this [s] is held and reported stale.
-    #[arg(long = "road-timeout", value_name = "S", default_value_t = 0.1)]
+    #[arg(
+        long = "road-timeout",
+        value_name = "S",
+        allow_negative_numbers = true,
+        default_value_t = 0.1
+    )]
     pub road_timeout_s: f64,
     /// Period of `/diagnostics` [s].
-    #[arg(long = "diagnostics-period", value_name = "S", default_value_t = 1.0)]
+    #[arg(
+        long = "diagnostics-period",
+        value_name = "S",
+        allow_negative_numbers = true,
+        default_value_t = 1.0
+    )]
     pub diagnostics_period_s: f64,
     /// Record every step's state, the road samples taken, parameter changes, /parameter_events
     /// and /diagnostics to this MCAP file (written by its own thread from a bounded queue).
@@ -223,7 +251,7 @@ const SAMPLE_QUEUE: usize = 4096;
 
 const GARBAGE_QUEUE: usize = 16;
 
-/// Runs the node until SIGINT/SIGTERM, `--duration` or `--steps`; prints the statistics at
+/// Runs the node until SIGINT/SIGTERM/SIGHUP, `--duration` or `--steps`; prints the statistics at
 /// exit.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let plan = RunPlan::new(&args)?;
@@ -232,7 +260,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let clock = plan.mode;
     let mut node = start(&args, plan, endpoints)?;
 
-    let diag_period = Duration::from_secs_f64(args.diagnostics_period_s.max(0.01));
+    let diag_period = Duration::from_secs_f64(args.diagnostics_period_s); // checked by the plan
     let end = ros_thread(
         &mut node.ros,
         &mut node.polled,

@@ -1,4 +1,4 @@
-//! The operating-system side of the node: SIGINT/SIGTERM, real-time scheduling, locked memory,
+//! The operating-system side of the node: SIGINT/SIGTERM/SIGHUP, real-time scheduling, locked memory,
 //! a pinned core, timer slack, and the check that a loopback-only node listens on loopback only.
 
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -9,10 +9,11 @@ extern "C" fn on_signal(_: libc::c_int) {
     STOP_SIGNAL.store(true, Ordering::SeqCst);
 }
 
-/// Installs handlers for SIGINT and SIGTERM that only set a flag (see [`stop_requested`]).
-/// Without `SA_RESTART`, so a blocking poll returns at once.
+/// Installs handlers for SIGINT, SIGTERM and SIGHUP (the terminal closed) that only set a flag
+/// (see [`stop_requested`]): each stops the node the same way, its recording finished. Without
+/// `SA_RESTART`, so a blocking poll returns at once.
 pub fn install_signal_handlers() -> std::io::Result<()> {
-    for sig in [libc::SIGINT, libc::SIGTERM] {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
         // SAFETY: a zeroed sigaction with a handler that only stores to an atomic
         // (async-signal-safe).
         unsafe {
@@ -28,7 +29,7 @@ pub fn install_signal_handlers() -> std::io::Result<()> {
     Ok(())
 }
 
-/// Whether SIGINT or SIGTERM arrived.
+/// Whether SIGINT, SIGTERM or SIGHUP arrived.
 pub fn stop_requested() -> bool {
     STOP_SIGNAL.load(Ordering::SeqCst)
 }

@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 
 use ros2_client::parameters::{raw, ParameterValue};
 
-use crate::model::{damper_mode, Params, SuspensionMode, DAMPER_PARAMETERS, PARAM_NAMES};
+use crate::model::{damper_mode, Params, Shown, SuspensionMode, DAMPER_PARAMETERS, PARAM_NAMES};
 use crate::param_value::road_setting;
 use crate::road::{RoadParameterDefault, RoadSource, ROAD_PARAMETERS};
 
@@ -32,6 +32,53 @@ fn parameter_value(default: RoadParameterDefault) -> ParameterValue {
         RoadParameterDefault::Integer(v) => ParameterValue::Integer(v),
         RoadParameterDefault::String(v) => ParameterValue::String(v.to_owned()),
         RoadParameterDefault::DoubleArray(v) => ParameterValue::DoubleArray(v.to_vec()),
+    }
+}
+
+/// The plausible range of each numeric parameter, [low, high] in its unit: refused outside it
+/// with the range in the message, after the model's and the road's own rules (so a negative
+/// mass keeps its message). Wide enough for any car, rig or test bench; narrow enough that
+/// every accepted set integrates to finite states at every step the node takes (a test steps
+/// the corners), far from overflow. docs/ros2.md lists them.
+pub const PLAUSIBLE_RANGES: [(&str, f64, f64, &str); 12] = [
+    ("sprung_mass", 1.0, 1e5, "kg"),
+    ("unsprung_mass", 0.1, 1e4, "kg"),
+    ("suspension_stiffness", 1.0, 1e8, "N/m"),
+    ("suspension_damping", 0.0, 1e6, "N s/m"),
+    ("tire_stiffness", 100.0, 1e9, "N/m"),
+    ("min_damping", 0.0, 1e7, "N s/m"),
+    ("max_damping", 0.0, 1e7, "N s/m"),
+    ("sky_damping", 0.0, 1e7, "N s/m"),
+    ("ground_damping", 0.0, 1e7, "N s/m"),
+    ("road_amplitude", 0.0, ROAD_DISPLACEMENT_LIMIT_M, "m"),
+    (
+        "road_step_height",
+        -ROAD_DISPLACEMENT_LIMIT_M,
+        ROAD_DISPLACEMENT_LIMIT_M,
+        "m",
+    ),
+    (
+        "road_bump_height",
+        -ROAD_DISPLACEMENT_LIMIT_M,
+        ROAD_DISPLACEMENT_LIMIT_M,
+        "m",
+    ),
+];
+
+/// The largest road displacement the node takes, from a road parameter or a `road_profile`
+/// sample [m].
+pub const ROAD_DISPLACEMENT_LIMIT_M: f64 = 10.0;
+
+/// The value of `name` refused when outside its [`PLAUSIBLE_RANGES`] entry.
+fn check_plausible(name: &str, value: f64) -> Result<(), String> {
+    match PLAUSIBLE_RANGES.iter().find(|(n, ..)| *n == name) {
+        Some((_, low, high, unit)) if !(*low..=*high).contains(&value) => Err(format!(
+            "parameter {name} = {} is out of range: it must be in [{}, {}] {unit}",
+            Shown(value),
+            Shown(*low),
+            Shown(*high)
+        )),
+        _ => Ok(()),
     }
 }
 
@@ -123,7 +170,7 @@ pub fn show(v: &ParameterValue) -> String {
         ParameterValue::NotSet => "not set".into(),
         ParameterValue::Boolean(b) => format!("{b} (bool)"),
         ParameterValue::Integer(i) => format!("{i} (integer)"),
-        ParameterValue::Double(d) => format!("{d} (double)"),
+        ParameterValue::Double(d) => format!("{} (double)", Shown(*d)),
         ParameterValue::String(s) => format!("{s:?} (string)"),
         ParameterValue::DoubleArray(a) => format!("{a:?} (double array)"),
         ParameterValue::IntegerArray(a) => format!("{a:?} (integer array)"),
@@ -354,13 +401,45 @@ impl ParamStore {
         let (mut params, mut mode) = (None, None);
         if touched_physical || touched_mode {
             let p = Self::physical_of(&values)?;
+            // Set alone above max_damping, min_damping is the one that is wrong.
+            let updated = |n: &str| changed.iter().any(|(c, _)| c == n);
+            if let (
+                true,
+                false,
+                Some(ParameterValue::Double(min)),
+                Some(ParameterValue::Double(max)),
+            ) = (
+                updated("min_damping"),
+                updated("max_damping"),
+                values.get("min_damping"),
+                values.get("max_damping"),
+            ) {
+                if min > max {
+                    return Err(format!(
+                        "parameter min_damping = {} is invalid: it must be at most max_damping = {}",
+                        Shown(*min),
+                        Shown(*max)
+                    ));
+                }
+            }
             let m = Self::mode_of(&values)?;
+            for (name, value) in &changed {
+                if let ParameterValue::Double(v) = value {
+                    check_plausible(name, *v)?;
+                }
+            }
             check(&p, &m)?;
             params = touched_physical.then_some(p);
             mode = touched_mode.then_some(m);
         }
         let road = if touched_road {
-            Some(Self::road_of(&values)?)
+            let road = Self::road_of(&values)?;
+            for (name, value) in &changed {
+                if let ParameterValue::Double(v) = value {
+                    check_plausible(name, *v)?;
+                }
+            }
+            Some(road)
         } else {
             None
         };
@@ -435,6 +514,111 @@ mod tests {
         let c = store.prepare(&[(name.to_string(), v)], false, &ok)?;
         store.commit(&c);
         Ok(c)
+    }
+
+    #[test]
+    fn implausible_values_are_refused_with_the_range_and_short_numbers() {
+        let mut s = ParamStore::new();
+        for (name, value, want) in [
+            ("sprung_mass", 1e308, "parameter sprung_mass = 1e308 is out of range: it must be in [1, 100000] kg"),
+            ("sprung_mass", 5e-324, "parameter sprung_mass = 5e-324 is out of range: it must be in [1, 100000] kg"),
+            ("suspension_damping", 1e308, "parameter suspension_damping = 1e308 is out of range: it must be in [0, 1000000] N s/m"),
+            ("tire_stiffness", 1e308, "parameter tire_stiffness = 1e308 is out of range"),
+            ("road_amplitude", 1e308, "parameter road_amplitude = 1e308 is out of range: it must be in [0, 10] m"),
+            ("road_step_height", -11.0, "parameter road_step_height = -11 is out of range: it must be in [-10, 10] m"),
+            ("max_damping", 2e7, "parameter max_damping = 20000000 is out of range"),
+        ] {
+            let e = set(&mut s, name, ParameterValue::Double(value)).unwrap_err();
+            assert!(e.starts_with(want), "{name} = {value}: {e}");
+        }
+        // The model's own rule keeps its message; the range's ends are accepted.
+        let e = set(&mut s, "sprung_mass", ParameterValue::Double(-1.0)).unwrap_err();
+        assert!(e.contains("must be finite and greater than 0"), "{e}");
+        set(&mut s, "road_amplitude", ParameterValue::Double(10.0)).unwrap();
+        set(&mut s, "sprung_mass", ParameterValue::Double(1.0)).unwrap();
+        // A number in a message never runs to hundreds of digits.
+        assert_eq!(show(&ParameterValue::Double(-1e308)), "-1e308 (double)");
+        assert_eq!(show(&ParameterValue::Double(0.25)), "0.25 (double)");
+    }
+
+    #[test]
+    fn min_damping_set_above_max_damping_is_the_one_blamed() {
+        let mut s = ParamStore::new();
+        let e = set(&mut s, "min_damping", ParameterValue::Double(6000.0)).unwrap_err();
+        assert_eq!(
+            e,
+            "parameter min_damping = 6000 is invalid: it must be at most max_damping = 5000"
+        );
+        let e = set(&mut s, "max_damping", ParameterValue::Double(100.0)).unwrap_err();
+        assert!(
+            e.starts_with("parameter max_damping = 100 is invalid"),
+            "{e}"
+        );
+    }
+
+    /// Every corner of the plausible ranges that the node's start-up check accepts steps to
+    /// finite states at every rate the node takes, with the road at its limit.
+    #[test]
+    fn every_accepted_corner_of_the_ranges_integrates_to_finite_states() {
+        use crate::model::{DamperBounds, DamperLaw, Integrator, RoadSpan, Suspension};
+        let range = |n: &str| {
+            let (_, lo, hi, _) = PLAUSIBLE_RANGES.iter().find(|(m, ..)| *m == n).unwrap();
+            [*lo, *hi]
+        };
+        let (mut accepted, mut refused) = (0, 0);
+        for m2 in range("sprung_mass") {
+            for m1 in range("unsprung_mass") {
+                for ks in range("suspension_stiffness") {
+                    for c in range("suspension_damping") {
+                        for kw in range("tire_stiffness") {
+                            let Ok(p) = Params::new(m2, m1, ks, c, kw) else {
+                                refused += 1;
+                                continue;
+                            };
+                            let modes = [
+                                SuspensionMode::Passive,
+                                SuspensionMode::SemiActive {
+                                    law: DamperLaw::Skyhook {
+                                        sky_damping_n_s_per_m: range("sky_damping")[1],
+                                    },
+                                    bounds: DamperBounds {
+                                        min_n_s_per_m: 0.0,
+                                        max_n_s_per_m: range("max_damping")[1],
+                                    },
+                                },
+                            ];
+                            // Rates 1 MHz (the fastest) down to one step a minute and slower.
+                            for dt in [1e-6, 1e-4, 1e-3, 1e-2, 1.0, 60.0, 1e9] {
+                                for mode in modes {
+                                    let Ok(mut car) =
+                                        Suspension::new(p, mode, dt, Integrator::Exact)
+                                    else {
+                                        refused += 1;
+                                        continue;
+                                    };
+                                    accepted += 1;
+                                    let r = ROAD_DISPLACEMENT_LIMIT_M;
+                                    for k in 0..2000 {
+                                        // A square wave of the largest road, the hardest input.
+                                        let h = if (k / 7) % 2 == 0 { r } else { -r };
+                                        let out = car.step(RoadSpan::constant(h));
+                                        assert!(
+                                            out.is_finite(),
+                                            "{p:?} {} dt {dt}: step {k} {out:?}",
+                                            mode.name()
+                                        );
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            accepted > 100 && refused > 0,
+            "{accepted} accepted, {refused} refused"
+        );
     }
 
     #[test]

@@ -139,15 +139,44 @@ pub(super) struct RunPlan {
     pub(super) max_steps: Option<u64>,
 }
 
+/// The options that have a range of their own, each refused outside it by name.
+fn check_options(args: &RunArgs) -> anyhow::Result<()> {
+    let d = args.diagnostics_period_s;
+    if !(d.is_finite() && d >= MIN_DIAGNOSTICS_PERIOD_S) {
+        bail!(
+            "--diagnostics-period {} s is invalid: it must be finite and at least {MIN_DIAGNOSTICS_PERIOD_S} s",
+            crate::model::Shown(d)
+        );
+    }
+    let t = args.road_timeout_s;
+    if !(t.is_finite() && t >= 0.0) {
+        bail!(
+            "--road-timeout {} s is invalid: it must be finite and at least 0",
+            crate::model::Shown(t)
+        );
+    }
+    if !(1..=99).contains(&args.rt_priority) {
+        bail!(
+            "--rt-priority {} is invalid: it must be in 1-99 (SCHED_FIFO's priorities)",
+            args.rt_priority
+        );
+    }
+    Ok(())
+}
+
+/// The shortest `--diagnostics-period` [s].
+pub(super) const MIN_DIAGNOSTICS_PERIOD_S: f64 = 0.01;
+
 impl RunPlan {
     pub(super) fn new(args: &RunArgs) -> anyhow::Result<Self> {
         if !(args.rate_hz.is_finite() && args.rate_hz > 0.0 && args.rate_hz <= 1.0e6) {
             bail!(
                 "--rate {} Hz is invalid: it must be in (0, 1e6]",
-                args.rate_hz
+                crate::model::Shown(args.rate_hz)
             );
         }
         let period_ns = (1e9 / args.rate_hz).round() as u64;
+        check_options(args)?;
         // A replay steps at the recorded rate (this program's recordings say theirs).
         let replay = match &args.replay {
             Some(path) => Some(replay_feed::Plan::read(
@@ -290,5 +319,60 @@ mod tests {
         assert!(sub.is_dir() && p.ends_with("qc_20260613T131639Z.mcap"));
         let file = dir.path().join("run.mcap");
         assert_eq!(super::record_path(&file, "qc", t).unwrap(), file);
+    }
+
+    #[test]
+    fn options_out_of_their_range_are_refused_by_name() {
+        use super::{RunArgs, RunPlan};
+        let refused = |args: RunArgs| RunPlan::new(&args).err().map(|e| e.to_string());
+        let cases = [
+            (
+                RunArgs {
+                    diagnostics_period_s: 0.0,
+                    ..Default::default()
+                },
+                "--diagnostics-period 0 s is invalid: it must be finite and at least 0.01 s",
+            ),
+            (
+                RunArgs {
+                    road_timeout_s: f64::NAN,
+                    ..Default::default()
+                },
+                "--road-timeout NaN s is invalid: it must be finite and at least 0",
+            ),
+            (
+                RunArgs {
+                    rt_priority: 0,
+                    ..Default::default()
+                },
+                "--rt-priority 0 is invalid: it must be in 1-99 (SCHED_FIFO's priorities)",
+            ),
+            (
+                RunArgs {
+                    rt_priority: 100,
+                    realtime: true,
+                    ..Default::default()
+                },
+                "--rt-priority 100 is invalid",
+            ),
+            (
+                RunArgs {
+                    rate_hz: -1.0,
+                    ..Default::default()
+                },
+                "--rate -1 Hz is invalid: it must be in (0, 1e6]",
+            ),
+            (
+                RunArgs {
+                    rate_hz: 1e308,
+                    ..Default::default()
+                },
+                "--rate 1e308 Hz is invalid",
+            ),
+        ];
+        for (args, want) in cases {
+            let e = refused(args).unwrap_or_default();
+            assert!(e.starts_with(want), "{want}: {e}");
+        }
     }
 }

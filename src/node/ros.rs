@@ -101,6 +101,12 @@ impl Ros {
             self.report_once("road_non_finite", || format!("road_profile sample r = {r} at stamp {stamp} ns rejected: not finite; the road keeps its last good value"));
             return;
         }
+        if r.abs() > params::ROAD_DISPLACEMENT_LIMIT_M {
+            self.stats.road_rejected_out_of_range.inc();
+            let limit = params::ROAD_DISPLACEMENT_LIMIT_M;
+            self.report_once("road_out_of_range", || format!("road_profile sample r = {} m at stamp {stamp} ns rejected: out of range, |r| must be at most {limit} m; the road keeps its last good value", crate::model::Shown(r)));
+            return;
+        }
         if let Some(last) = self.last_road_stamp_ns {
             if stamp < last {
                 self.stats.road_rejected_out_of_order.inc();
@@ -615,6 +621,12 @@ pub(super) fn ros_thread(
                 }
             }
             let (period, report) = periods.next(&stats);
+            if period.period_non_finite_steps > 0 {
+                ros.log(
+                    LogLevel::Warn,
+                    &format!("{NON_FINITE} ({} steps)", period.period_non_finite_steps),
+                );
+            }
             let msg = diagnostics_message(&ros.fqn, stale, &period, &report);
             if let Some(r) = ros.record.as_mut() {
                 let item = crate::record::RecordItem::Diagnostics {
@@ -674,12 +686,15 @@ pub(super) fn diagnostics_message(
     report: &stats::Report,
 ) -> DiagnosticArray {
     let worse = period.period_overruns > 0 || period.period_output_drops > 0;
-    let level = if stale || worse {
+    let non_finite = period.period_non_finite_steps > 0;
+    let level = if stale || worse || non_finite {
         DiagnosticStatus::WARN
     } else {
         DiagnosticStatus::OK
     };
-    let message = if stale {
+    let message = if non_finite {
+        NON_FINITE.to_string()
+    } else if stale {
         "road samples stale".to_string()
     } else if worse {
         "overruns or dropped samples in the last period".to_string()
@@ -705,6 +720,34 @@ pub(super) fn diagnostics_message(
     }
 }
 
+/// What `/diagnostics` and the log say of a period with a non-finite state.
+const NON_FINITE: &str =
+    "non-finite state in the last period: each such step was reset to the last finite state";
+
 /// How rustdds names its threads (`RustDDS Participant N event loop`, `RustDDS discovery thread`).
 const DDS_THREAD_PREFIX: &str = "RustDDS";
 pub(super) const DDS_LOST: &str = "the DDS stack's threads ended (rustdds ends them when the process is stopped and continued, as Ctrl-Z and fg do): the node can no longer publish or serve; stopping";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_period_with_a_non_finite_step_is_a_warning() {
+        let stats = Stats::default();
+        let mut periods = stats::PeriodStats::new(&stats);
+        let (period, report) = periods.next(&stats);
+        let quiet = diagnostics_message("/qc", false, &period, &report);
+        assert_eq!(quiet.status[0].level, DiagnosticStatus::OK);
+        stats.non_finite_steps.inc();
+        let (period, report) = periods.next(&stats);
+        assert_eq!(period.period_non_finite_steps, 1);
+        let msg = diagnostics_message("/qc", false, &period, &report);
+        assert_eq!(msg.status[0].level, DiagnosticStatus::WARN);
+        assert_eq!(msg.status[0].message, NON_FINITE);
+        // Only in that period.
+        let (period, report) = periods.next(&stats);
+        let after = diagnostics_message("/qc", false, &period, &report);
+        assert_eq!(after.status[0].level, DiagnosticStatus::OK);
+    }
+}

@@ -516,7 +516,10 @@ impl Loop {
         self.t0_ns = Some(ros2_client::builtin_interfaces::Time::now().to_nanos() - taken_ns);
         while !self.done() {
             let deadline_ns = schedule.next_deadline_ns();
-            clock.sleep_until(deadline_ns, self.cfg.spin_ns);
+            clock.sleep_until(deadline_ns, self.cfg.spin_ns, &self.io.stop);
+            if self.done() {
+                break; // stopped while asleep: no step before its deadline
+            }
             let woke = Instant::now();
             let now_ns = clock.elapsed_ns(woke);
             self.io
@@ -621,6 +624,10 @@ impl Loop {
     }
 }
 
+/// The longest the wall-clock loop sleeps before it looks at its stop flag again [ns]: a signal
+/// stops the node within this (and the threads' joins) however long a period is.
+const SLEEP_SLICE_NS: u64 = 20_000_000;
+
 /// Absolute sleeps on CLOCK_MONOTONIC (the clock `Instant` reads on Linux), so a deadline is
 /// never computed from a stale "now".
 struct MonotonicSleeper {
@@ -653,23 +660,32 @@ impl MonotonicSleeper {
         self.base + Duration::from_nanos(ns)
     }
 
-    fn sleep_until(&self, deadline_ns: u64, spin_ns: u64) {
-        let wake_ns = self.base_ns + deadline_ns.saturating_sub(spin_ns) as i128;
-        let ts = libc::timespec {
-            tv_sec: (wake_ns / 1_000_000_000) as libc::time_t,
-            tv_nsec: (wake_ns % 1_000_000_000) as libc::c_long,
-        };
-        // SAFETY: valid timespec; EINTR just wakes us early, the loop below and the schedule
-        // cope with that.
-        unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            );
+    /// Sleeps until `deadline_ns` (its last `spin_ns` busy-waited), in slices of at most
+    /// [`SLEEP_SLICE_NS`], and returns early once `stop` is set: a stop is seen within a slice
+    /// whatever the period (`--rate 1e-9` included).
+    fn sleep_until(&self, deadline_ns: u64, spin_ns: u64, stop: &AtomicBool) {
+        let wake_ns = deadline_ns.saturating_sub(spin_ns);
+        loop {
+            let now_ns = self.elapsed_ns(Instant::now());
+            if now_ns >= wake_ns || stop.load(Ordering::Relaxed) {
+                break;
+            }
+            let until_ns = self.base_ns + wake_ns.min(now_ns + SLEEP_SLICE_NS) as i128;
+            let ts = libc::timespec {
+                tv_sec: (until_ns / 1_000_000_000) as libc::time_t,
+                tv_nsec: (until_ns % 1_000_000_000) as libc::c_long,
+            };
+            // SAFETY: valid timespec; EINTR just wakes us early, this loop copes with that.
+            unsafe {
+                libc::clock_nanosleep(
+                    libc::CLOCK_MONOTONIC,
+                    libc::TIMER_ABSTIME,
+                    &ts,
+                    std::ptr::null_mut(),
+                );
+            }
         }
-        if spin_ns > 0 {
+        if spin_ns > 0 && !stop.load(Ordering::Relaxed) {
             let deadline = self.instant_at(deadline_ns);
             while Instant::now() < deadline {
                 std::hint::spin_loop();

@@ -266,6 +266,8 @@ pub struct Stats {
     pub road_accepted: Counter,
     /// Road samples rejected: NaN or infinite.
     pub road_rejected_non_finite: Counter,
+    /// Road samples rejected: larger than the road displacement limit.
+    pub road_rejected_out_of_range: Counter,
     /// Road samples rejected: stamp not after the previous one.
     pub road_rejected_out_of_order: Counter,
     /// Road samples rejected: stamp too far in the future.
@@ -331,6 +333,8 @@ pub struct Report {
     pub road_accepted: u64,
     /// Road samples rejected as NaN/infinite.
     pub road_rejected_non_finite: u64,
+    /// Road samples rejected as larger than the road displacement limit.
+    pub road_rejected_out_of_range: u64,
     /// Road samples rejected as out of order.
     pub road_rejected_out_of_order: u64,
     /// Road samples rejected as too far in the future.
@@ -382,6 +386,7 @@ impl Stats {
             publish_latency_max_us: us(self.publish_latency.max_ns()),
             road_accepted: self.road_accepted.get(),
             road_rejected_non_finite: self.road_rejected_non_finite.get(),
+            road_rejected_out_of_range: self.road_rejected_out_of_range.get(),
             road_rejected_out_of_order: self.road_rejected_out_of_order.get(),
             road_rejected_future: self.road_rejected_future.get(),
             road_dropped_queue_full: self.road_dropped_queue_full.get(),
@@ -437,6 +442,8 @@ pub struct PeriodReport {
     pub period_publish_latency_max_us: f64,
     /// Items dropped on the way to the recorder.
     pub period_record_drops: u64,
+    /// Steps whose state was not finite (each reset to the last finite state).
+    pub period_non_finite_steps: u64,
 }
 
 /// What the publishing thread keeps to cut the statistics into periods.
@@ -487,6 +494,7 @@ impl PeriodStats {
             period_publish_latency_p99_us: us(publish.p99_ns),
             period_publish_latency_max_us: us(publish.max_ns),
             period_record_drops: total.record_drops - last.record_drops,
+            period_non_finite_steps: total.non_finite_steps - last.non_finite_steps,
         };
         self.since = now;
         (period, total)

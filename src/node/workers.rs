@@ -272,8 +272,10 @@ pub(super) fn log_realtime_outcome(
                 &format!("loop thread: {}", outcome.granted.join(", ")),
             );
         }
+        // Without --realtime only --cpu asks for anything.
+        let asked = if args.realtime { "--realtime" } else { "--cpu" };
         for r in &outcome.refused {
-            ros.log(LogLevel::Warn, &format!("--realtime: {r}"));
+            ros.log(LogLevel::Warn, &format!("{asked}: {r}"));
         }
         // A SCHED_FIFO thread that never sleeps is stopped by the kernel's RT throttle for the
         // rest of each RT period once it has used its runtime (50 ms of every second by default).

@@ -1,11 +1,13 @@
 //! The one error type of the road module.
 
+use crate::model::Shown;
+
 /// What can go wrong building a road. Every variant names the parameter and the rejected value,
 /// with the ROS parameter name where the road is configured from ROS parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RoadError {
     /// A numeric parameter broke its rule.
-    #[error("road parameter {name} = {value} is invalid: it {rule}")]
+    #[error("road parameter {name} = {} is invalid: it {rule}", Shown(*.value))]
     InvalidValue {
         /// The parameter's name (the ROS parameter name, e.g. `road_amplitude`).
         name: &'static str,
@@ -41,7 +43,7 @@ pub enum RoadError {
         name: &'static str,
     },
     /// An element of a list parameter broke its rule.
-    #[error("road parameter {name}[{index}] = {value} is invalid: it {rule}")]
+    #[error("road parameter {name}[{index}] = {} is invalid: it {rule}", Shown(*.value))]
     InvalidElement {
         /// The parameter's name.
         name: &'static str,

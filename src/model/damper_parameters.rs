@@ -2,9 +2,10 @@
 //! parameter metadata give them): `suspension_mode` and the semi-active damper's four values,
 //! with their defaults. Here, below the node and the replay, so both read a damper the same way.
 
-use super::{DamperBounds, DamperLaw, ModelError, SuspensionMode};
+use super::{ClosedLoop, DamperBounds, DamperLaw, ModelError, SuspensionMode};
 
-/// The damper mode: `passive`, `skyhook` or `groundhook`.
+/// The damper mode: `passive`, `skyhook`, `groundhook`, or a closed loop: `active`,
+/// `semi_active`, `damper_in_loop` (INTERFACE.md "Closing the loop").
 pub const SUSPENSION_MODE: &str = "suspension_mode";
 
 /// The semi-active damper's parameters, their defaults (those of `metrics` and `optimize`)
@@ -24,7 +25,7 @@ pub fn is_damper_parameter(name: &str) -> bool {
 /// The damper that `mode` (`suspension_mode`'s word) selects, with the damper values `value`
 /// gives by name [N s/m] (`None`: the default of [`DAMPER_PARAMETERS`]). Every damper value is
 /// checked, whatever the mode, so a later switch finds valid values. `Ok(None)`: `mode` is
-/// none of `passive`, `skyhook`, `groundhook` (each front end says so in its own words).
+/// none of `passive`, `skyhook`, `groundhook`, `active`, `semi_active`, `damper_in_loop` (each front end says so in its own words).
 pub fn damper_mode(
     mode: &str,
     value: impl Fn(&str) -> Option<f64>,
@@ -57,6 +58,9 @@ pub fn damper_mode(
             law: ground,
             bounds,
         }),
+        "active" => Some(ClosedLoop::Active.into()),
+        "semi_active" => Some(ClosedLoop::SemiActive { bounds }.into()),
+        "damper_in_loop" => Some(ClosedLoop::DamperInLoop.into()),
         _ => None,
     })
 }

@@ -13,9 +13,11 @@ use ros2_client::{Name, NodeName};
 use rustdds::mio1;
 
 use super::plan::RunPlan;
-use super::services;
+use super::rt::{ClockMode, SimSync};
+use super::{services, sim_control, sim_services};
 use crate::msgs::{
-    Clock, DiagnosticArray, QuarterCarState, RoadProfile, RosType, SuspensionParams,
+    ActuatorCommand, Clock, DiagnosticArray, QuarterCarState, RoadProfile, RosType,
+    SuspensionParams,
 };
 
 /// History depth of the node's road_profile reader (2 s at 500 Hz, 25 ms of a 40 kHz flood).
@@ -78,6 +80,8 @@ pub(super) struct Resolved {
     pub(super) state_name: String,
     pub(super) road_name: String,
     pub(super) sp_name: String,
+    /// Full name of `~/actuator_command`.
+    pub(super) actuator_name: String,
     pub(super) get_parameters_name: String,
 }
 
@@ -88,8 +92,13 @@ pub(super) struct Polled {
     pub(super) road_sub: Subscription<RoadProfile>,
     pub(super) sp_sub: Subscription<SuspensionParams>,
     pub(super) clock_sub: Subscription<Clock>,
+    pub(super) actuator_sub: Subscription<ActuatorCommand>,
     pub(super) fastrtps: services::ParamServers,
     pub(super) cyclone: services::ParamServers,
+    /// Simulation control (simulation_interfaces), with what the loop tells it.
+    pub(super) sim: sim_services::SimServices,
+    pub(super) sim_sync: std::sync::Arc<SimSync>,
+    pub(super) publish_every: u64,
     pub(super) diag_pub: Publisher<DiagnosticArray>,
     /// For the service servers' matching and the discovery log; last, as it was made first.
     pub(super) participant: rustdds::DomainParticipant,
@@ -157,6 +166,18 @@ impl Endpoints {
         let mut sp_sub: Subscription<SuspensionParams> = node
             .create_subscription(&sp_topic, None)
             .map_err(|e| anyhow!("subscription {sp_name}: {e:?}"))?;
+        // Like the road's reader, the node's own actuator reader keeps more than the contract's
+        // keep-last 10, so a stall of the ROS thread loses no command uncounted inside DDS.
+        let actuator_name = resolve("~/actuator_command")?;
+        let actuator_topic = node
+            .create_topic(&name(&actuator_name)?, ActuatorCommand::type_name(), &qos)
+            .map_err(|e| anyhow!("topic {actuator_name}: {e:?}"))?;
+        let actuator_reader_qos = qos.clone().history(History::KeepLast {
+            depth: ROAD_READER_DEPTH,
+        });
+        let mut actuator_sub: Subscription<ActuatorCommand> = node
+            .create_subscription(&actuator_topic, Some(actuator_reader_qos))
+            .map_err(|e| anyhow!("subscription {actuator_name}: {e:?}"))?;
         let clock_qos = QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
         let clock_topic = node
             .create_topic(&name("/clock")?, Clock::type_name(), &clock_qos)
@@ -185,6 +206,15 @@ impl Endpoints {
         let mut cyclone =
             services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Cyclone)?;
         let get_parameters_name = resolve_service("get_parameters")?;
+        let clock_name = match plan.mode {
+            ClockMode::Wall => "wall",
+            ClockMode::Sim => "sim",
+            ClockMode::LockStep => "lock-step",
+            ClockMode::Fast => "fast",
+        };
+        let owns_time = matches!(plan.mode, ClockMode::Fast | ClockMode::LockStep);
+        let control = sim_control::SimControl::new(plan.paused, owns_time, clock_name);
+        let mut sim = sim_services::SimServices::new(&mut node, &resolve_service, control)?;
 
         let poll = mio1::Poll::new().context("mio poll")?;
         {
@@ -193,8 +223,10 @@ impl Endpoints {
             reg.register(&mut road_sub, Token(0), Interest::READABLE)?;
             reg.register(&mut sp_sub, Token(1), Interest::READABLE)?;
             reg.register(&mut clock_sub, Token(2), Interest::READABLE)?;
-            let next = fastrtps.register(reg, 3)?;
-            cyclone.register(reg, next)?;
+            reg.register(&mut actuator_sub, Token(3), Interest::READABLE)?;
+            let next = fastrtps.register(reg, 4)?;
+            let next = cyclone.register(reg, next)?;
+            sim.register(reg, next)?;
         }
         Ok(Self {
             node,
@@ -205,8 +237,12 @@ impl Endpoints {
                 road_sub,
                 sp_sub,
                 clock_sub,
+                actuator_sub,
                 fastrtps,
                 cyclone,
+                sim,
+                sim_sync: Default::default(),
+                publish_every: plan.publish_every,
                 diag_pub,
                 participant,
             },
@@ -218,6 +254,7 @@ impl Endpoints {
                 state_name,
                 road_name,
                 sp_name,
+                actuator_name,
                 get_parameters_name,
             },
         })

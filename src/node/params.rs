@@ -23,6 +23,13 @@ pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
 /// The built-in clock switch.
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
+/// Age [s] (ROS time) beyond which the latest actuator command is stale and the closed loop
+/// falls back to the passive car.
+pub const COMMAND_TIMEOUT: &str = "command_timeout";
+
+/// `command_timeout`'s default [s] (INTERFACE.md).
+pub const COMMAND_TIMEOUT_DEFAULT_S: f64 = 0.05;
+
 pub use crate::model::{is_damper_parameter, SUSPENSION_MODE};
 
 /// A road parameter's default as a ROS parameter value.
@@ -141,7 +148,7 @@ fn decls() -> Vec<Decl> {
     out.push(Decl {
         name: SUSPENSION_MODE,
         kind: Kind::Str,
-        description: "damper: passive (constant suspension_damping), skyhook or groundhook (a controllable damper between min_damping and max_damping, stepped by RK4; suspension_damping unused); switching keeps the state".into(),
+        description: "damper: passive (constant suspension_damping), skyhook or groundhook (a controllable damper between min_damping and max_damping, stepped by RK4; suspension_damping unused), or closed through ~/actuator_command: active (C plus the command's force), semi_active (the command's damping clipped to [min_damping, max_damping]) or damper_in_loop (the command's force as the whole damper force); switching keeps the state".into(),
         read_only: false,
         default: ParameterValue::String("passive".into()),
     });
@@ -154,6 +161,13 @@ fn decls() -> Vec<Decl> {
             default: ParameterValue::Double(v),
         });
     }
+    out.push(Decl {
+        name: COMMAND_TIMEOUT,
+        kind: Kind::Double,
+        description: "age [s] (ROS time, from the command's stamp) beyond which the latest actuator command is stale: the closed loop falls back to the passive car (force 0, or the damper suspension_damping); > 0; never stale under --clock lock-step".into(),
+        read_only: false,
+        default: ParameterValue::Double(COMMAND_TIMEOUT_DEFAULT_S),
+    });
     out.push(Decl {
         name: USE_SIM_TIME,
         kind: Kind::Bool,
@@ -195,6 +209,8 @@ pub struct Change {
     pub mode: Option<SuspensionMode>,
     /// New road, when a road parameter changed.
     pub road: Option<RoadSource>,
+    /// New `command_timeout` [s], when it changed.
+    pub command_timeout_s: Option<f64>,
     /// The parameters as stored after the change (for `/parameter_events`).
     pub changed: Vec<(String, ParameterValue)>,
 }
@@ -265,7 +281,7 @@ impl ParamStore {
             .map_err(|e| e.to_string())?
             .ok_or_else(|| {
                 format!(
-                    "parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook or groundhook",
+                    "parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook, groundhook, active, semi_active or damper_in_loop",
                     show(values.get(SUSPENSION_MODE).unwrap_or(&ParameterValue::NotSet))
                 )
             })
@@ -279,6 +295,11 @@ impl ParamStore {
     fn road_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<RoadSource, String> {
         RoadSource::from_parameters(|name| values.get(name).and_then(road_setting))
             .map_err(|e| e.to_string())
+    }
+
+    /// `command_timeout` [s].
+    pub fn command_timeout_s(&self) -> f64 {
+        self.double(COMMAND_TIMEOUT)
     }
 
     /// Whether `use_sim_time` is set.
@@ -306,7 +327,8 @@ impl ParamStore {
         at_startup: bool,
     ) -> Result<(&'static str, ParameterValue), String> {
         let d = self.decl(name).ok_or_else(|| {
-            // A near miss (a typo) is named; otherwise every name, so the user can pick.
+            // The nearest name, once: a near miss (a typo) as a question. Never the list of
+            // every name (a file of 20 k unknown keys printed it 20 k times: 12 MB).
             let nearest = self
                 .decls
                 .iter()
@@ -317,14 +339,12 @@ impl ParamStore {
                     "unknown parameter {name} = {}: did you mean {near}?",
                     show(value)
                 ),
-                _ => {
-                    let known: Vec<&str> = self.decls.iter().map(|d| d.name).collect();
-                    format!(
-                        "unknown parameter {name} = {}: this node has {}",
-                        show(value),
-                        known.join(", ")
-                    )
-                }
+                Some((_, near)) => format!(
+                    "unknown parameter {name} = {}: the nearest of this node's {} parameters is {near}",
+                    show(value),
+                    self.decls.len()
+                ),
+                None => format!("unknown parameter {name} = {}", show(value)),
             }
         })?;
         if d.read_only && !at_startup {
@@ -443,10 +463,21 @@ impl ParamStore {
         } else {
             None
         };
+        let command_timeout_s = match changed.iter().find(|(n, _)| n == COMMAND_TIMEOUT) {
+            Some((_, ParameterValue::Double(t))) if t.is_finite() && *t > 0.0 => Some(*t),
+            Some((_, v)) => {
+                return Err(format!(
+                "parameter {COMMAND_TIMEOUT} = {} is invalid: it must be finite and greater than 0",
+                show(v)
+            ))
+            }
+            None => None,
+        };
         Ok(Change {
             params,
             mode,
             road,
+            command_timeout_s,
             changed,
         })
     }
@@ -627,7 +658,8 @@ mod tests {
         assert_eq!(s.physical(), Params::paper_base_case());
         assert_eq!(s.road(), RoadSource::default());
         assert_eq!(s.suspension_mode(), SuspensionMode::Passive);
-        assert_eq!(s.names().len(), 5 + ROAD_PARAMETERS.len() + 1 + 5);
+        // physical, road, use_sim_time, suspension_mode and its four damper values, command_timeout
+        assert_eq!(s.names().len(), 5 + ROAD_PARAMETERS.len() + 1 + 5 + 1);
     }
 
     #[test]

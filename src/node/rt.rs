@@ -17,16 +17,19 @@
 //!
 //! Step `n` (1, 2, ...) is the state at time `t0 + n * period`, after `n` steps from rest.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
 
-use crate::model::{Integrator, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode};
+use crate::model::{Actuation, Integrator, ModelError, Outputs, Params, RoadSpan, Suspension};
+use crate::model::{ClosedLoop, SuspensionMode};
 use crate::road::{RoadSource, SampleRejection};
 
+use super::actuator::{CommandIn, Commands};
 use super::ring::{Consumer, Producer};
 use super::sched::{OverrunPolicy, Schedule};
+use super::sim_control::Order;
 use super::stats::Stats;
 
 /// How steps are timed.
@@ -70,6 +73,32 @@ pub enum Command {
     /// Switch between `wall` and `sim` (`use_sim_time` set at run time): the step count goes
     /// on; from the next step, stepping and stamps follow the new clock.
     Clock(ClockMode),
+    /// Simulation control ([`super::sim_control`]): pause, play, take N steps while paused,
+    /// cancel them, reset. Acknowledged through [`SimSync`].
+    Sim(Order),
+    /// A new `command_timeout` [ns].
+    CommandTimeout(i64),
+    /// `~/state` has a subscriber: a lock-step closed loop may publish its first state.
+    StateSubscribed,
+}
+
+/// What the loop tells simulation control's service glue ([`super::sim_services`]).
+#[derive(Debug, Default)]
+pub struct SimSync {
+    /// Simulation commands applied so far (stored with Release after `step_target`).
+    pub applied: AtomicU64,
+    /// The step count at which the last stepping request ends: set when a `Step` is applied
+    /// (the step count then plus the steps asked) or a `CancelSteps` (the step count then).
+    pub step_target: AtomicU64,
+    /// The step count when the last `Step` was applied (where its request starts).
+    pub step_start: AtomicU64,
+    /// The step count when the last simulation command was applied.
+    pub applied_at_step: AtomicU64,
+    /// Set while the loop holds (paused, no steps left to take).
+    pub holding: AtomicBool,
+    /// Set while paused: every state then is one a harness asked for, and the publisher
+    /// waits out a full send window rather than drop it.
+    pub paused: AtomicBool,
 }
 
 /// A timed input.
@@ -87,6 +116,8 @@ pub enum Input {
         /// Time [ns].
         t_ns: i64,
     },
+    /// An actuator command (checked finite for the mode by the sender; [`super::actuator`]).
+    Actuator(CommandIn),
     /// An input of a replayed recording (`run --replay`, [`super::replay_feed`]), taken in at
     /// the start of step `take_at` (the loop's step count before it), not earlier: the inputs
     /// reach the model at the steps the recorded run took them at. Queued in order of
@@ -112,6 +143,9 @@ pub enum Replayed {
     },
     /// A parameter set (already validated).
     Params(Params),
+    /// An actuator command, its stamp relative to the loop's start (so its age at each step is
+    /// the recorded run's).
+    Command(CommandIn),
     /// The end of the recording (queued with `take_at` = `u64::MAX`, so it is held for good and
     /// shows the feed is ahead).
     End,
@@ -140,12 +174,16 @@ pub struct LoopConfig {
     pub t0_ns: i64,
     /// A topic road older than this is held and reported stale [ns].
     pub road_timeout_ns: i64,
+    /// An actuator command older than this is stale: the closed loop falls back [ns].
+    pub command_timeout_ns: i64,
     /// Busy-wait this long before each deadline instead of sleeping [ns] (0 = sleep only).
     pub spin_ns: u64,
     /// Test instrumentation: after every `n`-th step, sleep `ns` (a forced overrun). `None`
     /// in the node.
     #[doc(hidden)]
     pub stall: Option<(u64, u64)>,
+    /// Start paused: no step until a `Play` or `Step` command (`run --paused`).
+    pub start_paused: bool,
 }
 
 /// The loop's queues and shared flags.
@@ -169,6 +207,8 @@ pub struct LoopIo {
     pub road_stale: Arc<AtomicBool>,
     /// Statistics.
     pub stats: Arc<Stats>,
+    /// Simulation control's acknowledgements.
+    pub sim: Arc<SimSync>,
 }
 
 /// The loop's state.
@@ -185,7 +225,25 @@ pub struct Loop {
     held: Option<(u64, Replayed)>,
     /// Whether a replay feeds the loop (a replayed input has been seen).
     replaying: bool,
+    /// Paused by simulation control: steps only the `budget`.
+    paused: bool,
+    /// Steps still to take while paused.
+    budget: u64,
+    /// The step at which the built-in road's time starts (moved by a reset of the state).
+    road_origin: u64,
+    /// The closed loop's commands.
+    commands: Commands,
+    /// Lock-step closed loop with a topic road: samples taken, not yet stepped over (allocated
+    /// once).
+    lockstep_roads: std::collections::VecDeque<(i64, f64)>,
+    /// The stamp of the latest state computed (the time a command taken now first applies).
+    last_stamp_ns: i64,
+    /// `~/state` has a subscriber ([`Command::StateSubscribed`]).
+    subscribed: bool,
 }
+
+/// Road samples a lock-step closed loop holds while it waits for a command.
+const LOCKSTEP_ROAD_BACKLOG: usize = 1024;
 
 /// Builds the loop (allocating everything it needs) or says why the parameters do not run.
 pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
@@ -201,6 +259,8 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         ClockMode::Fast => Some(0),
         ClockMode::Sim | ClockMode::LockStep => None,
     };
+    let paused = cfg.start_paused;
+    io.sim.paused.store(paused, Ordering::Relaxed);
     Ok(Loop {
         cfg,
         io,
@@ -212,6 +272,13 @@ pub fn build(cfg: LoopConfig, io: LoopIo) -> Result<Loop, ModelError> {
         lockstep_prev_r: None,
         held: None,
         replaying: false,
+        paused,
+        budget: 0,
+        road_origin: 0,
+        commands: Commands::default(),
+        lockstep_roads: std::collections::VecDeque::with_capacity(LOCKSTEP_ROAD_BACKLOG),
+        last_stamp_ns: t0_ns.unwrap_or(0),
+        subscribed: false,
     })
 }
 
@@ -270,9 +337,20 @@ impl Loop {
                     self.record_params(applied, p);
                 }
                 Command::Suspension(p, mode) => {
+                    let before = self.model.mode();
                     let applied = self.model.reconfigure(p, mode);
+                    let switched = applied.is_ok() && before.name() != mode.name();
+                    if switched {
+                        // A force is no damping: the new mode starts from its fallback.
+                        self.commands.clear();
+                    }
                     self.record_params(applied, p);
+                    if switched {
+                        self.record_mode();
+                    }
                 }
+                Command::CommandTimeout(ns) => self.cfg.command_timeout_ns = ns,
+                Command::StateSubscribed => self.subscribed = true,
                 Command::Road(r) => {
                     let old = std::mem::replace(&mut self.road, r);
                     if let Err(old) = self.io.garbage.try_push(old) {
@@ -288,7 +366,57 @@ impl Loop {
                         self.t0_ns = None;
                     }
                 }
+                Command::Sim(order) => {
+                    self.apply_sim(order);
+                    self.io
+                        .sim
+                        .applied_at_step
+                        .store(self.step, Ordering::Relaxed);
+                    self.io.sim.applied.fetch_add(1, Ordering::Release);
+                }
             }
+        }
+    }
+
+    /// A simulation-control order (validated by [`super::sim_control::SimControl`]).
+    fn apply_sim(&mut self, order: Order) {
+        match order {
+            Order::Pause => {
+                self.paused = true;
+                self.io.sim.paused.store(true, Ordering::Relaxed);
+            }
+            Order::Play => {
+                self.paused = false;
+                self.io.sim.paused.store(false, Ordering::Relaxed);
+                self.budget = 0;
+                if self.cfg.mode == ClockMode::Sim {
+                    // Rebased by the next /clock, so the time paused is not stepped through.
+                    self.t0_ns = None;
+                }
+            }
+            Order::Step(n) => {
+                self.io.sim.step_start.store(self.step, Ordering::Relaxed);
+                self.budget = self.budget.saturating_add(n);
+                let target = self.step.saturating_add(self.budget);
+                self.io.sim.step_target.store(target, Ordering::Relaxed);
+            }
+            Order::CancelSteps => {
+                self.budget = 0;
+                self.io.sim.step_target.store(self.step, Ordering::Relaxed);
+            }
+            Order::Reset { state, time } => {
+                if state {
+                    self.model.set_state(Default::default());
+                    self.last_good = Default::default();
+                    self.road_origin = self.step;
+                    self.lockstep_prev_r = None;
+                }
+                if time {
+                    // The next step is stamped one period (the step count goes on).
+                    self.t0_ns = Some(-(self.step as i64) * self.cfg.period_ns as i64);
+                }
+            }
+            Order::Quit => {}
         }
     }
 
@@ -301,6 +429,16 @@ impl Loop {
                 values: p.to_array(),
             });
         }
+    }
+
+    /// Records the damper mode the steps from the next one on run with.
+    fn record_mode(&mut self) {
+        let item = crate::record::RecordItem::Mode {
+            stamp_ns: self.last_stamp_ns.max(0) as u64,
+            from_step: self.step + 1,
+            mode: self.model.mode().name(),
+        };
+        self.record(item);
     }
 
     /// Takes road samples into the buffer; returns the clock time of the newest `/clock`.
@@ -320,6 +458,7 @@ impl Loop {
                     self.t0_ns.get_or_insert(t_ns - taken_ns);
                     clock = Some(t_ns);
                 }
+                Input::Actuator(c) => self.take_command(c),
                 Input::Replayed { take_at, what } => {
                     self.replaying = true;
                     if take_at > self.step {
@@ -360,7 +499,37 @@ impl Loop {
                 let applied = self.model.set_params(p);
                 self.record_params(applied, p);
             }
+            Replayed::Command(c) => {
+                let stamp_ns = self.t0_ns.unwrap_or(0) + c.stamp_ns;
+                self.take_command(CommandIn { stamp_ns, ..c });
+            }
             Replayed::End => {}
+        }
+    }
+
+    fn closed_loop(&self) -> Option<ClosedLoop> {
+        match self.model.mode() {
+            SuspensionMode::ClosedLoop(k) => Some(k),
+            _ => None,
+        }
+    }
+
+    /// Takes an actuator command in (it applies from the next step on) and records it, at the
+    /// stamp of the latest state: the start of the step it first applies to.
+    fn take_command(&mut self, c: CommandIn) {
+        let kind = self.closed_loop();
+        let taken = self
+            .commands
+            .take(c, self.step, kind.is_some(), &self.io.stats.commands);
+        if taken.is_ok() {
+            let item = crate::record::RecordItem::Command {
+                taken_ns: self.last_stamp_ns.max(0) as u64,
+                stamp_ns: c.stamp_ns,
+                step: c.step,
+                force_n: c.force_n,
+                damping_n_s_per_m: c.damping_n_s_per_m,
+            };
+            self.record(item);
         }
     }
 
@@ -406,12 +575,40 @@ impl Loop {
             }
             self.io.road_stale.store(stale, Ordering::Relaxed);
         }
-        crate::road::span(&*self.road, self.step, dt_s)
+        // A sampled road is timed by its samples' stamps; the built-in ones restart at a reset.
+        let k = if self.road.sampled_mut().is_some() {
+            self.step
+        } else {
+            self.step - self.road_origin
+        };
+        crate::road::span(&*self.road, k, dt_s)
     }
 
-    fn advance(&mut self, span: RoadSpan, stamp_ns: i64, due: Instant, wait_for_room: bool) {
-        let out = self.model.step(span);
+    /// One step over `span`, ending at `stamp_ns`: recorded, published; returns the state.
+    fn advance(
+        &mut self,
+        span: RoadSpan,
+        stamp_ns: i64,
+        due: Instant,
+        wait_for_room: bool,
+    ) -> Outputs {
+        let lock_step = self.cfg.mode == ClockMode::LockStep;
+        let u = if self.closed_loop().is_some() {
+            let start_ns = stamp_ns - self.cfg.period_ns as i64;
+            self.commands.actuation(
+                self.step + 1,
+                start_ns,
+                self.cfg.command_timeout_ns,
+                lock_step,
+                &self.io.stats.commands,
+            )
+        } else {
+            self.io.stats.commands.stale.store(false, Ordering::Relaxed);
+            Actuation::Fallback
+        };
+        let out = self.model.step_with(span, u);
         self.step += 1;
+        self.last_stamp_ns = stamp_ns;
         self.io.stats.steps.inc();
         let out = if out.is_finite() {
             self.last_good = self.model.state();
@@ -460,6 +657,7 @@ impl Loop {
                 .max(self.io.samples.len() as u64);
             self.io.publisher.unpark();
         }
+        out
     }
 
     /// One step at the model's next time slot (wall, sim and fast modes).
@@ -468,7 +666,7 @@ impl Loop {
         let p = self.cfg.period_ns as i64;
         let t_start = t0 + self.step as i64 * p;
         let span = self.span_now();
-        self.advance(span, t_start + p, due, wait_for_room);
+        let _ = self.advance(span, t_start + p, due, wait_for_room);
     }
 
     /// Runs until stopped or `max_steps`. (Dropping the loop afterwards frees its buffers: do
@@ -479,17 +677,26 @@ impl Loop {
         }
         let initial = self.model.params().to_array();
         let stamp_ns = self.t0_ns.unwrap_or(0).max(0) as u64;
+        self.last_stamp_ns = stamp_ns as i64;
         self.record(crate::record::RecordItem::Params {
             stamp_ns,
             values: initial,
         });
+        self.record_mode();
         // The wall and sim loops also return when a command switches between them.
         while !self.done() {
+            if self.paused {
+                self.run_paused();
+                continue;
+            }
             match self.cfg.mode {
                 ClockMode::Wall => self.run_wall(),
                 ClockMode::Fast => {
                     while !self.done() {
                         self.apply_commands();
+                        if self.paused {
+                            break;
+                        }
                         self.take_inputs();
                         // A replay is stepped no further than it has been fed.
                         if self.replaying && self.held.is_none() {
@@ -504,6 +711,41 @@ impl Loop {
             }
         }
         self.io.publisher.unpark();
+    }
+
+    /// Paused: no steps but those asked for (each published and recorded, none dropped), then
+    /// hold until played.
+    fn run_paused(&mut self) {
+        while !self.done() {
+            self.apply_commands();
+            if !self.paused {
+                self.io.sim.holding.store(false, Ordering::Release);
+                return;
+            }
+            if self.budget == 0 {
+                self.io.sim.holding.store(true, Ordering::Release);
+                // Woken by the ROS thread with each command; the timeout only bounds a stop.
+                std::thread::park_timeout(Duration::from_millis(20));
+                continue;
+            }
+            self.io.sim.holding.store(false, Ordering::Release);
+            self.take_inputs();
+            if self.cfg.mode == ClockMode::LockStep {
+                // No sample drives these steps: the road holds its last value.
+                let r = self.lockstep_prev_r.unwrap_or(0.0);
+                let t0 = self.t0_ns.unwrap_or(0);
+                let stamp = t0 + (self.step as i64 + 1) * self.cfg.period_ns as i64;
+                let span = RoadSpan {
+                    start_m: r,
+                    mid_m: r,
+                    end_m: r,
+                };
+                self.advance(span, stamp, Instant::now(), true);
+            } else {
+                self.step_on_grid(Instant::now(), true);
+            }
+            self.budget -= 1;
+        }
     }
 
     fn run_wall(&mut self) {
@@ -535,7 +777,7 @@ impl Loop {
                 }
             }
             self.apply_commands();
-            if self.cfg.mode != ClockMode::Wall {
+            if self.cfg.mode != ClockMode::Wall || self.paused {
                 return;
             }
             self.take_inputs();
@@ -570,7 +812,7 @@ impl Loop {
         let p = self.cfg.period_ns as i64;
         while !self.done() {
             self.apply_commands();
-            if self.cfg.mode != ClockMode::Sim {
+            if self.cfg.mode != ClockMode::Sim || self.paused {
                 return;
             }
             let clock = self.take_inputs();
@@ -587,8 +829,17 @@ impl Loop {
     }
 
     fn run_lockstep(&mut self) {
+        if self.closed_loop().is_some() {
+            return self.run_lockstep_closed();
+        }
         while !self.done() {
             self.apply_commands();
+            if self.paused {
+                return;
+            }
+            if self.closed_loop().is_some() {
+                return; // switched into a closed loop: its lock-step rule from the next step
+            }
             let mut any = false;
             while let Some(i) = self.io.inputs.try_pop() {
                 // A replayed lock-step run queues each parameter set just before the sample
@@ -601,6 +852,9 @@ impl Loop {
                     let applied = self.model.set_params(p);
                     self.record_params(applied, p);
                 }
+                if let Input::Actuator(c) = i {
+                    self.take_command(c); // not a closed loop: refused and counted
+                }
                 if let Input::Road { stamp_ns, r_m } = i {
                     any = true;
                     self.io.stats.road_accepted.inc();
@@ -611,7 +865,7 @@ impl Loop {
                         mid_m: 0.5 * (start + r_m),
                         end_m: r_m,
                     };
-                    self.advance(span, stamp_ns, Instant::now(), false);
+                    let _ = self.advance(span, stamp_ns, Instant::now(), false);
                     if self.done() {
                         break;
                     }
@@ -627,6 +881,114 @@ impl Loop {
 /// The longest the wall-clock loop sleeps before it looks at its stop flag again [ns]: a signal
 /// stops the node within this (and the threads' joins) however long a period is.
 const SLEEP_SLICE_NS: u64 = 20_000_000;
+
+impl Loop {
+    /// Hands a sample to the publisher (dropped and counted when its queue is full).
+    fn publish(&mut self, s: Sample) {
+        if self.io.samples.try_push(s).is_err() {
+            self.io.stats.output_drops.inc();
+        }
+        self.io.publisher.unpark();
+    }
+
+    /// The lock-step closed loop (INTERFACE.md): once `~/state` has a subscriber the latest
+    /// state goes out (the state at rest as step 0); step k+1 is computed once the command
+    /// answering step k has come (and, with a topic road, a road sample); while waiting the
+    /// awaited state goes out again once a second (a repeat, never a gap). Stamps are
+    /// `step * period` from 0, or the road sample's stamp. Returns when the mode is switched
+    /// out of the closed loop (the open lock-step rule goes on from the same step).
+    fn run_lockstep_closed(&mut self) {
+        let p = self.cfg.period_ns as i64;
+        let dt_s = self.cfg.period_ns as f64 * 1e-9;
+        let topic_road = self.road.sampled_mut().is_some();
+        let r_now = match self.lockstep_prev_r {
+            Some(r) => r,
+            None if topic_road => 0.0,
+            None => crate::road::span(&*self.road, self.step, dt_s).start_m,
+        };
+        let mut awaited = Sample {
+            step: self.step,
+            stamp_ns: if topic_road {
+                self.last_stamp_ns
+            } else {
+                self.step as i64 * p
+            },
+            outputs: self.model.outputs(r_now),
+            due: Instant::now(),
+        };
+        let mut sent: Option<Instant> = None;
+        while !self.done() {
+            self.apply_commands();
+            if self.closed_loop().is_none() || self.paused {
+                return;
+            }
+            while let Some(i) = self.io.inputs.try_pop() {
+                match i {
+                    Input::Actuator(c) => self.take_command(c),
+                    Input::Road { stamp_ns, r_m } if topic_road => {
+                        if self.lockstep_roads.len() < LOCKSTEP_ROAD_BACKLOG {
+                            self.io.stats.road_accepted.inc();
+                            self.lockstep_roads.push_back((stamp_ns, r_m));
+                        } else {
+                            self.io.stats.road_dropped_buffer_full.inc();
+                        }
+                    }
+                    Input::Road { .. } => self.io.stats.road_ignored.inc(),
+                    _ => {}
+                }
+            }
+            if !self.subscribed {
+                self.wait_for_input();
+                continue;
+            }
+            let answered = self.commands.latest_step() == Some(self.step);
+            let road = if topic_road {
+                self.lockstep_roads.front().copied()
+            } else {
+                Some((0, 0.0))
+            };
+            match (answered, road) {
+                (true, Some((road_stamp_ns, r_m))) => {
+                    let (span, stamp_ns) = if topic_road {
+                        self.lockstep_roads.pop_front();
+                        let start = self.lockstep_prev_r.unwrap_or(r_m);
+                        self.lockstep_prev_r = Some(r_m);
+                        let span = RoadSpan {
+                            start_m: start,
+                            mid_m: 0.5 * (start + r_m),
+                            end_m: r_m,
+                        };
+                        (span, road_stamp_ns)
+                    } else {
+                        let span = crate::road::span(&*self.road, self.step, dt_s);
+                        (span, (self.step as i64 + 1) * p)
+                    };
+                    let now = Instant::now();
+                    let outputs = self.advance(span, stamp_ns, now, false);
+                    awaited = Sample {
+                        step: self.step,
+                        stamp_ns,
+                        outputs,
+                        due: now,
+                    };
+                    if !self.step.is_multiple_of(self.cfg.publish_every) {
+                        self.publish(awaited); // the controller answers every state
+                    }
+                    sent = Some(now);
+                }
+                _ if sent.is_none_or(|t| t.elapsed() >= LOCKSTEP_REPEAT) => {
+                    awaited.due = Instant::now();
+                    self.publish(awaited);
+                    sent = Some(awaited.due);
+                }
+                _ => self.wait_for_input(),
+            }
+        }
+    }
+}
+
+/// A lock-step closed loop waiting for a command publishes the awaited state again this often.
+const LOCKSTEP_REPEAT: Duration = Duration::from_secs(1);
 
 /// Absolute sleeps on CLOCK_MONOTONIC (the clock `Instant` reads on Linux), so a deadline is
 /// never computed from a stale "now".
@@ -713,6 +1075,7 @@ pub(crate) fn test_io(
         stop: Arc::new(AtomicBool::new(false)),
         road_stale: Arc::new(AtomicBool::new(false)),
         stats: Arc::clone(stats),
+        sim: Default::default(),
     }
 }
 
@@ -780,6 +1143,7 @@ mod tests {
             stop: Arc::new(AtomicBool::new(false)),
             road_stale: Arc::new(AtomicBool::new(false)),
             stats: Arc::clone(&stats),
+            sim: Default::default(),
         };
         let mut l = build(c, io).unwrap();
         let t0 = ros2_client::builtin_interfaces::Time::now().to_nanos();
@@ -860,6 +1224,91 @@ mod tests {
         assert_eq!(allocations, 0, "the loop thread allocated or freed");
     }
 
+    /// Waits (with a deadline) for the next sample of a running loop.
+    fn next_sample(c: &mut Consumer<Sample>) -> Sample {
+        let until = Instant::now() + Duration::from_secs(10);
+        loop {
+            if let Some(s) = c.try_pop() {
+                return s;
+            }
+            assert!(Instant::now() < until, "no sample within 10 s");
+            std::thread::sleep(Duration::from_micros(200));
+        }
+    }
+
+    fn command(step: u64, force_n: f64) -> Input {
+        Input::Actuator(CommandIn {
+            stamp_ns: 0,
+            step,
+            force_n,
+            damping_n_s_per_m: 0.0,
+        })
+    }
+
+    #[test]
+    fn lock_step_closed_loop_steps_on_each_answer_repeats_while_waiting_and_never_allocates() {
+        let stats = Arc::new(Stats::default());
+        let (mut cmd_tx, commands) = ring(16);
+        let (mut in_tx, inputs) = ring(64);
+        let (samples_tx, mut samples) = ring(1000);
+        let mut c = cfg(ClockMode::LockStep, 4);
+        c.suspension = crate::model::ClosedLoop::Active.into();
+        let mut l = build(c, test_io(commands, inputs, samples_tx, &stats)).unwrap();
+        let h = std::thread::spawn(move || {
+            counting::ON.with(|on| on.set(true));
+            l.run();
+            counting::ON.with(|on| on.set(false));
+            counting::COUNT.with(|c| c.get())
+        });
+        // Nothing goes out before ~/state has a subscriber.
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(samples.try_pop().is_none());
+        cmd_tx.try_push(Command::StateSubscribed).unwrap();
+        let s0 = next_sample(&mut samples);
+        assert_eq!(
+            (s0.step, s0.stamp_ns, s0.outputs.sprung_displacement_m),
+            (0, 0, 0.0)
+        );
+        // A command for a future step is refused; the loop waits for the answer to 0 and
+        // publishes state 0 again (a repeat, once a second).
+        in_tx.try_push(command(3, 1.0)).unwrap();
+        let again = next_sample(&mut samples);
+        assert_eq!(again.step, 0);
+        let mut model = Suspension::new(
+            Params::paper_base_case(),
+            crate::model::ClosedLoop::Active.into(),
+            1e-3,
+            Integrator::Exact,
+        )
+        .unwrap();
+        let road = RoadSource::default();
+        for k in 0..4u64 {
+            let force_n = 100.0 * (k as f64 + 1.0);
+            in_tx.try_push(command(k, force_n)).unwrap();
+            let s = next_sample(&mut samples);
+            let want = model.step_with(
+                crate::road::span(&road, k, 1e-3),
+                Actuation::Command {
+                    force_n,
+                    damping_n_s_per_m: 0.0,
+                },
+            );
+            assert_eq!((s.step, s.stamp_ns), (k + 1, (k as i64 + 1) * 1_000_000));
+            assert_eq!(s.outputs, want, "step {}", k + 1);
+        }
+        let allocations = h.join().unwrap();
+        let cs = stats.commands.report();
+        assert_eq!(
+            (
+                cs.commands_rejected_future,
+                cs.command_delay_one_step,
+                cs.command_stale_steps
+            ),
+            (1, 3, 0) // the answer to state 0 says step 0, "not known": not measured
+        );
+        assert_eq!(allocations, 0, "the loop thread allocated or freed");
+    }
+
     struct Rig {
         samples: Consumer<Sample>,
         stats: Arc<Stats>,
@@ -886,8 +1335,10 @@ mod tests {
             road: RoadSource::default(),
             t0_ns: 0,
             road_timeout_ns: 100_000_000,
+            command_timeout_ns: 50_000_000,
             spin_ns: 0,
             stall: None,
+            start_paused: false,
         }
     }
 

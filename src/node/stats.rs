@@ -260,6 +260,9 @@ pub struct Stats {
     pub output_queue_max: HighWater,
     /// States published.
     pub published: Counter,
+    /// The step of the newest state handed to DDS (written or failed), for simulation control:
+    /// a stepping request is answered once its last state is out.
+    pub last_published_step: Counter,
     /// DDS write errors.
     pub publish_errors: Counter,
     /// Road samples accepted into the loop.
@@ -294,6 +297,8 @@ pub struct Stats {
     pub record_drops: Counter,
     /// Replayed inputs taken in after the step they were recorded at (the feeder fell behind).
     pub replay_late_inputs: Counter,
+    /// The closed loop's actuator commands.
+    pub commands: super::actuator::CommandStats,
 }
 
 /// A snapshot of the statistics, for printing and `/diagnostics`.
@@ -359,6 +364,9 @@ pub struct Report {
     pub record_drops: u64,
     /// Replayed inputs taken in late (`run --replay`).
     pub replay_late_inputs: u64,
+    /// The closed loop's actuator commands.
+    #[serde(flatten)]
+    pub commands: super::actuator::CommandReport,
 }
 
 fn us(ns: u64) -> f64 {
@@ -399,6 +407,7 @@ impl Stats {
             non_finite_steps: self.non_finite_steps.get(),
             record_drops: self.record_drops.get(),
             replay_late_inputs: self.replay_late_inputs.get(),
+            commands: self.commands.report(),
         }
     }
 }
@@ -444,6 +453,10 @@ pub struct PeriodReport {
     pub period_record_drops: u64,
     /// Steps whose state was not finite (each reset to the last finite state).
     pub period_non_finite_steps: u64,
+    /// The closed loop's actuator commands in the period (keys prefixed `period_` on
+    /// `/diagnostics`).
+    #[serde(skip)]
+    pub commands: super::actuator::CommandReport,
 }
 
 /// What the publishing thread keeps to cut the statistics into periods.
@@ -451,6 +464,7 @@ pub struct PeriodStats {
     wake: HistogramMark,
     work: HistogramMark,
     publish: HistogramMark,
+    commands: super::actuator::CommandMarks,
     last: Report,
     since: Instant,
 }
@@ -462,6 +476,7 @@ impl PeriodStats {
             wake: HistogramMark::default(),
             work: HistogramMark::default(),
             publish: HistogramMark::default(),
+            commands: Default::default(),
             last: stats.report(),
             since: Instant::now(),
         }
@@ -495,6 +510,7 @@ impl PeriodStats {
             period_publish_latency_max_us: us(publish.max_ns),
             period_record_drops: total.record_drops - last.record_drops,
             period_non_finite_steps: total.non_finite_steps - last.non_finite_steps,
+            commands: stats.commands.period(&mut self.commands),
         };
         self.since = now;
         (period, total)

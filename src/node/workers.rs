@@ -30,6 +30,7 @@ pub(super) fn publisher_loop(
     stats: Arc<Stats>,
     loop_done: Arc<AtomicBool>,
     retry_when_full: bool,
+    sim: Arc<rt::SimSync>,
 ) {
     // How long a full send window is waited out in fast mode, where no sample may be lost and
     // no deadline can be missed; past it the sample counts as a publish error.
@@ -47,10 +48,17 @@ pub(super) fn publisher_loop(
                 &s.outputs,
             );
             let first_try = Instant::now();
+            // The steps a harness asked for while paused are as precious as fast mode's.
+            let retry_when_full = retry_when_full || sim.paused.load(Ordering::Relaxed);
             loop {
                 match publisher.publish(msg.clone()) {
                     Ok(()) => {
                         stats.published.inc();
+                        // For the round trip to the command that answers this state.
+                        stats
+                            .commands
+                            .publish_times
+                            .published(s.step, Instant::now());
                         break;
                     }
                     Err(_) if retry_when_full && first_try.elapsed() < RETRY_FOR => {
@@ -62,6 +70,7 @@ pub(super) fn publisher_loop(
                     }
                 }
             }
+            stats.last_published_step.max(s.step);
             stats
                 .publish_latency
                 .record(Instant::now().saturating_duration_since(s.due).as_nanos() as u64);
@@ -130,6 +139,7 @@ pub(super) fn spawn_recorder(
         state: ep.state_name.clone(),
         road_profile: ep.road_name.clone(),
         suspension_params: ep.sp_name.clone(),
+        actuator_command: ep.actuator_name.clone(),
     };
     let mut meta = std::collections::BTreeMap::new();
     meta.insert(
@@ -148,7 +158,11 @@ pub(super) fn spawn_recorder(
         meta.insert("replayed_from".to_string(), p.display().to_string());
     }
     log::info!("{fqn}: recording to {}", path.display());
-    let live = crate::record::LiveRecording::create(path, &topics, meta)
+    if let Some(input) = &args.replay {
+        crate::record::refuse_own_input(path, &[input]).context("--record")?;
+    }
+    let overwrite = crate::record::Overwrite::from_force(args.force);
+    let live = crate::record::LiveRecording::create(path, &topics, meta, overwrite)
         .with_context(|| format!("--record {}", path.display()))?;
     let (ltx, lrx) = ring::ring::<crate::record::RecordItem>(RECORD_QUEUE);
     let (rtx, rrx) = ring::ring::<crate::record::RecordItem>(RECORD_ROS_QUEUE);
@@ -173,12 +187,14 @@ pub(super) fn spawn_publisher(
     stats: &Arc<Stats>,
     loop_done: &Arc<AtomicBool>,
     fast: bool,
+    sim: &Arc<rt::SimSync>,
 ) -> anyhow::Result<std::thread::JoinHandle<()>> {
     let stats = Arc::clone(stats);
     let loop_done = Arc::clone(loop_done);
+    let sim = Arc::clone(sim);
     std::thread::Builder::new()
         .name("qc-publish".into())
-        .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast))
+        .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast, sim))
         .context("spawning the publisher thread")
 }
 
@@ -343,6 +359,7 @@ impl Threads {
                         "record_states_written".to_string(),
                         summary.states_written.into(),
                     ));
+                    extra.push(("record_states_lost".to_string(), summary.states_lost.into()));
                     extra.push((
                         "record_dropped_after_error".to_string(),
                         summary.dropped_after_error.into(),

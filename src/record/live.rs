@@ -3,13 +3,15 @@
 //! [`LiveRecording::write`]; this module owns the file.
 //!
 //! Topics, resolved by the node (INTERFACE.md): `<node>/state`, `<node>/road_profile`,
-//! `<node>/suspension_params`, `/parameter_events`, `/diagnostics`. A SuspensionParams message is
+//! `<node>/suspension_params`, `<node>/actuator_command`, `/parameter_events`, `/diagnostics`. A SuspensionParams message is
 //! written for the initial set and for every change.
 //!
 //! Disk full or any other write error: said once (the returned error of the first failing
 //! write), then every later item is counted as dropped and nothing else is attempted, so the
 //! node keeps running and the file up to the last flushed chunk stays readable by streaming
-//! readers and `quarter-car recover`.
+//! readers and `quarter-car recover`. The summary then counts the states really in the file
+//! (read back as `recover` reads it), not those handed to the writer: a chunk still in memory
+//! when the disk filled is not in the file.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -18,9 +20,11 @@ use ros2_client::builtin_interfaces::Time;
 use ros2_client::parameters::raw::ParameterEvent;
 
 use super::schema;
-use super::{ChannelId, Qos, RecordError, Recorder, RecordingSummary};
+use super::{ChannelId, Overwrite, Qos, RecordError, Recorder, RecordingSummary};
 use crate::model::Outputs;
-use crate::msgs::{DiagnosticArray, Header, QuarterCarState, RoadProfile, SuspensionParams};
+use crate::msgs::{
+    ActuatorCommand, DiagnosticArray, Header, QuarterCarState, RoadProfile, SuspensionParams,
+};
 
 /// One thing to record. Times in ns of ROS time (the node's clock: system or /clock, or
 /// simulation time in batch and lock-step runs).
@@ -51,6 +55,32 @@ pub enum RecordItem {
         /// The five values, in the order of [`crate::model::PARAM_NAMES`].
         values: [f64; 5],
     },
+    /// An actuator command the loop took in (INTERFACE.md "Closing the loop"). Written on
+    /// `<node>/actuator_command` with log_time the stamp of the latest state when it was taken
+    /// (so it applies from the step after that state on) and publish_time its own stamp; its
+    /// frame_id is not kept.
+    Command {
+        /// The stamp of the latest state computed when it was taken [ns].
+        taken_ns: u64,
+        /// The command's stamp [ns].
+        stamp_ns: i64,
+        /// The step of the state it answers.
+        step: u64,
+        /// Force [N].
+        force_n: f64,
+        /// Damping [N s/m].
+        damping_n_s_per_m: f64,
+    },
+    /// The damper mode from a step on (at the start and after each switch): a `suspension_mode`
+    /// metadata record with `mode`, `from_step` and `stamp_ns`.
+    Mode {
+        /// The stamp of the latest state before the switch [ns].
+        stamp_ns: u64,
+        /// The first step run in this mode.
+        from_step: u64,
+        /// The `suspension_mode` value.
+        mode: &'static str,
+    },
     /// A message the node published on /parameter_events.
     ParameterEvent {
         /// When it was published [ns].
@@ -78,6 +108,8 @@ pub struct LiveTopics {
     pub road_profile: String,
     /// Parameter set topic, e.g. `/quarter_car/suspension_params`.
     pub suspension_params: String,
+    /// Actuator command topic, e.g. `/quarter_car/actuator_command`.
+    pub actuator_command: String,
 }
 
 impl LiveTopics {
@@ -93,6 +125,7 @@ impl LiveTopics {
             state: format!("{fully_qualified_name}/state"),
             road_profile: format!("{fully_qualified_name}/road_profile"),
             suspension_params: format!("{fully_qualified_name}/suspension_params"),
+            actuator_command: format!("{fully_qualified_name}/actuator_command"),
         }
     }
 }
@@ -104,8 +137,10 @@ pub struct LiveSummary {
     pub recording: Option<RecordingSummary>,
     /// Items written.
     pub written: u64,
-    /// States written.
+    /// States in the file: all handed over when it finished, else those `recover` gets back.
     pub states_written: u64,
+    /// States handed over that are not in the file (lost with the failed write, or after it).
+    pub states_lost: u64,
     /// Items not written because an earlier write failed.
     pub dropped_after_error: u64,
     /// The first error, if any.
@@ -115,14 +150,19 @@ pub struct LiveSummary {
 /// An open node recording.
 pub struct LiveRecording {
     recorder: Option<Recorder>,
+    path: std::path::PathBuf,
+    state_topic: String,
     frame_id: String,
     state: ChannelId,
     road: ChannelId,
     params: ChannelId,
+    commands: ChannelId,
     events: ChannelId,
     diagnostics: ChannelId,
     written: u64,
     states_written: u64,
+    /// States given to [`Self::write`], written or not.
+    states_handed_over: u64,
     dropped_after_error: u64,
     first_error: Option<String>,
 }
@@ -135,8 +175,9 @@ impl LiveRecording {
         path: &Path,
         topics: &LiveTopics,
         metadata: BTreeMap<String, String>,
+        overwrite: Overwrite,
     ) -> Result<Self, RecordError> {
-        let mut recorder = Recorder::create(path)?;
+        let mut recorder = Recorder::create(path, overwrite)?;
         let state =
             recorder.add_channel(&topics.state, &schema::QUARTER_CAR_STATE, Qos::DEFAULT)?;
         let road =
@@ -144,6 +185,11 @@ impl LiveRecording {
         let params = recorder.add_channel(
             &topics.suspension_params,
             &schema::SUSPENSION_PARAMS,
+            Qos::DEFAULT,
+        )?;
+        let commands = recorder.add_channel(
+            &topics.actuator_command,
+            &schema::ACTUATOR_COMMAND,
             Qos::DEFAULT,
         )?;
         let events = recorder.add_channel(
@@ -161,14 +207,18 @@ impl LiveRecording {
         recorder.flush()?;
         Ok(Self {
             recorder: Some(recorder),
+            path: path.to_path_buf(),
+            state_topic: topics.state.clone(),
             frame_id: topics.node_name.clone(),
             state,
             road,
             params,
+            commands,
             events,
             diagnostics,
             written: 0,
             states_written: 0,
+            states_handed_over: 0,
             dropped_after_error: 0,
             first_error: None,
         })
@@ -183,6 +233,7 @@ impl LiveRecording {
             .filter(|_| self.first_error.is_none())
         else {
             self.dropped_after_error += 1;
+            self.states_handed_over += matches!(item, RecordItem::State { .. }) as u64;
             return Ok(());
         };
         let stamp = |ns: u64| Time::from_nanos(ns as i64);
@@ -221,6 +272,33 @@ impl LiveRecording {
                 };
                 recorder.write(self.params, *stamp_ns, *stamp_ns, &msg)
             }
+            RecordItem::Command {
+                taken_ns,
+                stamp_ns,
+                step,
+                force_n,
+                damping_n_s_per_m,
+            } => {
+                let msg = ActuatorCommand {
+                    header: Header::new(Time::from_nanos(*stamp_ns), ""),
+                    step: *step,
+                    force: *force_n,
+                    damping: *damping_n_s_per_m,
+                };
+                recorder.write(self.commands, *taken_ns, (*stamp_ns).max(0) as u64, &msg)
+            }
+            RecordItem::Mode {
+                stamp_ns,
+                from_step,
+                mode,
+            } => recorder.write_metadata(
+                "suspension_mode",
+                BTreeMap::from([
+                    ("mode".to_string(), mode.to_string()),
+                    ("from_step".to_string(), from_step.to_string()),
+                    ("stamp_ns".to_string(), stamp_ns.to_string()),
+                ]),
+            ),
             RecordItem::ParameterEvent { stamp_ns, event } => {
                 recorder.write(self.events, *stamp_ns, *stamp_ns, event)
             }
@@ -233,12 +311,14 @@ impl LiveRecording {
                 self.written += 1;
                 if matches!(item, RecordItem::State { .. }) {
                     self.states_written += 1;
+                    self.states_handed_over += 1;
                 }
                 Ok(())
             }
             Err(e) => {
                 self.first_error = Some(e.to_string());
                 self.dropped_after_error += 1;
+                self.states_handed_over += matches!(item, RecordItem::State { .. }) as u64;
                 Err(e)
             }
         }
@@ -259,10 +339,20 @@ impl LiveRecording {
             }
             None => None,
         };
+        // After a failure, what is in the file is what reads back.
+        let states_written = if self.first_error.is_some() {
+            super::recoverable(&self.path)
+                .ok()
+                .and_then(|r| r.messages_per_topic.get(&self.state_topic).copied())
+                .unwrap_or(0)
+        } else {
+            self.states_written
+        };
         LiveSummary {
             recording,
             written: self.written,
-            states_written: self.states_written,
+            states_written,
+            states_lost: self.states_handed_over.saturating_sub(states_written),
             dropped_after_error: self.dropped_after_error,
             first_error: self.first_error,
         }

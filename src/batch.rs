@@ -118,18 +118,26 @@ impl BatchWriter {
     }
 }
 
+/// The file a batch run records to, and whether an existing one may be replaced.
+#[derive(Debug, Clone, Copy)]
+pub struct OutFile<'a> {
+    /// The MCAP file to write.
+    pub path: &'a Path,
+    /// Whether an existing file is replaced or refused.
+    pub overwrite: Overwrite,
+}
+
 /// Runs the sweep one frequency after another, each from rest, recording every state with steps
 /// counted on, and returns the results as [`sim::run_sweep`] does. `command` names the run in the
 /// metadata; `settle_option` is the settle time as the user gave it (seconds or `auto`).
 pub fn record_sweep(
-    path: &Path,
+    out: OutFile,
     command: &str,
     params: &Params,
     mode: &SuspensionMode,
     template: &SineRun,
     frequencies_hz: &[f64],
     settle_option: &str,
-    overwrite: Overwrite,
 ) -> Result<Vec<SineRunResult>, BatchError> {
     let template = &sim::effective_run(params, mode, template)?;
     // Plan every run first, so the metadata (written before any state) names every segment.
@@ -169,7 +177,7 @@ pub fn record_sweep(
         suspension: Some(*mode),
         ..RunMetadata::default()
     };
-    let mut writer = BatchWriter::create(path, params, metadata, overwrite)?;
+    let mut writer = BatchWriter::create(out.path, params, metadata, out.overwrite)?;
     let mut results = Vec::with_capacity(frequencies_hz.len());
     let mut offset = 0u64;
     for &frequency_hz in frequencies_hz {

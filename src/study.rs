@@ -309,14 +309,16 @@ pub fn record_stepped_sine(
     };
     // The study's folder is its own output: a rerun replaces what the last one wrote.
     let results = crate::batch::record_sweep(
-        path,
+        crate::batch::OutFile {
+            path,
+            overwrite: crate::record::Overwrite::Replace,
+        },
         "study",
         params,
         &crate::model::SuspensionMode::Passive,
         &template,
         frequencies_hz,
         "auto",
-        crate::record::Overwrite::Replace,
     )?;
     Ok(results.iter().map(|r| r.steps).sum())
 }

@@ -369,14 +369,16 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let results = match &args.out {
         None => sim::run_sweep(&p, &mode, &template, &frequencies)?,
         Some(path) => quarter_car::batch::record_sweep(
-            path,
+            quarter_car::batch::OutFile {
+                path,
+                overwrite: quarter_car::record::Overwrite::from_force(args.force),
+            },
             "simulate",
             &p,
             &mode,
             &template,
             &frequencies,
             &args.settle,
-            quarter_car::record::Overwrite::from_force(args.force),
         )?,
     };
     spinner.finish_and_clear();

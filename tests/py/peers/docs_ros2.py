@@ -21,6 +21,7 @@ SETS = [("suspension_damping", 1503.7069099557384), ("suspension_damping", -1.0)
 
 def main() -> None:
     qc_peers.assert_loopback_only()
+    from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
     from rclpy.parameter_client import AsyncParameterClient
 
     out: dict = {"ok": False}
@@ -39,7 +40,10 @@ def main() -> None:
             if wanted <= {t for t, _ in topics}:
                 break
             time.sleep(0.2)
-        out["topics"] = [f"{t} {types}" for t, types in topics]
+        # `ros2 topic list` leaves out hidden names (a part starting with "_", such as an
+        # action's `_action/feedback`) unless asked with --include-hidden-topics.
+        out["topics"] = [f"{t} {types}" for t, types in topics
+                         if not topic_or_service_is_hidden(t)]
         fut = pc.list_parameters()
         qc_peers.wait_until(fut.done, 10.0)
         names = sorted(fut.result().result.names)

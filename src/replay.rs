@@ -15,6 +15,8 @@ use crate::record::metadata::{RoadReport, RunMetadata};
 use crate::road::{self, Road, RoadSource, SampleRejection, SampledRoad};
 use crate::sim::{self, SimError, SineRun};
 
+mod sim_control;
+
 /// Where the replayed road comes from.
 #[derive(Debug, Clone)]
 pub enum ReplayRoad {
@@ -62,6 +64,8 @@ pub struct NodeRun {
     pub commands: Vec<RecordedCommand>,
     /// `command_timeout` [ns] of the run.
     pub command_timeout_ns: i64,
+    /// Simulation control's resets, in step order (see [`crate::record::sim_events`]).
+    pub resets: Vec<crate::record::sim_events::SimReset>,
 }
 
 /// An actuator command as a node recording holds it.
@@ -210,7 +214,27 @@ fn replay_node(
         run.steps
     };
     let param_t0 = if lock_step { 0 } else { run.t0_ns };
+    // Simulation control's resets: the built-in road restarts at the step of a state reset,
+    // the stamps at that of a time reset (the loop's rule, src/node/rt.rs).
+    let mut resets = sim_control::Resets::new(&run.resets);
+    let (mut road_origin, mut time_origin) = (0u64, 0u64);
     for k in 0..steps {
+        let (reset_state, reset_time) = resets.at(k);
+        if reset_state {
+            model.set_state(Default::default());
+            last_good = model.state();
+            road_origin = k;
+            prev_r = None;
+            command = None;
+        }
+        if reset_time {
+            time_origin = k;
+        }
+        let k_road = if road.sampled_mut().is_some() {
+            k
+        } else {
+            k - road_origin
+        };
         while next_params < run.param_changes.len()
             && run.param_changes[next_params].0 <= param_t0 + (k as i64 + 1) * p
         {
@@ -222,7 +246,7 @@ fn replay_node(
         let generated =
             matches!(run.mode, SuspensionMode::ClosedLoop(_)) && road.sampled_mut().is_none();
         let span = if lock_step && generated {
-            road::span(&road, k, dt_s)
+            road::span(&road, k_road, dt_s)
         } else if lock_step {
             let (_, _, r_m) = run.samples[k as usize];
             let start = prev_r.unwrap_or(r_m);
@@ -251,7 +275,7 @@ fn replay_node(
             if let Some(sampled) = road.sampled_mut() {
                 sampled.discard_before(k as f64 * dt_s);
             }
-            road::span(&road, k, dt_s)
+            road::span(&road, k_road, dt_s)
         };
         // The command taken before this step, held until stale (the loop's rule).
         // The stamp of the latest state before this step (the loop's time a command is taken).
@@ -285,7 +309,7 @@ fn replay_node(
         let stamp_s = if lock_step {
             run.samples[k as usize].1 as f64 * 1e-9
         } else {
-            (run.t0_ns + (k as i64 + 1) * p) as f64 * 1e-9
+            (run.t0_ns + (k - time_origin) as i64 * p + p) as f64 * 1e-9
         };
         on_sample(k + 1, stamp_s, &out);
     }
@@ -526,7 +550,7 @@ fn node_run(
         map.get(name).and_then(crate::param_value::road_setting)
     })
     .map_err(|e| anyhow!("{path}: the recorded road settings: {e}"))?;
-    let (_, states) = rec.states(None)?;
+    let (state_channel, states) = rec.states(None)?;
     let (Some(&first_step), Some(&first_stamp), Some(&last_step)) = (
         states.step.first(),
         states.stamp_ns.first(),
@@ -603,7 +627,7 @@ fn node_run(
     let kind = road.kind();
     let mode =
         recorded_damper(&map).map_err(|e| anyhow!("{path}: the recorded damper settings: {e}"))?;
-    let run = NodeRun {
+    let mut run = NodeRun {
         road,
         t0_ns,
         period_ns,
@@ -613,7 +637,9 @@ fn node_run(
         mode,
         commands,
         command_timeout_ns,
+        resets: Vec::new(),
     };
+    sim_control::place(rec, &mut run, &state_channel, &states, lock_step)?;
     let description = format!(
         "the node's run (road {kind:?}, clock {}, period {period_ns} ns)",
         meta.clock

@@ -103,6 +103,8 @@ pub struct Hints {
     pub chirp: Option<crate::road::Chirp>,
     /// The band the road excites [Hz], if known (a random road's).
     pub band_hz: Option<(f64, f64)>,
+    /// What simulation control did: resets of the state start new segments.
+    pub sim: super::sim_segments::SimCuts,
 }
 
 impl Hints {
@@ -456,9 +458,12 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     let stride = stride(&s.step);
     // The sample interval from the stamps over the whole run, on the step grid (a live node's
     // stamps jitter; its steps do not).
-    let span_steps = (s.step[n - 1].saturating_sub(s.step[0])) as f64;
+    // Where simulation control made the stamps jump, over the longest stretch without one.
+    let (base_lo, base_hi) =
+        super::sim_segments::time_base_range(s, &input.hints.sim.time_breaks);
+    let span_steps = (s.step[base_hi].saturating_sub(s.step[base_lo])) as f64;
     let dt_step_s = if span_steps > 0.0 {
-        (s.stamp_s[n - 1] - s.stamp_s[0]) / span_steps
+        (s.stamp_s[base_hi] - s.stamp_s[base_lo]) / span_steps
     } else {
         0.0
     };
@@ -492,6 +497,13 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
             });
             cuts.push((i, false));
         }
+    }
+    // A reset of the state: the car at rest again, a new transient.
+    for (index, after) in super::sim_segments::reset_cuts(s, &input.hints.sim.resets) {
+        notes.push(format!(
+            "simulation control reset the state after step {after}: the run is split there and the transient after it left to settle again"
+        ));
+        cuts.push((index, true));
     }
     // Parameter changes, mapped to the first state at or after their step.
     let mut param_at: Vec<(usize, Params)> = Vec::new();
@@ -1345,14 +1357,28 @@ pub fn load(
             .or_else(|_| recording.parameter_sets(None)),
     )?;
     let mut params = Vec::new();
+    hints.sim = super::sim_segments::SimCuts::read(recording)?;
     match sets {
-        Some((_, sets)) if !sets.is_empty() => {
-            for timed in sets {
+        Some((params_channel, sets)) if !sets.is_empty() => {
+            // Stamps that jump (simulation control) do not tell the step: the file order does.
+            let by_order = if hints.sim.time_breaks.is_empty() {
+                None
+            } else {
+                Some(super::sim_segments::param_steps(
+                    recording,
+                    &channel,
+                    &params_channel,
+                )?)
+            };
+            for (k, timed) in sets.iter().enumerate() {
                 match timed.message.params() {
                     Ok(p) => {
                         // The step in force from: the first state stamped at or after the set.
                         let t_s = timed.log_time_ns as f64 * 1e-9;
-                        let index = series.stamp_s.partition_point(|&x| x < t_s - 1e-12);
+                        let index = match by_order.as_ref().and_then(|o| o.get(k)) {
+                            Some(&from) => series.step.partition_point(|&x| x < from),
+                            None => series.stamp_s.partition_point(|&x| x < t_s - 1e-12),
+                        };
                         let step = series.step.get(index).copied().unwrap_or(u64::MAX);
                         let step = if params.is_empty() && index == 0 {
                             0

@@ -6,3 +6,4 @@ pub use sine_fit::{fit_sine, wrap_deg, SineFit, SineFitAccumulator, SineFitError
 pub mod comfort;
 pub mod gain;
 pub mod plot;
+pub mod sim_segments;

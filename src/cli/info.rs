@@ -1,4 +1,5 @@
-//! `quarter-car info`: topics, types, counts, duration, rates, parameters, gaps in step.
+//! `quarter-car info`: topics, types, counts, duration, rates, parameters, gaps in step,
+//! simulation control.
 
 use std::path::PathBuf;
 
@@ -68,6 +69,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         })
         .collect();
     let quarter_car_meta = metadata.get("quarter_car").cloned().unwrap_or_default();
+    let sim_events = record::sim_events::read(&rec)?;
 
     if args.json {
         let topics: Vec<Value> = channels
@@ -92,6 +94,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "topics": topics,
             "parameter_sets": sets_json,
             "steps": steps,
+            "simulation_control": sim_events,
             "metadata": metadata,
         }));
     }
@@ -149,6 +152,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             );
         }
     }
+    super::info_sim::print(&sim_events);
     if !quarter_car_meta.is_empty() {
         println!("run settings (metadata record quarter_car)");
         for (k, v) in &quarter_car_meta {

@@ -12,6 +12,7 @@ pub mod design;
 #[cfg(test)]
 mod help_tests;
 pub mod info;
+mod info_sim;
 pub mod metrics;
 pub mod optimize;
 pub mod output;

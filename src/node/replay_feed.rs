@@ -183,6 +183,18 @@ impl Plan {
                 }),
             )
         }));
+        // Simulation control's resets first at their step: the loop applies one before it
+        // takes that step's inputs (a command taken then answers the state after it).
+        let resets = run.resets.iter().map(|r| {
+            (
+                r.after_step,
+                Replayed::Reset {
+                    state: r.state,
+                    time: r.time,
+                },
+            )
+        });
+        tagged.splice(0..0, resets);
         tagged.sort_by_key(|&(k, _)| k); // stable: samples keep their order
         let mut items: Vec<Input> = tagged
             .into_iter()
@@ -224,8 +236,19 @@ impl Plan {
         let first_stamp = run.samples.first().map_or(0, |s| s.1);
         let (mut items, mut due_ns) = (Vec::new(), Vec::new());
         let mut changes = param_changes.iter().peekable();
+        let mut resets = run.resets.iter().peekable();
         for (k, &(_, stamp_ns, r_m)) in run.samples.iter().enumerate() {
             let due = (stamp_ns - first_stamp).max(0) as u64;
+            while let Some(r) = resets.next_if(|r| r.after_step <= k as u64) {
+                items.push(Input::Replayed {
+                    take_at: r.after_step,
+                    what: Replayed::Reset {
+                        state: r.state,
+                        time: r.time,
+                    },
+                });
+                due_ns.push(due);
+            }
             while let Some(&&(take_at, set)) = changes.peek() {
                 if take_at > k as u64 {
                     break;
@@ -424,6 +447,7 @@ mod tests {
         let run = NodeRun {
             commands: vec![],
             command_timeout_ns: 50_000_000,
+            resets: Vec::new(),
             road: RoadSource::default(),
             t0_ns: t0,
             period_ns: p as u64,
@@ -478,6 +502,7 @@ mod tests {
         let run = NodeRun {
             commands: vec![],
             command_timeout_ns: 50_000_000,
+            resets: Vec::new(),
             road: road.clone(),
             t0_ns: t0,
             period_ns: p as u64,

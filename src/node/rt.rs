@@ -146,6 +146,15 @@ pub enum Replayed {
     /// An actuator command, its stamp relative to the loop's start (so its age at each step is
     /// the recorded run's).
     Command(CommandIn),
+    /// A reset of simulation control the recorded run applied at this step: the car at rest
+    /// and the built-in road at its t = 0 (`state`), the time at 0 (`time`, where this loop
+    /// owns time).
+    Reset {
+        /// SCOPE_STATE.
+        state: bool,
+        /// SCOPE_TIME.
+        time: bool,
+    },
     /// The end of the recording (queued with `take_at` = `u64::MAX`, so it is held for good and
     /// shows the feed is ahead).
     End,
@@ -505,6 +514,13 @@ impl Loop {
             Replayed::Command(c) => {
                 let stamp_ns = self.t0_ns.unwrap_or(0) + c.stamp_ns;
                 self.take_command(CommandIn { stamp_ns, ..c });
+            }
+            Replayed::Reset { state, time } => {
+                let owns_time = matches!(self.cfg.mode, ClockMode::Fast | ClockMode::LockStep);
+                self.apply_sim(Order::Reset {
+                    state,
+                    time: time && owns_time,
+                });
             }
             Replayed::End => {}
         }

@@ -6,6 +6,7 @@
 //! - [`LiveRecording`]: the node's recording, fed with [`RecordItem`]s off the loop thread.
 //! - [`metadata`]: the `quarter_car` metadata record, one typed contract for every writer and
 //!   reader.
+//! - [`sim_events`]: what simulation control did (pauses, steps, resets), typed.
 
 pub mod dynamic;
 mod live;
@@ -14,6 +15,7 @@ mod reader;
 mod recover;
 mod scan;
 pub mod schema;
+pub mod sim_events;
 mod writer;
 
 use std::path::{Path, PathBuf};

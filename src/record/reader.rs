@@ -459,6 +459,14 @@ impl Recording {
             })
     }
 
+    /// Every message of every channel mapped by `f`, in file order (the order written).
+    pub fn map_all_messages<R: Send>(
+        &self,
+        f: impl Fn(&mcap::Message) -> Result<R, String> + Sync,
+    ) -> Result<Vec<R>, RecordError> {
+        self.decode_channel_with(None, f)
+    }
+
     /// [`Self::map_chunks`], flattened.
     fn decode_channel_with<R: Send>(
         &self,

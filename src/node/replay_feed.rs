@@ -57,6 +57,10 @@ pub struct Plan {
     /// Parameter changes: (the loop's step count when it takes it, set), for the ROS side to
     /// announce on `/parameter_events` once the loop has taken it.
     pub param_changes: Vec<(u64, Params)>,
+    /// The recorded run's simulation-control events (its resets are replayed as inputs), for
+    /// the ROS side to announce on `/diagnostics` once the loop is there, so that the
+    /// replay's own recording marks them too.
+    pub sim_events: Vec<crate::record::sim_events::SimEvent>,
     /// What is replayed, for the log.
     pub description: String,
     /// The inputs.
@@ -92,11 +96,19 @@ impl Plan {
         match recorded.road {
             ReplayRoad::Node(run) => {
                 let parameters = node_parameters(recorded.node_parameters);
-                Ok(Self::grid(run, parameters, recorded.description))
+                let sim_events = crate::record::sim_events::read(&rec)?;
+                Ok(Plan {
+                    sim_events,
+                    ..Self::grid(run, parameters, recorded.description)
+                })
             }
             ReplayRoad::LockStep(run) => {
                 let parameters = node_parameters(recorded.node_parameters);
-                Ok(Self::lock_step(run, parameters, recorded.description))
+                let sim_events = crate::record::sim_events::read(&rec)?;
+                Ok(Plan {
+                    sim_events,
+                    ..Self::lock_step(run, parameters, recorded.description)
+                })
             }
             ReplayRoad::BatchSine { template, .. } => {
                 let period_ns = (template.dt_s * 1e9).round() as u64;
@@ -210,6 +222,7 @@ impl Plan {
             lock_step: false,
             parameters,
             param_changes,
+            sim_events: Vec::new(),
             description,
             feeder: Feeder {
                 items,
@@ -269,6 +282,7 @@ impl Plan {
             lock_step: true,
             parameters,
             param_changes,
+            sim_events: Vec::new(),
             description,
             feeder: Feeder {
                 items,
@@ -324,6 +338,7 @@ impl Plan {
             lock_step: false,
             parameters,
             param_changes: Vec::new(),
+            sim_events: Vec::new(),
             description,
             feeder: Feeder {
                 items,

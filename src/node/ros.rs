@@ -599,8 +599,18 @@ pub(super) fn wait_for_subscriber(ros: &Ros, state_name: &str, wait_s: f64) {
     }
 }
 
-/// The replayed parameter sets, each with the step after which the loop has taken it in.
-pub(super) type ReplayedParams = std::collections::VecDeque<(u64, Params)>;
+/// What a replay announces: the replayed parameter sets and simulation-control events, each
+/// with the step count at which the loop takes it in.
+pub(super) type ReplayedParams = std::collections::VecDeque<(u64, Announce)>;
+
+/// One replayed announcement.
+pub(super) enum Announce {
+    /// A parameter set, on `/parameter_events` once the loop has stepped with it.
+    Params(Params),
+    /// A recorded simulation-control event, on `/diagnostics` (and so in the recording) once
+    /// the loop has come to its step.
+    Sim(crate::record::sim_events::SimEvent),
+}
 
 /// How the ROS thread's loop ended.
 pub(super) struct RosThreadEnd {
@@ -657,13 +667,25 @@ pub(super) fn ros_thread(
             subscribed.update(ros);
         }
         while ros.garbage.try_pop().is_some() {}
-        // A replayed parameter set is announced once the loop has stepped with it.
-        while let Some(&(take_at, p)) = replay_params.front() {
-            if stats.steps.get() <= take_at {
+        // A replayed parameter set is announced once the loop has stepped with it, a replayed
+        // event once the loop is at its step.
+        while let Some((take_at, what)) = replay_params.front() {
+            let due = match what {
+                Announce::Params(_) => stats.steps.get() > *take_at,
+                Announce::Sim(_) => stats.steps.get() >= *take_at,
+            };
+            if !due {
                 break;
             }
-            replay_params.pop_front();
-            ros.announce_replayed(p);
+            match replay_params.pop_front() {
+                Some((_, Announce::Params(p))) => ros.announce_replayed(p),
+                Some((_, Announce::Sim(e))) => {
+                    let msg = crate::record::sim_events::to_diagnostics(&ros.fqn, &e, Time::now());
+                    record_diagnostics(ros, &stats, &msg);
+                    let _ = io.diag_pub.publish(msg);
+                }
+                None => break,
+            }
         }
         {
             let mut readers = services::Readers::new(&io.participant);

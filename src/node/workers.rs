@@ -13,7 +13,8 @@ use ros2_client::log::LogLevel;
 
 use super::endpoints::Resolved;
 use super::plan::{parameters_json, record_path, RunPlan};
-use super::ros::{ReplayedParams, Ros};
+use super::ros::{Announce, ReplayedParams, Ros};
+use crate::record::sim_events::SimAction;
 use super::rt::{self, Input, Sample};
 use super::stats::Stats;
 use super::{os, replay_feed, ring, RunArgs};
@@ -262,7 +263,22 @@ pub(super) fn spawn_feeder(
         &format!("replaying {}: {} steps", plan.description, plan.steps),
     );
     let mut replay_params = ReplayedParams::new();
-    replay_params.extend(plan.param_changes);
+    replay_params.extend(
+        plan.param_changes
+            .into_iter()
+            .map(|(k, p)| (k, Announce::Params(p))),
+    );
+    // The recorded resets, announced as applied: the time only where this loop owns it.
+    let owns_time = !paced || plan.lock_step;
+    replay_params.extend(plan.sim_events.into_iter().map(|mut e| {
+        if let SimAction::Reset { time, .. } = &mut e.action {
+            *time &= owns_time;
+        }
+        (e.step, Announce::Sim(e))
+    }));
+    replay_params
+        .make_contiguous()
+        .sort_by_key(|&(k, _)| k); // stable: each kind keeps its order
     let stop = Arc::clone(stop);
     let feeder = plan.feeder;
     let thread = std::thread::Builder::new()

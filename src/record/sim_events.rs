@@ -207,6 +207,38 @@ pub fn events_of(array: &DiagnosticArray, log_time_ns: u64) -> Vec<SimEvent> {
     out
 }
 
+/// `event` as the node publishes it on `/diagnostics` (the status of node `fqn`, stamped
+/// `stamp`): what a replaying node announces, so its own recording marks the replayed resets.
+pub fn to_diagnostics(
+    fqn: &str,
+    event: &SimEvent,
+    stamp: ros2_client::builtin_interfaces::Time,
+) -> DiagnosticArray {
+    use crate::msgs::{DiagnosticStatus, Header, KeyValue};
+    DiagnosticArray {
+        header: Header {
+            stamp,
+            frame_id: String::new(),
+        },
+        status: vec![DiagnosticStatus {
+            level: DiagnosticStatus::OK,
+            name: format!("{fqn}{STATUS_SUFFIX}"),
+            message: event.action.to_string(),
+            hardware_id: fqn.to_string(),
+            values: vec![
+                KeyValue {
+                    key: "simulation_state".into(),
+                    value: event.simulation_state.clone(),
+                },
+                KeyValue {
+                    key: "step".into(),
+                    value: event.step.to_string(),
+                },
+            ],
+        }],
+    }
+}
+
 /// Every simulation-control event of a recording, in the order recorded (empty when it has no
 /// `/diagnostics` topic: a batch run, or a node that was not driven).
 pub fn read(rec: &Recording) -> Result<Vec<SimEvent>, RecordError> {

@@ -161,3 +161,14 @@ def test_analyze_starts_a_new_segment_at_each_reset(driven, node_binary):
         h = abs(x[0])
         gain = seg["outputs"]["sprung_displacement"]["gain_m_per_m"]
         assert abs(gain - h) < 1e-6 * h, (seg, h)
+
+
+def test_the_live_replays_own_recording_marks_the_resets_and_replays_again(driven, node_binary):
+    """The replaying node announces the recorded events on /diagnostics, so its own recording
+    lists them and replays bit for bit in its turn (a replay of a replay)."""
+    want = qc_json(node_binary, "info", driven["rec"])["simulation_control"]
+    got = qc_json(node_binary, "info", driven["again"])["simulation_control"]
+    strip = lambda ev: [{k: v for k, v in e.items() if k != "log_time_s"} for e in ev]  # noqa: E731
+    assert strip(got) == strip(want)
+    r = qc_json(node_binary, "replay", driven["again"])
+    assert r["compared_states"] == r["bit_identical_states"] == len(driven["states"]), r

@@ -459,8 +459,7 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     // The sample interval from the stamps over the whole run, on the step grid (a live node's
     // stamps jitter; its steps do not).
     // Where simulation control made the stamps jump, over the longest stretch without one.
-    let (base_lo, base_hi) =
-        super::sim_segments::time_base_range(s, &input.hints.sim.time_breaks);
+    let (base_lo, base_hi) = super::sim_segments::time_base_range(s, &input.hints.sim.time_breaks);
     let span_steps = (s.step[base_hi].saturating_sub(s.step[base_lo])) as f64;
     let dt_step_s = if span_steps > 0.0 {
         (s.stamp_s[base_hi] - s.stamp_s[base_lo]) / span_steps

@@ -155,21 +155,27 @@ mod tests {
                 resets: vec![30_000],
                 time_breaks: if time_reset { vec![30_000] } else { vec![] },
             };
-            let a = analyze(&input(run_with_a_reset(time_reset), sim), &Options::default())
-                .unwrap();
+            let a = analyze(
+                &input(run_with_a_reset(time_reset), sim),
+                &Options::default(),
+            )
+            .unwrap();
             assert_eq!(a.segments.len(), 2, "{:?}", a.excluded);
             for seg in &a.segments {
-                assert!((seg.frequency_hz - 1.0).abs() < 1e-9, "{}", seg.frequency_hz);
-                // A segment never spans the reset: the second one starts after it.
                 assert!(
-                    seg.steps.1 <= 30_000 || seg.steps.0 > 30_000,
-                    "{seg:?}"
+                    (seg.frequency_hz - 1.0).abs() < 1e-9,
+                    "{}",
+                    seg.frequency_hz
                 );
+                // A segment never spans the reset: the second one starts after it.
+                assert!(seg.steps.1 <= 30_000 || seg.steps.0 > 30_000, "{seg:?}");
             }
             assert!(worst(&a) < 1e-6, "time reset {time_reset}: {}", worst(&a));
             assert!((a.dt_s - 1e-3).abs() < 1e-12, "{}", a.dt_s);
             assert!(
-                a.notes.iter().any(|n| n.contains("reset the state after step 30000")),
+                a.notes
+                    .iter()
+                    .any(|n| n.contains("reset the state after step 30000")),
                 "{:?}",
                 a.notes
             );

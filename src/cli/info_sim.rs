@@ -34,6 +34,9 @@ pub fn print(events: &[SimEvent]) {
         );
     }
     if events.len() > LISTED {
-        println!("  ... and {} more (--json lists them all)", events.len() - LISTED);
+        println!(
+            "  ... and {} more (--json lists them all)",
+            events.len() - LISTED
+        );
     }
 }

@@ -14,11 +14,11 @@ use ros2_client::log::LogLevel;
 use super::endpoints::Resolved;
 use super::plan::{parameters_json, record_path, RunPlan};
 use super::ros::{Announce, ReplayedParams, Ros};
-use crate::record::sim_events::SimAction;
 use super::rt::{self, Input, Sample};
 use super::stats::Stats;
 use super::{os, replay_feed, ring, RunArgs};
 use crate::msgs::{Header, QuarterCarState};
+use crate::record::sim_events::SimAction;
 
 /// The loop's queue to the recorder: 16 s of a 1 kHz stream.
 const RECORD_QUEUE: usize = 16384;
@@ -276,9 +276,7 @@ pub(super) fn spawn_feeder(
         }
         (e.step, Announce::Sim(e))
     }));
-    replay_params
-        .make_contiguous()
-        .sort_by_key(|&(k, _)| k); // stable: each kind keeps its order
+    replay_params.make_contiguous().sort_by_key(|&(k, _)| k); // stable: each kind keeps its order
     let stop = Arc::clone(stop);
     let feeder = plan.feeder;
     let thread = std::thread::Builder::new()

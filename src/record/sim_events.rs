@@ -327,7 +327,9 @@ mod tests {
             assert_eq!(actions[0].to_string(), message);
         }
         assert_eq!(
-            parse_message("SimulateSteps: 13709 of 1000000 steps taken (cancelled), steps 3501 to 17209"),
+            parse_message(
+                "SimulateSteps: 13709 of 1000000 steps taken (cancelled), steps 3501 to 17209"
+            ),
             vec![SimAction::Steps {
                 request: "SimulateSteps".into(),
                 asked: 1_000_000,

@@ -32,9 +32,9 @@ pub(super) fn place(
         run.resets.iter().any(|r| r.time)
     } else {
         states
-        .step
-        .iter()
-        .zip(&states.stamp_ns)
+            .step
+            .iter()
+            .zip(&states.stamp_ns)
             .any(|(&n, &t)| t - n as i64 * p != run.t0_ns)
     };
     if !jumps {

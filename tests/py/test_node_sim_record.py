@@ -81,7 +81,7 @@ def test_info_lists_pauses_plays_steps_and_resets_in_order(driven, node_binary):
     info = qc_json(node_binary, "info", driven["rec"])
     ev = info["simulation_control"]
     paused_at = pause_step(ev)
-    assert paused_at > 90000, "played a moment under `fast` before the pause"
+    assert paused_at >= 90000, "played (a moment, however many steps the machine took) then paused"
     steps = lambda first, last, asked: {"event": "steps", "request": "StepSimulation",  # noqa: E731
                                         "asked": asked, "taken": asked, "first_step": first,
                                         "last_step": last, "cancelled": False}

@@ -71,7 +71,7 @@ def main() -> None:
             call("reset default", reset, ResetSimulation.Request(scope=0))
             call("step 30000", step, StepSimulation.Request(steps=30000))
             call("play", set_state, state(1))
-            time.sleep(0.3)  # under `fast`, some thousands of steps
+            time.sleep(0.3)  # a moment of play: under `fast` some thousand steps (any number will do)
             call("pause", set_state, state(2))
             call("step 1000", step, StepSimulation.Request(steps=1000))
             call("quit", set_state, state(3))

@@ -57,6 +57,10 @@ pub struct Plan {
     /// Parameter changes: (the loop's step count when it takes it, set), for the ROS side to
     /// announce on `/parameter_events` once the loop has taken it.
     pub param_changes: Vec<(u64, Params)>,
+    /// The recorded run's simulation-control events (its resets are replayed as inputs), for
+    /// the ROS side to announce on `/diagnostics` once the loop is there, so that the
+    /// replay's own recording marks them too.
+    pub sim_events: Vec<crate::record::sim_events::SimEvent>,
     /// What is replayed, for the log.
     pub description: String,
     /// The inputs.
@@ -92,11 +96,19 @@ impl Plan {
         match recorded.road {
             ReplayRoad::Node(run) => {
                 let parameters = node_parameters(recorded.node_parameters);
-                Ok(Self::grid(run, parameters, recorded.description))
+                let sim_events = crate::record::sim_events::read(&rec)?;
+                Ok(Plan {
+                    sim_events,
+                    ..Self::grid(run, parameters, recorded.description)
+                })
             }
             ReplayRoad::LockStep(run) => {
                 let parameters = node_parameters(recorded.node_parameters);
-                Ok(Self::lock_step(run, parameters, recorded.description))
+                let sim_events = crate::record::sim_events::read(&rec)?;
+                Ok(Plan {
+                    sim_events,
+                    ..Self::lock_step(run, parameters, recorded.description)
+                })
             }
             ReplayRoad::BatchSine { template, .. } => {
                 let period_ns = (template.dt_s * 1e9).round() as u64;
@@ -183,6 +195,18 @@ impl Plan {
                 }),
             )
         }));
+        // Simulation control's resets first at their step: the loop applies one before it
+        // takes that step's inputs (a command taken then answers the state after it).
+        let resets = run.resets.iter().map(|r| {
+            (
+                r.after_step,
+                Replayed::Reset {
+                    state: r.state,
+                    time: r.time,
+                },
+            )
+        });
+        tagged.splice(0..0, resets);
         tagged.sort_by_key(|&(k, _)| k); // stable: samples keep their order
         let mut items: Vec<Input> = tagged
             .into_iter()
@@ -198,6 +222,7 @@ impl Plan {
             lock_step: false,
             parameters,
             param_changes,
+            sim_events: Vec::new(),
             description,
             feeder: Feeder {
                 items,
@@ -224,8 +249,19 @@ impl Plan {
         let first_stamp = run.samples.first().map_or(0, |s| s.1);
         let (mut items, mut due_ns) = (Vec::new(), Vec::new());
         let mut changes = param_changes.iter().peekable();
+        let mut resets = run.resets.iter().peekable();
         for (k, &(_, stamp_ns, r_m)) in run.samples.iter().enumerate() {
             let due = (stamp_ns - first_stamp).max(0) as u64;
+            while let Some(r) = resets.next_if(|r| r.after_step <= k as u64) {
+                items.push(Input::Replayed {
+                    take_at: r.after_step,
+                    what: Replayed::Reset {
+                        state: r.state,
+                        time: r.time,
+                    },
+                });
+                due_ns.push(due);
+            }
             while let Some(&&(take_at, set)) = changes.peek() {
                 if take_at > k as u64 {
                     break;
@@ -246,6 +282,7 @@ impl Plan {
             lock_step: true,
             parameters,
             param_changes,
+            sim_events: Vec::new(),
             description,
             feeder: Feeder {
                 items,
@@ -301,6 +338,7 @@ impl Plan {
             lock_step: false,
             parameters,
             param_changes: Vec::new(),
+            sim_events: Vec::new(),
             description,
             feeder: Feeder {
                 items,
@@ -424,6 +462,7 @@ mod tests {
         let run = NodeRun {
             commands: vec![],
             command_timeout_ns: 50_000_000,
+            resets: Vec::new(),
             road: RoadSource::default(),
             t0_ns: t0,
             period_ns: p as u64,
@@ -478,6 +517,7 @@ mod tests {
         let run = NodeRun {
             commands: vec![],
             command_timeout_ns: 50_000_000,
+            resets: Vec::new(),
             road: road.clone(),
             t0_ns: t0,
             period_ns: p as u64,

@@ -259,8 +259,11 @@ pub fn strip_ros_args(args: impl IntoIterator<Item = String>) -> (Vec<String>, V
     (own, ros)
 }
 
-/// Capacities of the queues.
-const COMMAND_QUEUE: usize = 64;
+/// Capacities of the queues. The loop takes every command at each step, but the ROS thread may
+/// answer hundreds of parameter requests between two steps (a burst from one client: with 64,
+/// some of 500 were refused with "the loop's command queue is full"); 1024 holds a burst as
+/// deep as the parameter services' request reader (services::parameter_qos).
+const COMMAND_QUEUE: usize = 1024;
 
 const SAMPLE_QUEUE: usize = 4096;
 

@@ -701,7 +701,7 @@ pub(super) fn ros_thread(
             // Steps are answered as soon as they are published.
             Duration::from_millis(1)
         } else if io.fastrtps.pending() + io.cyclone.pending() > 0 {
-            Duration::from_millis(5)
+            services::REPLY_FLUSH_PERIOD
         } else {
             Duration::from_millis(50)
         };

@@ -53,6 +53,20 @@ pub const REPLY_HOLD_LIMIT: Duration = Duration::from_secs(2);
 /// How long after the client's reply reader is discovered the reply is sent (the writer
 /// matches it a moment after discovery).
 const MATCH_GRACE: Duration = Duration::from_millis(30);
+/// At most this many replies go to one client within [`REPLY_BURST_WINDOW`]. A ROS 2 client's
+/// reply reader is keep-last 10 by default (rmw_qos_profile_services_default): it keeps only
+/// the newest 10 replies its executor has not taken yet and silently drops older ones. An
+/// rclpy client that sends a burst of requests takes replies slowly while it is still sending
+/// (one Python thread at a time), so 500 replies sent as fast as the requests came reached it
+/// as 69 (rclpy's own, slower server: 244 in the same run); paced to about rclpy's rate, as
+/// many arrive as from rclpy's server, or more (benches/param_burst.py, BENCHMARKS.md, "Replies
+/// under a burst of requests"). The node applies every request at once either way.
+const REPLY_BURST: usize = 3;
+/// See [`REPLY_BURST`]: 3 replies in 6 ms, 500 a second to one client, evenly rather than in
+/// bursts of 10 (which kept fewer). A client asking less often than that never waits.
+const REPLY_BURST_WINDOW: Duration = Duration::from_millis(6);
+/// How often the ROS thread looks at held replies (its poll timeout while any are held).
+pub const REPLY_FLUSH_PERIOD: Duration = Duration::from_millis(1);
 
 struct Pending<Resp> {
     id: RmwRequestId,
@@ -69,6 +83,9 @@ pub struct Held<Resp> {
     mapping: ServiceMapping,
     reply_topic: String,
     pending: Vec<Pending<Resp>>,
+    /// Per client (its request writer's GUID), when its latest replies went, oldest first
+    /// (at most [`REPLY_BURST`]; clients with none in the last window are forgotten).
+    sent: Vec<([u8; 16], std::collections::VecDeque<Instant>)>,
 }
 
 impl<Resp: ros2_client::Message + 'static> Held<Resp> {
@@ -78,6 +95,7 @@ impl<Resp: ros2_client::Message + 'static> Held<Resp> {
             mapping,
             reply_topic: format!("rr{full}Reply"),
             pending: Vec::new(),
+            sent: Vec::new(),
         }
     }
 
@@ -92,8 +110,33 @@ impl<Resp: ros2_client::Message + 'static> Held<Resp> {
         });
     }
 
+    /// Whether one more reply may go to `client` now ([`REPLY_BURST`]); if so, counts it.
+    fn take_turn(&mut self, client: [u8; 16], now: Instant) -> bool {
+        let i = match self.sent.iter().position(|(c, _)| *c == client) {
+            Some(i) => i,
+            None => {
+                self.sent.push((client, Default::default()));
+                self.sent.len() - 1
+            }
+        };
+        let times = &mut self.sent[i].1;
+        while times
+            .front()
+            .is_some_and(|&t| now >= t + REPLY_BURST_WINDOW)
+        {
+            times.pop_front();
+        }
+        if times.len() >= REPLY_BURST {
+            return false;
+        }
+        times.push_back(now);
+        true
+    }
+
     /// Sends through `server` the replies whose client's reply reader is now matched (or that
-    /// waited [`REPLY_HOLD_LIMIT`]); a failed send is described to `on_error`.
+    /// waited [`REPLY_HOLD_LIMIT`]), in the order the requests came and at most
+    /// [`REPLY_BURST`] a [`REPLY_BURST_WINDOW`] to one client; a failed send is described to
+    /// `on_error`.
     pub fn flush<Req: ros2_client::Message + 'static>(
         &mut self,
         server: &Server<Req, Resp>,
@@ -102,9 +145,8 @@ impl<Resp: ros2_client::Message + 'static> Held<Resp> {
         label: &str,
     ) {
         let now = Instant::now();
-        let mut i = 0;
-        while i < self.pending.len() {
-            let p = &mut self.pending[i];
+        // In the order the requests came, so a client sees its replies in the order it asked.
+        for mut p in std::mem::take(&mut self.pending) {
             if p.discovered.is_none() && readers.known(&self.reply_topic, &p.id) {
                 // Known at the first look: matched long ago.
                 p.discovered = Some(if p.looked { now } else { now - MATCH_GRACE });
@@ -112,18 +154,17 @@ impl<Resp: ros2_client::Message + 'static> Held<Resp> {
             p.looked = true;
             let due = p.discovered.is_some_and(|d| now >= d + MATCH_GRACE)
                 || now >= p.since + REPLY_HOLD_LIMIT;
-            if due {
-                let p = self.pending.swap_remove(i);
-                if let Err(e) = server.send_response(p.id, p.resp) {
-                    on_error(format!(
-                        "{label} response ({:?} mapping) failed: {e:?}",
-                        self.mapping
-                    ));
-                }
-            } else {
-                i += 1;
+            if !due || !self.take_turn(p.id.writer_gid.to_bytes16(), now) {
+                self.pending.push(p);
+            } else if let Err(e) = server.send_response(p.id, p.resp) {
+                on_error(format!(
+                    "{label} response ({:?} mapping) failed: {e:?}",
+                    self.mapping
+                ));
             }
         }
+        self.sent
+            .retain(|(_, times)| times.back().is_some_and(|&t| now < t + REPLY_BURST_WINDOW));
     }
 
     /// Replies still held back.
@@ -141,7 +182,8 @@ pub struct One<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::M
 impl<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>
     One<Req, Resp>
 {
-    /// The server of `full` (a resolved service name) of type `pkg/srv/ty` in `mapping`.
+    /// The server of `full` (a resolved service name) of type `pkg/srv/ty` in `mapping`, with
+    /// the QoS of ROS 2 services ([`service_qos`]).
     pub fn new(
         node: &mut Node,
         mapping: ServiceMapping,
@@ -149,7 +191,18 @@ impl<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + '
         pkg: &str,
         ty: &str,
     ) -> anyhow::Result<Self> {
-        let qos = service_qos();
+        Self::with_qos(node, mapping, full, pkg, ty, service_qos())
+    }
+
+    /// [`One::new`] with the QoS `qos` for both the request reader and the reply writer.
+    pub fn with_qos(
+        node: &mut Node,
+        mapping: ServiceMapping,
+        full: &str,
+        pkg: &str,
+        ty: &str,
+        qos: QosProfile,
+    ) -> anyhow::Result<Self> {
         Ok(Self {
             server: node
                 .create_server(
@@ -266,6 +319,15 @@ pub fn service_qos() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
+/// The QoS of ROS 2 parameter services (rmw_qos_profile_parameters, what rclcpp's and rclpy's
+/// parameter services use): reliable, volatile, keep-last 1000. The depth is the node's own
+/// (peers do not match on it): the request reader holds a burst of requests the ROS thread has
+/// not taken yet instead of dropping all but the newest 10 (a burst of 500 was all taken at
+/// depth 10 on a quiet machine, with nothing to spare under load).
+pub fn parameter_qos() -> QosProfile {
+    service_qos().history(History::KeepLast { depth: 1000 })
+}
+
 /// Whether a request read with the Cyclone mapping really had a Cyclone header: rmw_cyclonedds
 /// numbers requests 1, 2, ... as a 64-bit integer, which ros2-client reads as (high, low) 32-bit
 /// halves in swapped order, so a genuine header has a zero `low` half (up to 2^31 requests).
@@ -296,7 +358,14 @@ impl ParamServers {
     ) -> anyhow::Result<Self> {
         macro_rules! server {
             ($name:literal, $ty:literal) => {
-                One::new(node, mapping, &resolve($name)?, "rcl_interfaces", $ty)?
+                One::with_qos(
+                    node,
+                    mapping,
+                    &resolve($name)?,
+                    "rcl_interfaces",
+                    $ty,
+                    parameter_qos(),
+                )?
             };
         }
         Ok(Self {

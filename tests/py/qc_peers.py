@@ -764,3 +764,78 @@ def rclpy_set_parameters(node: Any, target_fqn: str, values: dict[str, Any],
         return [(r.successful, r.reason) for r in fut.result().results]
     finally:
         node.destroy_client(client)
+
+
+def rclpy_set_burst(node: Any, target_fqn: str, name: str, values: Sequence[float],
+                    quiet_s: float, reply_depth: Optional[int] = None,
+                    announced: Optional[list[float]] = None) -> dict:
+    """A burst of SetParameters requests from ONE new rclpy client: each request sets the
+    double parameter `name` to the next of `values`, all sent with `call_async` without
+    waiting; then waits until every reply is in or none has come for `quiet_s`.
+
+    `reply_depth`: the client's QoS history depth (None: rclpy's default for clients,
+    keep-last 10, whose reply reader drops the oldest reply when the rclpy executor falls
+    more than 10 behind). `announced`: a list the caller's /parameter_events callback appends
+    the announced values of `name` to (emptied here before the burst). Returns `replies`,
+    `successful` (replies whose results are all successful), `in_order` (the announced
+    values are the sent values in order, the last one included), `final_value` (read back
+    with GetParameters) and `last_reply_s` (from the first request). The node must be
+    spinning."""
+    from rcl_interfaces.srv import GetParameters, SetParameters
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, qos_profile_services_default
+
+    qos = qos_profile_services_default if reply_depth is None else QoSProfile(depth=reply_depth)
+    client = node.create_client(SetParameters, target_fqn + "/set_parameters", qos_profile=qos)
+    try:
+        if not client.wait_for_service(timeout_sec=15.0):
+            raise TimeoutError(f"{target_fqn}/set_parameters not available")
+        # Both directions matched first (see rclpy_set_parameters): an empty request, which
+        # changes nothing, asked again until one is answered.
+        deadline = time.monotonic() + 15.0
+        while wait_until(client.call_async(SetParameters.Request()).done, 3.0) is None:
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"no reply from {target_fqn}/set_parameters")
+        if announced is not None:
+            announced.clear()
+        t0 = time.monotonic()
+        futs = []
+        for v in values:
+            req = SetParameters.Request()
+            req.parameters = [Parameter(name, value=float(v)).to_parameter_msg()]
+            futs.append(client.call_async(req))
+        done, last_change = 0, time.monotonic()
+        while done < len(futs) and time.monotonic() - last_change < quiet_s:
+            time.sleep(0.01)
+            now_done = sum(f.done() for f in futs)
+            if now_done != done:
+                done, last_change = now_done, time.monotonic()
+        out: dict = {
+            "requests": len(futs),
+            "replies": done,
+            "successful": sum(f.done() and all(r.successful for r in f.result().results) for f in futs),
+            "last_reply_s": last_change - t0,
+            "refusals": sorted({r.reason for f in futs if f.done() for r in f.result().results
+                                if not r.successful})[:5],
+        }
+    finally:
+        node.destroy_client(client)
+    if announced is not None:
+        # The announcements may trail the last reply a little.
+        wait_until(lambda: len(announced) >= len(values), 5.0)
+        got = list(announced)
+        out["announced"] = len(got)
+        out["in_order"] = got == list(values)
+    get = node.create_client(GetParameters, target_fqn + "/get_parameters")
+    try:
+        if not get.wait_for_service(timeout_sec=10.0):
+            raise TimeoutError(f"{target_fqn}/get_parameters not available")
+        req = GetParameters.Request()
+        req.names = [name]
+        fut = get.call_async(req)
+        if wait_until(fut.done, 10.0) is None:
+            raise TimeoutError(f"no reply from {target_fqn}/get_parameters")
+        out["final_value"] = fut.result().values[0].double_value
+    finally:
+        node.destroy_client(get)
+    return out

@@ -39,19 +39,20 @@ pub(super) fn publisher_loop(
         let mut any = false;
         while let Some(s) = samples.try_pop() {
             any = true;
-            let msg = QuarterCarState::from_outputs(
-                Header {
-                    stamp: Time::from_nanos(s.stamp_ns),
-                    frame_id: frame_id.clone(),
-                },
-                s.step,
-                &s.outputs,
-            );
             let first_try = Instant::now();
             // The steps a harness asked for while paused are as precious as fast mode's.
             let retry_when_full = retry_when_full || sim.paused.load(Ordering::Relaxed);
             loop {
-                match publisher.publish(msg.clone()) {
+                // Made for each try (publish takes it), not cloned for a retry that seldom comes.
+                let msg = QuarterCarState::from_outputs(
+                    Header {
+                        stamp: Time::from_nanos(s.stamp_ns),
+                        frame_id: frame_id.clone(),
+                    },
+                    s.step,
+                    &s.outputs,
+                );
+                match publisher.publish(msg) {
                     Ok(()) => {
                         stats.published.inc();
                         // For the round trip to the command that answers this state.

@@ -440,6 +440,24 @@ mod tests {
     use ros2_client::gid::Gid;
 
     #[test]
+    fn replies_to_one_client_are_paced_and_other_clients_are_not_held_up() {
+        let mut held: Held<SetParametersResponse> =
+            Held::new(ServiceMapping::Enhanced, "/quarter_car/set_parameters");
+        let (a, b) = ([1u8; 16], [2u8; 16]);
+        let t0 = Instant::now();
+        for _ in 0..REPLY_BURST {
+            assert!(held.take_turn(a, t0));
+        }
+        assert!(
+            !held.take_turn(a, t0),
+            "one more than REPLY_BURST in the window"
+        );
+        assert!(held.take_turn(b, t0), "another client has its own turns");
+        assert!(!held.take_turn(a, t0 + REPLY_BURST_WINDOW - Duration::from_micros(1)));
+        assert!(held.take_turn(a, t0 + REPLY_BURST_WINDOW));
+    }
+
+    #[test]
     fn cyclone_header_plausibility() {
         let gid = Gid::from(rustdds::GUID::GUID_UNKNOWN);
         let genuine = RmwRequestId {

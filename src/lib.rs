@@ -10,13 +10,16 @@
 //! - [`optimize`], [`study`]: the optimisation and the paper's studies.
 //! - [`record`]: MCAP recordings (writing, reading, recovery); [`replay`]: re-simulating them;
 //!   [`batch`]: batch runs recorded.
-//! - [`msgs`]: the ROS 2 messages; [`node`]: the live node.
+//! - [`msgs`]: the ROS 2 messages; [`node`]: the live node; `keystore`: SROS2 keystores (with
+//!   the default `security` feature).
 //!
 //! Units are SI throughout; names carry them (`dt_s`, `frequency_hz`, `sprung_mass_kg`).
 #![warn(missing_docs)]
 
 pub mod analysis;
 pub mod batch;
+#[cfg(feature = "security")]
+pub mod keystore;
 pub mod model;
 pub mod msgs;
 pub mod node;

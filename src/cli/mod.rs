@@ -12,6 +12,8 @@ pub mod design;
 #[cfg(test)]
 mod help_tests;
 pub mod info;
+#[cfg(feature = "security")]
+pub mod keystore;
 pub mod metrics;
 pub mod optimize;
 pub mod output;
@@ -75,6 +77,9 @@ pub enum Command {
     /// Simulate a broadband road (chirp or ISO 8608 random road) from rest and record it, for
     /// `analyze`'s H1 estimate.
     SimulateRoad(simulate_road::SimulateRoadArgs),
+    /// Make an SROS2 keystore and enclaves for DDS security (`ROS_SECURITY_KEYSTORE`).
+    #[cfg(feature = "security")]
+    Keystore(keystore::KeystoreArgs),
     /// Print a shell completion script (bash, zsh, fish, elvish, powershell) on stdout.
     Completions(completions::CompletionsArgs),
 }
@@ -99,5 +104,7 @@ pub fn dispatch(command: Command, ros_args: Vec<String>) -> Result<()> {
         Command::Study(a) => study::run(&a),
         Command::SimulateRoad(a) => simulate_road::run(&a),
         Command::Completions(a) => completions::run(&a),
+        #[cfg(feature = "security")]
+        Command::Keystore(a) => keystore::run(&a),
     }
 }

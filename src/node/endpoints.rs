@@ -115,13 +115,15 @@ impl Endpoints {
         if loopback {
             builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
         }
+        let node_name = NodeName::new(namespace, node_base)
+            .map_err(|e| anyhow!("node name {node_base:?} in namespace {namespace:?}: {e:?}"))?;
+        let enclave = ros_args.enclave.as_deref();
+        builder = super::security::configure(builder, &node_name.fully_qualified_name(), enclave)?;
         let participant = builder
             .build()
             .map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
         let context = Context::from_domain_participant(participant.clone())
             .map_err(|e| anyhow!("ROS context: {e:?}"))?;
-        let node_name = NodeName::new(namespace, node_base)
-            .map_err(|e| anyhow!("node name {node_base:?} in namespace {namespace:?}: {e:?}"))?;
         let mut node = context
             .new_node(
                 node_name,

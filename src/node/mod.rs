@@ -62,6 +62,7 @@ pub mod replay_feed;
 pub mod ring;
 pub mod rt;
 pub mod sched;
+pub mod security;
 pub mod services;
 pub mod sim_control;
 pub mod sim_msgs;

@@ -393,10 +393,11 @@ impl RosArgs {
     }
 
     /// The options given that this crate accepts but cannot honour, as messages for a warning:
-    /// `--enclave` (the node has no DDS security) and `--log-config-file` (no external logging
+    /// `--enclave` when built without the `security` feature, and `--log-config-file` (no external logging
     /// configuration). The node decides about the other logging options.
     pub fn unsupported_options(&self) -> Vec<String> {
         let mut out = Vec::new();
+        #[cfg(not(feature = "security"))]
         if let Some(enclave) = &self.enclave {
             out.push(format!("--enclave {enclave}: this node has no DDS security (SROS2); the enclave is ignored"));
         }
@@ -844,8 +845,13 @@ mod tests {
         assert_eq!(p.enclave.as_deref(), Some("/enclave"));
         assert_eq!(p.log_file_name.as_deref(), Some("f"));
         let unsupported = p.unsupported_options();
-        assert_eq!(unsupported.len(), 2);
-        assert!(unsupported[0].contains("--enclave /enclave"));
+        // --enclave is honoured with security (node::security), ignored with a warning without.
+        if cfg!(feature = "security") {
+            assert_eq!(unsupported.len(), 1);
+        } else {
+            assert_eq!(unsupported.len(), 2);
+            assert!(unsupported[0].contains("--enclave /enclave"));
+        }
     }
 
     #[test]

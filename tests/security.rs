@@ -1,0 +1,331 @@
+//! DDS Security (SROS2) end to end: a keystore made by `quarter-car keystore`, the node started
+//! with the ROS_SECURITY_* variables, and rustdds peers in the same private network namespace:
+//! one with its own enclave that may only read the state, one without credentials and one with
+//! credentials from another keystore. Plus the node's refusals under Enforce.
+//!
+//! Each DDS test runs in its own network namespace holding only loopback (the test thread
+//! unshares it; the node and the peers' threads inherit it), so nothing leaves the machine and
+//! parallel tests cannot see each other. Needs root (as the Python peer tests).
+#![cfg(feature = "security")]
+
+use std::{
+    collections::BTreeSet,
+    net::Ipv4Addr,
+    path::{Path, PathBuf},
+    process::{Child, Command, Output, Stdio},
+    time::{Duration, Instant},
+};
+
+use quarter_car::keystore;
+use quarter_car::msgs::{QuarterCarState, RosType};
+use rustdds::{
+    no_key::{DataReader, DataWriter},
+    policy::{Durability, History, Reliability},
+    CDRDeserializerAdapter, CDRSerializerAdapter, DomainParticipant, DomainParticipantBuilder,
+    DomainParticipantSecurityConfigFiles, QosPolicies, QosPolicyBuilder, TopicKind,
+};
+
+const QC: &str = env!("CARGO_BIN_EXE_quarter-car");
+
+/// Moves this test's thread into a new network namespace with loopback up.
+fn private_network() {
+    // SAFETY: unshare only changes this thread's namespaces; no memory is involved.
+    let rc = unsafe { libc::unshare(libc::CLONE_NEWNET) };
+    assert_eq!(
+        rc,
+        0,
+        "unshare(CLONE_NEWNET): {} (the DDS tests need root)",
+        std::io::Error::last_os_error()
+    );
+    let up = Command::new("ip")
+        .args(["link", "set", "lo", "up"])
+        .status()
+        .expect("ip");
+    assert!(up.success(), "ip link set lo up");
+}
+
+fn qc(args: &[&str]) -> Output {
+    Command::new(QC).args(args).output().expect("quarter-car")
+}
+
+fn ok(out: Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// A keystore with the node's enclave `/quarter_car` and a reader's `/viewer`.
+fn keystore(dir: &Path) -> PathBuf {
+    let ks = dir.join("ks");
+    let ks_s = ks.to_str().unwrap();
+    ok(qc(&["keystore", "create", ks_s]));
+    ok(qc(&["keystore", "enclave", ks_s, "/quarter_car"]));
+    ok(qc(&[
+        "keystore",
+        "enclave",
+        ks_s,
+        "/viewer",
+        "--reads-state-of",
+        "/quarter_car",
+    ]));
+    ks
+}
+
+/// The node, secure under Enforce with keystore `ks` (or not secure with `None`), its stderr in
+/// `log`.
+fn start_node(ks: Option<&Path>, log: &Path, extra: &[&str]) -> Child {
+    let mut c = Command::new(QC);
+    c.args(["run", "--steps", "120000"])
+        .args(extra)
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env_remove("ROS_DOMAIN_ID")
+        .env_remove("ROS_SECURITY_ENCLAVE_OVERRIDE")
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(log).unwrap());
+    match ks {
+        Some(ks) => c
+            .env("ROS_SECURITY_ENABLE", "true")
+            .env("ROS_SECURITY_STRATEGY", "Enforce")
+            .env("ROS_SECURITY_KEYSTORE", ks),
+        None => c.env_remove("ROS_SECURITY_ENABLE"),
+    };
+    c.spawn().expect("quarter-car run")
+}
+
+struct Node(Child);
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// A rustdds participant on domain 0, loopback only, secure with the enclave in `enclave_dir`.
+fn participant(enclave_dir: Option<&Path>) -> DomainParticipant {
+    let mut b = DomainParticipantBuilder::new(0).with_only_networks([Ipv4Addr::LOCALHOST]);
+    if let Some(d) = enclave_dir {
+        b = b.builtin_security(
+            DomainParticipantSecurityConfigFiles::with_ros_default_names(d, String::new()),
+        );
+    }
+    b.build().expect("participant")
+}
+
+fn contract_qos() -> QosPolicies {
+    QosPolicyBuilder::new()
+        .reliability(Reliability::Reliable {
+            max_blocking_time: rustdds::Duration::from_millis(100),
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+        .build()
+}
+
+type StateReader = DataReader<QuarterCarState, CDRDeserializerAdapter<QuarterCarState>>;
+
+fn state_reader(dp: &DomainParticipant) -> StateReader {
+    let qos = contract_qos();
+    let topic = dp
+        .create_topic(
+            "rt/quarter_car/state".into(),
+            QuarterCarState::type_name().into(),
+            &qos,
+            TopicKind::NoKey,
+        )
+        .expect("state topic");
+    dp.create_subscriber(&qos)
+        .expect("subscriber")
+        .create_datareader_no_key(&topic, None)
+        .expect("state reader")
+}
+
+/// Everything `r` holds now: the steps.
+fn drain(r: &mut StateReader) -> Vec<u64> {
+    let mut steps = Vec::new();
+    while let Ok(Some(s)) = r.take_next_sample() {
+        steps.push(s.value().step);
+    }
+    steps
+}
+
+#[test]
+fn a_secure_peer_reads_the_state_and_peers_without_valid_credentials_get_nothing() {
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = keystore(tmp.path());
+    // Credentials from another keystore (another CA): a valid-looking enclave the node's CA did
+    // not sign.
+    let other = keystore(&tmp.path().join("other"));
+    let log = tmp.path().join("node.log");
+    let mut node = Node(start_node(Some(&ks), &log, &[]));
+
+    let viewer_dp = participant(Some(&keystore::enclave_dir(&ks, "/viewer")));
+    let stranger_dp = participant(None);
+    let impostor_dp = participant(Some(&keystore::enclave_dir(&other, "/viewer")));
+    let mut viewer = state_reader(&viewer_dp);
+    let mut stranger = state_reader(&stranger_dp);
+    let mut impostor = state_reader(&impostor_dp);
+
+    // The viewer's permissions do not let it write the node's road.
+    let road_topic = viewer_dp
+        .create_topic(
+            "rt/quarter_car/road_profile".into(),
+            quarter_car::msgs::RoadProfile::type_name().into(),
+            &contract_qos(),
+            TopicKind::NoKey,
+        )
+        .expect("road topic");
+    let road_writer: Result<
+        DataWriter<
+            quarter_car::msgs::RoadProfile,
+            CDRSerializerAdapter<quarter_car::msgs::RoadProfile>,
+        >,
+        _,
+    > = viewer_dp
+        .create_publisher(&contract_qos())
+        .expect("publisher")
+        .create_datawriter_no_key(&road_topic, None);
+    assert!(
+        road_writer.is_err(),
+        "the state reader's enclave must not be allowed to write the road"
+    );
+
+    const WANTED: usize = 2000;
+    let deadline = Instant::now() + Duration::from_secs(90);
+    let mut got: Vec<u64> = Vec::new();
+    let (mut strangers, mut impostors) = (0, 0);
+    while got.len() < WANTED {
+        if let Ok(Some(status)) = node.0.try_wait() {
+            panic!(
+                "the secure node exited ({status}):\n{}",
+                std::fs::read_to_string(&log).unwrap_or_default()
+            );
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the secure viewer got {} of {WANTED} states in 90 s; node log:\n{}",
+            got.len(),
+            std::fs::read_to_string(&log).unwrap_or_default()
+        );
+        got.extend(drain(&mut viewer));
+        strangers += drain(&mut stranger).len();
+        impostors += drain(&mut impostor).len();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // Reliable, keep-last 10, drained every few ms: consecutive steps, none lost.
+    let gaps: Vec<_> = got.windows(2).filter(|w| w[1] != w[0] + 1).collect();
+    assert!(gaps.is_empty(), "gaps in the secure stream: {gaps:?}");
+    strangers += drain(&mut stranger).len();
+    impostors += drain(&mut impostor).len();
+    assert_eq!(
+        strangers, 0,
+        "a participant without security read the state"
+    );
+    assert_eq!(impostors, 0, "a participant of another CA read the state");
+    assert!(node.0.try_wait().unwrap().is_none(), "the node stopped");
+    let log_text = std::fs::read_to_string(&log).unwrap();
+    assert!(
+        log_text.contains("DDS security on, enclave /quarter_car"),
+        "{log_text}"
+    );
+}
+
+#[test]
+fn the_node_enclave_allows_exactly_the_topics_the_node_has() {
+    // Unsecured, a plain peer sees every topic of the node; the permissions list must be those.
+    // (Secure, the node could not create an endpoint its permissions lack: the test above.)
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let log = tmp.path().join("node.log");
+    let _node = Node(start_node(None, &log, &[]));
+    let dp = participant(None);
+    let grant = keystore::node_topics("/quarter_car");
+    let wanted: BTreeSet<String> = grant
+        .publish
+        .iter()
+        .chain(&grant.subscribe)
+        .cloned()
+        .collect();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    loop {
+        let seen: BTreeSet<String> = dp
+            .discovered_topics()
+            .iter()
+            .map(|t| t.topic_name().clone())
+            .filter(|n| !n.starts_with("DCPS"))
+            .collect();
+        if seen == wanted {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "topics seen differ from the node's permissions after 60 s:\nonly seen: {:?}\nonly \
+             permitted: {:?}",
+            seen.difference(&wanted).collect::<Vec<_>>(),
+            wanted.difference(&seen).collect::<Vec<_>>()
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// `quarter-car run` under Enforce with keystore `ks` (and `override_enclave`), expected to exit
+/// 1: its stderr.
+fn refused(ks: &Path, override_enclave: Option<&str>) -> String {
+    let mut c = Command::new(QC);
+    c.args(["run", "--clock", "fast", "--steps", "10"])
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", "Enforce")
+        .env("ROS_SECURITY_KEYSTORE", ks);
+    match override_enclave {
+        Some(e) => c.env("ROS_SECURITY_ENCLAVE_OVERRIDE", e),
+        None => c.env_remove("ROS_SECURITY_ENCLAVE_OVERRIDE"),
+    };
+    let out = c.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    err
+}
+
+#[test]
+fn enforce_refuses_a_bad_enclave_naming_the_file_and_permissive_runs_unsecured() {
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = keystore(tmp.path());
+    let node_dir = keystore::enclave_dir(&ks, "/quarter_car");
+
+    let err = refused(&ks, Some("/nowhere"));
+    assert!(
+        err.contains("enclave \"/nowhere\"") && err.contains("does not exist"),
+        "{err}"
+    );
+
+    std::fs::write(node_dir.join("cert.pem"), "not a certificate").unwrap();
+    let err = refused(&ks, None);
+    assert!(
+        err.contains("cert.pem: not a PEM identity certificate"),
+        "{err}"
+    );
+
+    // Permissive: the same broken enclave, the node runs without security and says so.
+    let out = Command::new(QC)
+        .args(["run", "--clock", "fast", "--steps", "10"])
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_KEYSTORE", &ks)
+        .env_remove("ROS_SECURITY_STRATEGY")
+        .env_remove("ROS_SECURITY_ENCLAVE_OVERRIDE")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("DDS security is NOT used") && err.contains("cert.pem"),
+        "{err}"
+    );
+}

@@ -316,6 +316,7 @@ pub fn configure(
 mod tests {
     use super::*;
     use crate::keystore::{self, Role};
+    use openssl::pkey::PKey;
     use std::collections::HashMap;
 
     fn env(pairs: &[(&str, &str)]) -> impl Fn(&str) -> Option<String> {
@@ -488,6 +489,28 @@ mod tests {
         });
         assert_eq!(f, "key.pem");
         assert!(r.contains("password-protected"), "{r}");
+
+        // An expired certificate (signed by the right CA, for the right key).
+        let (f, r) = problem(|d| {
+            use openssl::{asn1::Asn1Time, hash::MessageDigest, x509::X509};
+            let ks = d.parent().unwrap().parent().unwrap();
+            let ca_key = std::fs::read(ks.join("private/identity_ca.key.pem")).unwrap();
+            let ca_key = PKey::private_key_from_pem(&ca_key).unwrap();
+            let old = X509::from_pem(&std::fs::read(d.join("cert.pem")).unwrap()).unwrap();
+            let mut b = openssl::x509::X509Builder::new().unwrap();
+            b.set_version(2).unwrap();
+            b.set_subject_name(old.subject_name()).unwrap();
+            b.set_issuer_name(old.issuer_name()).unwrap();
+            b.set_pubkey(&old.public_key().unwrap()).unwrap();
+            b.set_not_before(&Asn1Time::from_unix(1_600_000_000).unwrap())
+                .unwrap();
+            b.set_not_after(&Asn1Time::from_unix(1_700_000_000).unwrap())
+                .unwrap();
+            b.sign(&ca_key, MessageDigest::sha256()).unwrap();
+            std::fs::write(d.join("cert.pem"), b.build().to_pem().unwrap()).unwrap();
+        });
+        assert_eq!(f, "cert.pem");
+        assert!(r.contains("identity certificate expired on Nov 14"), "{r}");
 
         let (f, r) = problem(|d| std::fs::write(d.join("governance.p7s"), "<dds/>").unwrap());
         assert_eq!(f, "governance.p7s");

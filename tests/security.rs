@@ -19,9 +19,9 @@ use std::{
 use quarter_car::keystore;
 use quarter_car::msgs::{QuarterCarState, RosType};
 use rustdds::{
-    no_key::{DataReader, DataWriter},
+    no_key::DataReader,
     policy::{Durability, History, Reliability},
-    CDRDeserializerAdapter, CDRSerializerAdapter, DomainParticipant, DomainParticipantBuilder,
+    CDRDeserializerAdapter, DomainParticipant, DomainParticipantBuilder,
     DomainParticipantSecurityConfigFiles, QosPolicies, QosPolicyBuilder, TopicKind,
 };
 
@@ -133,14 +133,23 @@ fn state_reader(dp: &DomainParticipant) -> StateReader {
     let topic = dp
         .create_topic(
             "rt/quarter_car/state".into(),
-            QuarterCarState::type_name().into(),
+            QuarterCarState::type_name().dds_msg_type(),
             &qos,
             TopicKind::NoKey,
         )
         .expect("state topic");
     dp.create_subscriber(&qos)
         .expect("subscriber")
-        .create_datareader_no_key(&topic, None)
+        // History depth is local: a deeper one than the contract's 10 keeps a test thread that
+        // a busy machine stalls for tens of ms from losing samples inside its own reader.
+        .create_datareader_no_key(
+            &topic,
+            Some(
+                QosPolicyBuilder::new()
+                    .history(History::KeepLast { depth: 2000 })
+                    .build(),
+            ),
+        )
         .expect("state reader")
 }
 
@@ -171,29 +180,17 @@ fn a_secure_peer_reads_the_state_and_peers_without_valid_credentials_get_nothing
     let mut stranger = state_reader(&stranger_dp);
     let mut impostor = state_reader(&impostor_dp);
 
-    // The viewer's permissions do not let it write the node's road.
-    let road_topic = viewer_dp
-        .create_topic(
-            "rt/quarter_car/road_profile".into(),
-            quarter_car::msgs::RoadProfile::type_name().into(),
-            &contract_qos(),
-            TopicKind::NoKey,
-        )
-        .expect("road topic");
-    let road_writer: Result<
-        DataWriter<
-            quarter_car::msgs::RoadProfile,
-            CDRSerializerAdapter<quarter_car::msgs::RoadProfile>,
-        >,
-        _,
-    > = viewer_dp
-        .create_publisher(&contract_qos())
-        .expect("publisher")
-        .create_datawriter_no_key(&road_topic, None);
-    assert!(
-        road_writer.is_err(),
-        "the state reader's enclave must not be allowed to write the road"
+    // The viewer's permissions do not let it write the node's road: rustdds refuses the topic.
+    let road_topic = viewer_dp.create_topic(
+        "rt/quarter_car/road_profile".into(),
+        quarter_car::msgs::RoadProfile::type_name().dds_msg_type(),
+        &contract_qos(),
+        TopicKind::NoKey,
     );
+    match road_topic {
+        Err(rustdds::dds::CreateError::NotAllowedBySecurity { .. }) => {}
+        other => panic!("the state reader's enclave must not reach the road topic: {other:?}"),
+    }
 
     const WANTED: usize = 2000;
     let deadline = Instant::now() + Duration::from_secs(90);

@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-# --enclave is accepted and ignored with a warning (the node has no DDS security).
+# --enclave without ROS_SECURITY_ENABLE=true is unused, with a warning.
 RUN = ["run", "--clock", "fast", "--steps", "100", "--json", "--ros-args", "--enclave", "/secure"]
-WARNING = "[WARN] /quarter_car: --enclave /secure: this node has no DDS security"
+WARNING = "[WARN] /quarter_car: --enclave /secure: ROS_SECURITY_ENABLE is not true"
 
 
 @pytest.fixture

@@ -1,7 +1,8 @@
 //! DDS Security (SROS2) end to end: a keystore made by `quarter-car keystore`, the node started
 //! with the ROS_SECURITY_* variables, and rustdds peers in the same private network namespace:
 //! one with its own enclave that may only read the state, one without credentials and one with
-//! credentials from another keystore. Plus the node's refusals under Enforce.
+//! credentials from another keystore; a capture of loopback showing that no state value crosses
+//! it in the clear (and, unsecured, that every one does). Plus the node's refusals under Enforce.
 //!
 //! Each DDS test runs in its own network namespace holding only loopback (the test thread
 //! unshares it; the node and the peers' threads inherit it), so nothing leaves the machine and
@@ -153,13 +154,90 @@ fn state_reader(dp: &DomainParticipant) -> StateReader {
         .expect("state reader")
 }
 
-/// Everything `r` holds now: the steps.
-fn drain(r: &mut StateReader) -> Vec<u64> {
-    let mut steps = Vec::new();
+/// Everything `r` holds now.
+fn drain(r: &mut StateReader) -> Vec<QuarterCarState> {
+    let mut states = Vec::new();
     while let Ok(Some(s)) = r.take_next_sample() {
-        steps.push(s.value().step);
+        states.push(s.value().clone());
     }
-    steps
+    states
+}
+
+/// Every packet on this namespace's loopback while it runs (an AF_PACKET socket).
+struct Capture {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: std::thread::JoinHandle<Vec<Vec<u8>>>,
+}
+
+impl Capture {
+    fn start() -> Self {
+        // SAFETY: plain socket calls on a descriptor this function owns.
+        let fd = unsafe {
+            libc::socket(
+                libc::AF_PACKET,
+                libc::SOCK_DGRAM,
+                i32::from((libc::ETH_P_ALL as u16).to_be()),
+            )
+        };
+        assert!(
+            fd >= 0,
+            "AF_PACKET socket: {}",
+            std::io::Error::last_os_error()
+        );
+        let timeout = libc::timeval {
+            tv_sec: 0,
+            tv_usec: 100_000,
+        };
+        // SAFETY: as above; `timeout` outlives the call.
+        let rc = unsafe {
+            libc::setsockopt(
+                fd,
+                libc::SOL_SOCKET,
+                libc::SO_RCVTIMEO,
+                (&raw const timeout).cast(),
+                std::mem::size_of::<libc::timeval>() as libc::socklen_t,
+            )
+        };
+        assert_eq!(rc, 0);
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let stopped = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let mut packets = Vec::new();
+            let mut buf = vec![0u8; 65_536];
+            while !stopped.load(std::sync::atomic::Ordering::Relaxed) {
+                // SAFETY: `buf` is valid for its length.
+                let n = unsafe { libc::recv(fd, buf.as_mut_ptr().cast(), buf.len(), 0) };
+                if n > 0 {
+                    packets.push(buf[..n as usize].to_vec());
+                }
+            }
+            // SAFETY: the descriptor is this thread's to close.
+            unsafe { libc::close(fd) };
+            packets
+        });
+        Capture { stop, thread }
+    }
+
+    fn finish(self) -> Vec<Vec<u8>> {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        self.thread.join().unwrap()
+    }
+}
+
+/// How many of the states' sprung displacements (nonzero, as the 8 little-endian bytes XCDR1
+/// writes) appear in the captured packets, of how many looked for.
+fn plaintext_values(states: &[QuarterCarState], packets: &[Vec<u8>]) -> (usize, usize) {
+    let wanted: Vec<[u8; 8]> = states
+        .iter()
+        .map(|s| s.sprung_displacement)
+        .filter(|v| v.abs() > 1e-9)
+        .map(f64::to_le_bytes)
+        .collect();
+    let found = wanted
+        .iter()
+        .filter(|w| packets.iter().any(|p| p.windows(8).any(|x| x == &w[..])))
+        .count();
+    (found, wanted.len())
 }
 
 #[test]
@@ -171,6 +249,7 @@ fn a_secure_peer_reads_the_state_and_peers_without_valid_credentials_get_nothing
     // not sign.
     let other = keystore(&tmp.path().join("other"));
     let log = tmp.path().join("node.log");
+    let capture = Capture::start();
     let mut node = Node(start_node(Some(&ks), &log, &[]));
 
     let viewer_dp = participant(Some(&keystore::enclave_dir(&ks, "/viewer")));
@@ -194,7 +273,7 @@ fn a_secure_peer_reads_the_state_and_peers_without_valid_credentials_get_nothing
 
     const WANTED: usize = 2000;
     let deadline = Instant::now() + Duration::from_secs(90);
-    let mut got: Vec<u64> = Vec::new();
+    let mut got: Vec<QuarterCarState> = Vec::new();
     let (mut strangers, mut impostors) = (0, 0);
     while got.len() < WANTED {
         if let Ok(Some(status)) = node.0.try_wait() {
@@ -214,9 +293,20 @@ fn a_secure_peer_reads_the_state_and_peers_without_valid_credentials_get_nothing
         impostors += drain(&mut impostor).len();
         std::thread::sleep(Duration::from_millis(2));
     }
-    // Reliable, keep-last 10, drained every few ms: consecutive steps, none lost.
-    let gaps: Vec<_> = got.windows(2).filter(|w| w[1] != w[0] + 1).collect();
+    let packets = capture.finish();
+    // Reliable, drained every few ms: consecutive steps, none lost.
+    let steps: Vec<u64> = got.iter().map(|s| s.step).collect();
+    let gaps: Vec<_> = steps.windows(2).filter(|w| w[1] != w[0] + 1).collect();
     assert!(gaps.is_empty(), "gaps in the secure stream: {gaps:?}");
+    // The governance encrypts data: no state value crosses loopback in the clear.
+    let (found, of) = plaintext_values(&got, &packets);
+    assert!(of > 1000, "only {of} nonzero displacements to look for");
+    assert_eq!(
+        found,
+        0,
+        "{found} of {of} state values in plaintext in {} captured packets",
+        packets.len()
+    );
     strangers += drain(&mut stranger).len();
     impostors += drain(&mut impostor).len();
     assert_eq!(
@@ -239,8 +329,10 @@ fn the_node_enclave_allows_exactly_the_topics_the_node_has() {
     private_network();
     let tmp = tempfile::tempdir().unwrap();
     let log = tmp.path().join("node.log");
+    let capture = Capture::start();
     let _node = Node(start_node(None, &log, &[]));
     let dp = participant(None);
+    let mut reader = state_reader(&dp);
     let grant = keystore::node_topics("/quarter_car");
     let wanted: BTreeSet<String> = grant
         .publish
@@ -249,6 +341,7 @@ fn the_node_enclave_allows_exactly_the_topics_the_node_has() {
         .cloned()
         .collect();
     let deadline = Instant::now() + Duration::from_secs(60);
+    let mut reader_states = Vec::new();
     loop {
         let seen: BTreeSet<String> = dp
             .discovered_topics()
@@ -259,6 +352,7 @@ fn the_node_enclave_allows_exactly_the_topics_the_node_has() {
         if seen == wanted {
             break;
         }
+        reader_states.extend(drain(&mut reader));
         assert!(
             Instant::now() < deadline,
             "topics seen differ from the node's permissions after 60 s:\nonly seen: {:?}\nonly \
@@ -268,6 +362,21 @@ fn the_node_enclave_allows_exactly_the_topics_the_node_has() {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    // The control for the secure test's packet check: unsecured, the values are on the wire.
+    while reader_states.len() < 500 {
+        assert!(
+            Instant::now() < deadline,
+            "{} states in 60 s",
+            reader_states.len()
+        );
+        reader_states.extend(drain(&mut reader));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let (found, of) = plaintext_values(&reader_states, &capture.finish());
+    assert!(
+        of > 100 && found == of,
+        "unsecured, {found} of {of} state values were found in the captured packets"
+    );
 }
 
 /// `quarter-car run` under Enforce with keystore `ks` (and `override_enclave`), expected to exit

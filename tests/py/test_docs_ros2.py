@@ -51,6 +51,11 @@ def test_every_quarter_car_command_and_option_exists():
             continue
         options = help_text(sub)
         assert options is not None, f"no subcommand {sub}: {line}"
+        # A nested subcommand (`keystore enclave`) has options of its own.
+        nested = len(words) > 1 and not words[1].startswith("-")
+        if nested and re.search(rf"^\s+{re.escape(words[1])}\s", options, flags=re.M):
+            options = help_text(sub, words[1])
+            assert options is not None, f"no subcommand {sub} {words[1]}: {line}"
         own = words[1:words.index("--ros-args")] if "--ros-args" in words else words[1:]
         for w in own:
             if w.startswith("--"):

@@ -435,3 +435,68 @@ fn enforce_refuses_a_bad_enclave_naming_the_file_and_permissive_runs_unsecured()
         "{err}"
     );
 }
+
+/// CPU time [s] (user + system) the process `pid` has used so far, from /proc.
+fn cpu_s(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap();
+    // The fields after the command name (which is in parentheses): utime and stime are the
+    // 12th and 13th of them, in clock ticks.
+    let rest = &stat[stat.rfind(')').unwrap() + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // SAFETY: sysconf has no memory effects.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) } as f64;
+    (f[11].parse::<f64>().unwrap() + f[12].parse::<f64>().unwrap()) / hz
+}
+
+/// The node's CPU at 1 kHz with one state reader, secure and not, one after the other in the
+/// same run (a benchmark, not a test: BENCHMARKS.md). `cargo test --release --test security --
+/// --ignored --nocapture`.
+#[test]
+#[ignore]
+fn bench_node_cpu_secure_and_not() {
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = keystore(tmp.path());
+    const MEASURE_S: f64 = 10.0;
+    let mut figures = Vec::new();
+    for round in 0..2 {
+        for secure in [false, true] {
+            let log = tmp.path().join("node.log");
+            let node = Node(start_node(secure.then_some(ks.as_path()), &log, &[]));
+            let dp = participant(
+                secure
+                    .then(|| keystore::enclave_dir(&ks, "/viewer"))
+                    .as_deref(),
+            );
+            let mut reader = state_reader(&dp);
+            let deadline = Instant::now() + Duration::from_secs(60);
+            // Matched and streaming first, then measure over MEASURE_S of wall time.
+            while drain(&mut reader).is_empty() {
+                assert!(Instant::now() < deadline, "no state");
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            let (cpu0, t0) = (cpu_s(node.0.id()), Instant::now());
+            let mut states = 0;
+            while t0.elapsed().as_secs_f64() < MEASURE_S {
+                states += drain(&mut reader).len();
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            let cpu = (cpu_s(node.0.id()) - cpu0) / t0.elapsed().as_secs_f64();
+            println!(
+                "round {round} secure {secure}: node CPU {:.1} % of one core, {states} states read",
+                cpu * 100.0
+            );
+            figures.push((secure, cpu));
+        }
+    }
+    let mean = |s: bool| {
+        let v: Vec<f64> = figures.iter().filter(|f| f.0 == s).map(|f| f.1).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    println!(
+        "mean: unsecured {:.1} %, secure {:.1} %, ratio secure/unsecured {:.2}",
+        mean(false) * 100.0,
+        mean(true) * 100.0,
+        mean(true) / mean(false)
+    );
+}

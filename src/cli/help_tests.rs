@@ -4,7 +4,7 @@
 //! 1. every argument (option, flag, positional) has help text;
 //! 2. a numeric option (its value parses to a Rust number type) states its unit in brackets,
 //!    `[Hz]`, `[s]`, `[N s/m]`, unless it is dimensionless by its value name: a count `N`, a
-//!    `RATIO`, a `SEED`, a `CORE` index or a `PRIO`rity;
+//!    `RATIO`, a `SEED`, a `CORE` index, a `PRIO`rity or an `ID` (a ROS domain);
 //! 3. a numeric option has a default: clap's `[default: ...]`, or its help says what happens
 //!    without it ("Default: from the natural frequency", "default: every step").
 
@@ -13,7 +13,7 @@ use std::any::TypeId;
 use clap::CommandFactory as _;
 
 /// Value names that mean a number without a unit.
-const DIMENSIONLESS_VALUE_NAMES: [&str; 5] = ["N", "RATIO", "SEED", "CORE", "PRIO"];
+const DIMENSIONLESS_VALUE_NAMES: [&str; 6] = ["N", "RATIO", "SEED", "CORE", "PRIO", "ID"];
 
 fn is_numeric(arg: &clap::Arg) -> bool {
     let id = arg.get_value_parser().type_id();

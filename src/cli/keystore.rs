@@ -31,7 +31,7 @@ pub enum KeystoreCommand {
         /// The keystore directory (created if missing; refused if it already holds a keystore).
         dir: PathBuf,
         /// The ROS domain the governance and permissions are for [default: ROS_DOMAIN_ID, else 0].
-        #[arg(long, value_parser = clap::value_parser!(u16).range(0..=232))]
+        #[arg(long, value_name = "ID", value_parser = clap::value_parser!(u16).range(0..=232))]
         domain: Option<u16>,
     },
     /// Make enclave ENCLAVE in keystore DIR: its key, its certificate (CN=ENCLAVE) and its
@@ -47,7 +47,7 @@ pub enum KeystoreCommand {
         #[arg(long, value_name = "NODE")]
         reads_state_of: Option<String>,
         /// The ROS domain the permissions are for [default: ROS_DOMAIN_ID, else 0].
-        #[arg(long, value_parser = clap::value_parser!(u16).range(0..=232))]
+        #[arg(long, value_name = "ID", value_parser = clap::value_parser!(u16).range(0..=232))]
         domain: Option<u16>,
     },
 }

@@ -500,3 +500,77 @@ fn bench_node_cpu_secure_and_not() {
         mean(true) / mean(false)
     );
 }
+
+/// Builds tests/fastdds/secure_reader.cpp against Debian's Fast DDS 2.9 into `dir`.
+fn fastdds_reader(dir: &Path) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fastdds/secure_reader.cpp");
+    let bin = dir.join("secure_reader");
+    let out = Command::new("c++")
+        .args(["-O1", "-std=c++17"])
+        .arg(&src)
+        .arg("-o")
+        .arg(&bin)
+        .args(["-lfastrtps", "-lfastcdr"])
+        .output()
+        .expect("c++");
+    assert!(
+        out.status.success(),
+        "building the Fast DDS peer needs Debian's libfastrtps-dev (scripts/test-env installs \
+         it):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    bin
+}
+
+/// The JSON line a Fast DDS reader printed.
+fn fastdds_result(child: Child) -> serde_json::Value {
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let line = stdout.lines().last().unwrap_or_default();
+    serde_json::from_str(line).unwrap_or_else(|e| {
+        panic!(
+            "Fast DDS reader output {stdout:?} ({e}); stderr:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+#[test]
+fn a_secure_fast_dds_peer_reads_the_state_and_fast_dds_peers_without_credentials_get_nothing() {
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let reader = fastdds_reader(tmp.path());
+    let ks = keystore(tmp.path());
+    let other = keystore(&tmp.path().join("other"));
+    let log = tmp.path().join("node.log");
+    let mut node = Node(start_node(Some(&ks), &log, &[]));
+    let run = |enclave: Option<PathBuf>, wanted: &str, deadline_s: &str| {
+        let enclave = enclave.map_or("none".into(), |p| p.to_string_lossy().into_owned());
+        Command::new(&reader)
+            .args([&enclave, "rt/quarter_car/state", wanted, deadline_s])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("Fast DDS reader")
+    };
+    // The refused two watch for 30 s (longer than the viewer needs for its 3000 states).
+    let viewer = run(Some(keystore::enclave_dir(&ks, "/viewer")), "3000", "90");
+    let stranger = run(None, "1", "30");
+    let impostor = run(Some(keystore::enclave_dir(&other, "/viewer")), "1", "30");
+    let (viewer, stranger, impostor) = (
+        fastdds_result(viewer),
+        fastdds_result(stranger),
+        fastdds_result(impostor),
+    );
+    let log_text = std::fs::read_to_string(&log).unwrap_or_default();
+    assert_eq!(viewer["states"], 3000, "{viewer}; node log:\n{log_text}");
+    assert_eq!(viewer["gaps"], 0, "{viewer}");
+    assert!(viewer["authorized"].as_u64() >= Some(1), "{viewer}");
+    assert_eq!(stranger["states"], 0, "{stranger}");
+    assert_eq!(impostor["states"], 0, "{impostor}");
+    assert_eq!(impostor["authorized"], 0, "{impostor}");
+    assert!(
+        node.0.try_wait().unwrap().is_none(),
+        "the node stopped:\n{log_text}"
+    );
+}

@@ -13,16 +13,17 @@
 //! Every reply is held back until the client's reply reader is matched ([`Held`]), as the
 //! parameter services do. All of it runs on the ROS thread; the loop only reads its queue.
 
+mod action;
+
 use std::collections::VecDeque;
 use std::sync::atomic::Ordering;
 use std::thread::Thread;
 use std::time::Instant;
 
 use ros2_client::action::{
-    ActionServer, ActionServerQosPolicies, CancelGoalResponse, GetResultResponse, GoalId, GoalInfo,
+    ActionServer, ActionServerQosPolicies, CancelGoalResponse, GetResultResponse, GoalInfo,
     GoalStatusEnum, SendGoalResponse,
 };
-use ros2_client::action_msgs::{CancelGoalResponseEnum, GoalStatus, GoalStatusArray};
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::dds::{Node, ServiceMapping};
 use ros2_client::qos::{Durability, History};
@@ -162,9 +163,6 @@ struct Action {
     ended: VecDeque<(GoalInfo, GoalStatusEnum, ResultResponse)>,
 }
 
-/// How many ended goals are remembered.
-const ENDED_KEPT: usize = 16;
-
 /// The simulation-control services and action.
 pub struct SimServices {
     control: SimControl,
@@ -194,20 +192,6 @@ const CYCLONE: usize = 1;
 /// where a short request (a step count) parses as a valid one of ours.
 fn from_cyclone(id: &RmwRequestId) -> bool {
     id.writer_gid.to_bytes16()[..2] == [0x01, 0x10]
-}
-
-fn goal_id_is(a: &GoalId, b: &GoalId) -> bool {
-    a.uuid == b.uuid
-}
-
-/// The goal a CancelGoal request names (its fields are private in ros2-client: read back from
-/// its CDR, which is a GoalInfo).
-fn cancel_target(req: &ros2_client::action::CancelGoalRequest) -> Option<GoalInfo> {
-    let mut b = Vec::new();
-    cdr_encoding::to_writer::<_, byteorder::LittleEndian, _>(&mut b, req).ok()?;
-    cdr_encoding::from_bytes::<GoalInfo, byteorder::LittleEndian>(&b)
-        .ok()
-        .map(|(g, _)| g)
 }
 
 impl SimServices {
@@ -646,173 +630,6 @@ impl SimServices {
                     GoalStatusEnum::Succeeded
                 };
                 self.end_goal(info, status, ResultResponse { result });
-            }
-        }
-    }
-
-    fn end_goal(&mut self, info: GoalInfo, status: GoalStatusEnum, result: ResultResponse) {
-        let a = &mut self.action;
-        for id in a.waiting.drain(..) {
-            a.result_replies.reply(
-                id,
-                GetResultResponse {
-                    status,
-                    result: result.clone(),
-                },
-            );
-        }
-        a.ended.push_back((info, status, result));
-        while a.ended.len() > ENDED_KEPT {
-            a.ended.pop_front();
-        }
-        self.publish_statuses();
-    }
-
-    fn publish_statuses(&self) {
-        let a = &self.action;
-        let mut status_list: Vec<GoalStatus> = a
-            .ended
-            .iter()
-            .map(|(info, status, _)| GoalStatus {
-                goal_info: info.clone(),
-                status: *status,
-            })
-            .collect();
-        if let Some(Run {
-            waiter: Waiter::Goal { info },
-            cancelled,
-            ..
-        }) = &self.run
-        {
-            status_list.push(GoalStatus {
-                goal_info: info.clone(),
-                status: if *cancelled {
-                    GoalStatusEnum::Canceling
-                } else {
-                    GoalStatusEnum::Executing
-                },
-            });
-        }
-        let _ = a.server.send_goal_statuses(GoalStatusArray { status_list });
-    }
-
-    /// New goals, cancel requests and result requests of the action.
-    fn take_goals(&mut self, link: &mut LoopLink<'_>) {
-        while let Ok(Some((id, req))) = self.action.server.receive_goal() {
-            if from_cyclone(&id) {
-                continue; // rmw_cyclonedds's goals are not served (docs/ros2.md)
-            }
-            let info = GoalInfo {
-                goal_id: req.goal_id,
-                stamp: Time::now(),
-            };
-            self.action.goal_replies.reply(
-                id,
-                SendGoalResponse {
-                    accepted: true,
-                    stamp: info.stamp,
-                },
-            );
-            let begun = Self::room(link)
-                .and_then(|()| self.control.begin_steps(Stepper::Action, req.goal.steps));
-            match begun {
-                Ok(order) => {
-                    let seq = self.send(link, &[order]);
-                    self.run = Some(Run {
-                        waiter: Waiter::Goal { info },
-                        steps: req.goal.steps,
-                        seq,
-                        start: None,
-                        cancelled: false,
-                        last_feedback: 0,
-                    });
-                    self.publish_statuses();
-                }
-                // Accepted and ended at once: the result carries the standard's code and why.
-                Err(why) => self.end_goal(
-                    info,
-                    GoalStatusEnum::Aborted,
-                    ResultResponse { result: why },
-                ),
-            }
-        }
-        while let Ok(Some((id, req))) = self.action.server.receive_cancel_request() {
-            let target = cancel_target(&req);
-            let running = match (&self.run, &target) {
-                (
-                    Some(Run {
-                        waiter: Waiter::Goal { info },
-                        cancelled: false,
-                        ..
-                    }),
-                    Some(t),
-                ) if t.goal_id.uuid.is_nil() || goal_id_is(&t.goal_id, &info.goal_id) => {
-                    Some(info.clone())
-                }
-                _ => None,
-            };
-            let resp = match running {
-                Some(info) if Self::room(link).is_ok() => {
-                    let seq = self.send(link, &[Order::CancelSteps]);
-                    if let Some(run) = self.run.as_mut() {
-                        run.cancelled = true;
-                        run.seq = seq;
-                    }
-                    self.publish_statuses();
-                    CancelGoalResponse {
-                        return_code: CancelGoalResponseEnum::None,
-                        goals_canceling: vec![info],
-                    }
-                }
-                Some(_) => CancelGoalResponse {
-                    return_code: CancelGoalResponseEnum::Rejected,
-                    goals_canceling: Vec::new(),
-                },
-                None => {
-                    let ended = target.as_ref().is_some_and(|t| {
-                        self.action
-                            .ended
-                            .iter()
-                            .any(|(i, _, _)| goal_id_is(&i.goal_id, &t.goal_id))
-                    });
-                    CancelGoalResponse {
-                        return_code: if ended {
-                            CancelGoalResponseEnum::GoalTerminated
-                        } else {
-                            CancelGoalResponseEnum::UnknownGoal
-                        },
-                        goals_canceling: Vec::new(),
-                    }
-                }
-            };
-            self.action.cancel_replies.reply(id, resp);
-        }
-        while let Ok(Some((id, req))) = self.action.server.receive_result_request() {
-            let a = &mut self.action;
-            if let Some((_, status, result)) = a
-                .ended
-                .iter()
-                .find(|(i, _, _)| goal_id_is(&i.goal_id, &req.goal_id))
-            {
-                let resp = GetResultResponse {
-                    status: *status,
-                    result: result.clone(),
-                };
-                a.result_replies.reply(id, resp);
-            } else if matches!(&self.run, Some(Run { waiter: Waiter::Goal { info }, .. })
-                if goal_id_is(&info.goal_id, &req.goal_id))
-            {
-                a.waiting.push(id);
-            } else {
-                a.result_replies.reply(
-                    id,
-                    GetResultResponse {
-                        status: GoalStatusEnum::Unknown,
-                        result: ResultResponse {
-                            result: SimResult::failed(result::NOT_FOUND, "no such goal"),
-                        },
-                    },
-                );
             }
         }
     }

@@ -34,10 +34,10 @@ pub enum SimError {
     #[error(transparent)]
     Model(#[from] ModelError),
     /// A road option is out of range.
-    #[error("{name} = {value} is invalid: it {rule}")]
+    #[error("{quantity} = {value} is invalid: it {rule}")]
     InvalidOption {
-        /// The option's name.
-        name: &'static str,
+        /// Which option.
+        quantity: SimQuantity,
         /// The rejected value.
         value: f64,
         /// The rule it broke.
@@ -49,6 +49,41 @@ pub enum SimError {
     /// The fit failed.
     #[error(transparent)]
     Fit(#[from] SineFitError),
+}
+
+/// An option of a sine run an error names: each front end says it in its own words
+/// ([`SimQuantity::name`], also its `Display`, is the library's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SimQuantity {
+    /// The road amplitude [m].
+    Amplitude,
+    /// The road frequency [Hz].
+    Frequency,
+    /// The step [s].
+    Dt,
+    /// The settle time [s].
+    Settle,
+    /// The whole cycles fitted.
+    Cycles,
+}
+
+impl SimQuantity {
+    /// The library's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            SimQuantity::Amplitude => "amplitude",
+            SimQuantity::Frequency => "frequency",
+            SimQuantity::Dt => "dt",
+            SimQuantity::Settle => "settle",
+            SimQuantity::Cycles => "cycles",
+        }
+    }
+}
+
+impl std::fmt::Display for SimQuantity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// How long to let the transient die out before measuring.
@@ -135,24 +170,24 @@ pub fn auto_settle_s(params: &Params) -> Result<f64, SimError> {
 }
 
 fn check_run(run: &SineRun) -> Result<(), SimError> {
-    let positive = |name, value: f64| {
+    let positive = |quantity, value: f64| {
         if value.is_finite() && value > 0.0 {
             Ok(())
         } else {
             Err(SimError::InvalidOption {
-                name,
+                quantity,
                 value,
                 rule: "must be finite and greater than 0".into(),
             })
         }
     };
-    positive("amplitude", run.amplitude_m)?;
-    positive("frequency", run.frequency_hz)?;
-    positive("dt", run.dt_s)?;
+    positive(SimQuantity::Amplitude, run.amplitude_m)?;
+    positive(SimQuantity::Frequency, run.frequency_hz)?;
+    positive(SimQuantity::Dt, run.dt_s)?;
     let nyquist_hz = 0.5 / run.dt_s;
     if run.frequency_hz >= nyquist_hz {
         return Err(SimError::InvalidOption {
-            name: "frequency",
+            quantity: SimQuantity::Frequency,
             value: run.frequency_hz,
             rule: format!(
                 "must be below half the step rate ({nyquist_hz} Hz at dt = {} s)",
@@ -163,7 +198,7 @@ fn check_run(run: &SineRun) -> Result<(), SimError> {
     if let Settle::Seconds(s) = run.settle {
         if !(s.is_finite() && s >= 0.0) {
             return Err(SimError::InvalidOption {
-                name: "settle",
+                quantity: SimQuantity::Settle,
                 value: s,
                 rule: "must be finite and at least 0".into(),
             });
@@ -171,7 +206,7 @@ fn check_run(run: &SineRun) -> Result<(), SimError> {
     }
     if run.cycles == 0 {
         return Err(SimError::InvalidOption {
-            name: "cycles",
+            quantity: SimQuantity::Cycles,
             value: 0.0,
             rule: "must be at least 1".into(),
         });

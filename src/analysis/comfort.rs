@@ -62,10 +62,10 @@ const Q_BUTTERWORTH: f64 = std::f64::consts::FRAC_1_SQRT_2;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ComfortError {
     /// A value broke its rule.
-    #[error("{name} = {value} is invalid: it {rule}")]
+    #[error("{quantity} = {value} is invalid: it {rule}")]
     InvalidValue {
-        /// The option's name.
-        name: &'static str,
+        /// Which value.
+        quantity: ComfortQuantity,
         /// The rejected value.
         value: f64,
         /// The rule it broke.
@@ -82,12 +82,53 @@ pub enum ComfortError {
     },
 }
 
-fn positive(name: &'static str, value: f64) -> Result<f64, ComfortError> {
+/// A value a comfort or road-spectrum error names: each front end says it in its own words
+/// ([`ComfortQuantity::name`], also its `Display`, is the library's).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ComfortQuantity {
+    /// The sample step [s].
+    Dt,
+    /// The time before samples count [s].
+    Settle,
+    /// The vehicle speed over the road [m/s].
+    VehicleSpeed,
+    /// The lowest spatial frequency of the road spectrum [cycles/m].
+    MinSpatialFrequency,
+    /// The highest spatial frequency of the road spectrum [cycles/m].
+    MaxSpatialFrequency,
+    /// A sine road's amplitude [m].
+    Amplitude,
+    /// A sine road's frequency [Hz].
+    Frequency,
+}
+
+impl ComfortQuantity {
+    /// The library's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            ComfortQuantity::Dt => "dt",
+            ComfortQuantity::Settle => "settle",
+            ComfortQuantity::VehicleSpeed => "vehicle_speed",
+            ComfortQuantity::MinSpatialFrequency => "min_spatial_frequency",
+            ComfortQuantity::MaxSpatialFrequency => "max_spatial_frequency",
+            ComfortQuantity::Amplitude => "amplitude",
+            ComfortQuantity::Frequency => "frequency",
+        }
+    }
+}
+
+impl std::fmt::Display for ComfortQuantity {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+fn positive(quantity: ComfortQuantity, value: f64) -> Result<f64, ComfortError> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
         Err(ComfortError::InvalidValue {
-            name,
+            quantity,
             value,
             rule: "must be finite and greater than 0",
         })
@@ -220,10 +261,10 @@ impl WkFilter {
     /// A filter for the sample step `dt_s` [s]; the step must be below 1 / (2 f2) = 5 ms so the
     /// 100 Hz band limit lies below the Nyquist frequency.
     pub fn new(dt_s: f64) -> Result<Self, ComfortError> {
-        let dt_s = positive("dt", dt_s)?;
+        let dt_s = positive(ComfortQuantity::Dt, dt_s)?;
         if dt_s >= 0.5 / WK_F2_HZ {
             return Err(ComfortError::InvalidValue {
-                name: "dt",
+                quantity: ComfortQuantity::Dt,
                 value: dt_s,
                 rule: "must be below 0.005 s, so that the Wk filter's 100 Hz band limit is below the Nyquist frequency",
             });
@@ -404,12 +445,12 @@ impl RoadSpectrum {
         hi_cycles_per_m: f64,
         bins_per_octave: usize,
     ) -> Result<Self, ComfortError> {
-        let v = positive("vehicle_speed", vehicle_speed_m_per_s)?;
-        let lo = positive("min_spatial_frequency", lo_cycles_per_m)?;
-        let hi = positive("max_spatial_frequency", hi_cycles_per_m)?;
+        let v = positive(ComfortQuantity::VehicleSpeed, vehicle_speed_m_per_s)?;
+        let lo = positive(ComfortQuantity::MinSpatialFrequency, lo_cycles_per_m)?;
+        let hi = positive(ComfortQuantity::MaxSpatialFrequency, hi_cycles_per_m)?;
         if hi <= lo {
             return Err(ComfortError::InvalidValue {
-                name: "max_spatial_frequency",
+                quantity: ComfortQuantity::MaxSpatialFrequency,
                 value: hi,
                 rule: "must be above the lower band edge",
             });
@@ -439,7 +480,7 @@ impl RoadSpectrum {
     /// The paper's roads: sines of `amplitude_m` [m] at each of `frequencies_hz` [Hz], each run
     /// separately; the mean squares are averaged over the runs.
     pub fn sines(amplitude_m: f64, frequencies_hz: &[f64]) -> Result<Self, ComfortError> {
-        let a = positive("amplitude", amplitude_m)?;
+        let a = positive(ComfortQuantity::Amplitude, amplitude_m)?;
         if frequencies_hz.is_empty() {
             return Err(ComfortError::NoFrequencies);
         }
@@ -448,7 +489,7 @@ impl RoadSpectrum {
             .iter()
             .map(|&f| {
                 Ok(SpectralLine::new(
-                    positive("frequency", f)?,
+                    positive(ComfortQuantity::Frequency, f)?,
                     0.5 * a * a / n,
                 ))
             })
@@ -564,7 +605,7 @@ impl MetricsAccumulator {
     pub fn new(params: &Params, dt_s: f64, settle_s: f64) -> Result<Self, ComfortError> {
         if !(settle_s.is_finite() && settle_s >= 0.0) {
             return Err(ComfortError::InvalidValue {
-                name: "settle",
+                quantity: ComfortQuantity::Settle,
                 value: settle_s,
                 rule: "must be finite and at least 0",
             });

@@ -6,14 +6,14 @@ use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, ValueEnum};
 use serde_json::{json, Value};
 
-use quarter_car::analysis::comfort::{ComfortError, RoadSpectrum};
+use quarter_car::analysis::comfort::{ComfortError, ComfortQuantity, RoadSpectrum};
 use quarter_car::model::{
     DamperBounds, DamperLaw, Integrator, ModelError, Params, Quantity, SuspensionMode,
     PAPER_DAMPING_RATIO, PAPER_NATURAL_FREQUENCY_HZ, PAPER_SPRUNG_MASS_KG,
     PAPER_TIRE_STIFFNESS_N_PER_M, PAPER_UNSPRUNG_MASS_KG,
 };
 use quarter_car::optimize::{OptimizeError, SemiActiveSettings, Setting, SimulatedRoad};
-use quarter_car::road::{Iso8608, RoadError};
+use quarter_car::road::{Iso8608, RoadError, RoadQuantity};
 
 /// The physical parameters. Ks comes from --suspension-stiffness or from --natural-frequency
 /// (the paper's design rule); C from --suspension-damping or from --damping-ratio.
@@ -602,14 +602,18 @@ pub fn simulated_road(road: &CheckedRoad, sim: &SimArgs) -> Result<SimulatedRoad
 }
 
 /// A road error in this CLI's words: the road's parameter named by the option that sets it
-/// (`names`: (the road's name, the option), for the options of the command at hand).
-pub fn road_error(e: RoadError, names: &[(&str, &str)]) -> anyhow::Error {
+/// (`names`: (the road's setting, the option), for the options of the command at hand).
+pub fn road_error(e: RoadError, names: &[(RoadQuantity, &str)]) -> anyhow::Error {
     match e {
-        RoadError::InvalidValue { name, value, rule } => {
+        RoadError::InvalidValue {
+            quantity,
+            value,
+            rule,
+        } => {
             let option = names
                 .iter()
-                .find(|(road_name, _)| *road_name == name)
-                .map_or(name, |(_, option)| option);
+                .find(|(q, _)| *q == quantity)
+                .map_or(quantity.name(), |(_, option)| option);
             anyhow!("{option} = {value} is invalid: it {rule}")
         }
         e => e.into(),
@@ -620,11 +624,15 @@ pub fn road_error(e: RoadError, names: &[(&str, &str)]) -> anyhow::Error {
 /// step), `settle` is `--settle`.
 pub fn comfort_error(e: ComfortError, dt_words: &str) -> anyhow::Error {
     match e {
-        ComfortError::InvalidValue { name, value, rule } => {
-            let name = match name {
-                "dt" => dt_words,
-                "settle" => "--settle",
-                other => other,
+        ComfortError::InvalidValue {
+            quantity,
+            value,
+            rule,
+        } => {
+            let name = match quantity {
+                ComfortQuantity::Dt => dt_words,
+                ComfortQuantity::Settle => "--settle",
+                other => other.name(),
             };
             anyhow!("{name} {value} is invalid: it {rule}")
         }

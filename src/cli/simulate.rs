@@ -229,7 +229,7 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
     let iso = Iso8608::new(class, args.speed, args.seed).map_err(|e| {
         road_error(
             e,
-            &[(quarter_car::road::params::ROAD_VEHICLE_SPEED, "--speed")],
+            &[(quarter_car::road::RoadQuantity::VehicleSpeed, "--speed")],
         )
     })?;
     check_dt(args.dt)?;

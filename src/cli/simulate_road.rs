@@ -9,7 +9,7 @@ use serde_json::json;
 
 use quarter_car::model::Integrator;
 use quarter_car::record::metadata::{ChirpRoad, Iso8608Road, RoadReport, RunMetadata};
-use quarter_car::road::{self, Road};
+use quarter_car::road::{self, Road, RoadQuantity};
 
 use super::args::{check_dt, check_mode, road_class_arg, road_error, ParamArgs, SuspensionArgs};
 use super::output::{params_json, print_json};
@@ -115,16 +115,13 @@ pub struct SimulateRoadArgs {
 }
 
 /// The road's parameters this command sets, and its options for them.
-const ROAD_OPTIONS: &[(&str, &str)] = {
-    use quarter_car::road::params::*;
-    &[
-        (ROAD_CHIRP_START_FREQUENCY, "--chirp-start-hz"),
-        (ROAD_CHIRP_END_FREQUENCY, "--chirp-end-hz"),
-        (ROAD_CHIRP_DURATION, "--chirp-duration"),
-        (ROAD_AMPLITUDE, "--amplitude"),
-        (ROAD_VEHICLE_SPEED, "--speed"),
-    ]
-};
+const ROAD_OPTIONS: &[(RoadQuantity, &str)] = &[
+    (RoadQuantity::ChirpStartFrequency, "--chirp-start-hz"),
+    (RoadQuantity::ChirpEndFrequency, "--chirp-end-hz"),
+    (RoadQuantity::ChirpDuration, "--chirp-duration"),
+    (RoadQuantity::Amplitude, "--amplitude"),
+    (RoadQuantity::VehicleSpeed, "--speed"),
+];
 
 /// `quarter-car simulate-road`.
 pub fn run(args: &SimulateRoadArgs) -> Result<()> {

@@ -8,6 +8,81 @@
 
 use std::collections::HashMap;
 
+/// What can go wrong reading a schema or a field: each variant carries the text it is about.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum LayoutError {
+    /// A schema line is not `type name`.
+    #[error("cannot read the schema line {line:?}")]
+    Line {
+        /// The line as written.
+        line: String,
+    },
+    /// A number inside a type's brackets is not a number.
+    #[error("cannot read the {what} in {line:?}")]
+    Bound {
+        /// Which number: "sequence bound", "array size" or "string bound".
+        what: &'static str,
+        /// The line as written.
+        line: String,
+    },
+    /// A dependency section does not start with `MSG: pkg/msg/Type`.
+    #[error("schema section without MSG: line: {first:?}")]
+    Section {
+        /// The section's first line.
+        first: String,
+    },
+    /// The schema uses a type it does not define.
+    #[error("the schema lacks the definition of {type_name}")]
+    Undefined {
+        /// The type.
+        type_name: String,
+    },
+    /// No field of that name in the message at that point of the path.
+    #[error("no field {field:?} (fields: {})", .fields.join(", "))]
+    NoField {
+        /// The name looked for.
+        field: String,
+        /// The fields there are.
+        fields: Vec<String>,
+    },
+    /// The message holds no field at the path.
+    #[error("no field {path:?}")]
+    NoPath {
+        /// The dot-separated path.
+        path: String,
+    },
+    /// The field is an array or a sequence.
+    #[error("field {field:?} is an array")]
+    Array {
+        /// The field.
+        field: String,
+    },
+    /// The field is a message, where a number was asked for.
+    #[error("field {field:?} is a message, not a number")]
+    Message {
+        /// The field.
+        field: String,
+    },
+    /// The field is neither a number nor a message on the path.
+    #[error("field {field:?} is not a number")]
+    NotANumber {
+        /// The field.
+        field: String,
+    },
+    /// The field path is empty.
+    #[error("empty field path {path:?}")]
+    EmptyPath {
+        /// The path.
+        path: String,
+    },
+    /// The message is shorter than its 4-byte CDR header.
+    #[error("message shorter than its CDR header")]
+    NoHeader,
+    /// The message ends before the field.
+    #[error("the message ends before the field")]
+    Truncated,
+}
+
 /// A field's type.
 #[derive(Debug, Clone, PartialEq)]
 enum FieldType {
@@ -59,7 +134,7 @@ fn primitive(name: &str) -> Option<(&'static str, usize)> {
     })
 }
 
-fn parse_fields(text: &str, package: &str) -> Result<Vec<Field>, String> {
+fn parse_fields(text: &str, package: &str) -> Result<Vec<Field>, LayoutError> {
     let mut fields = Vec::new();
     for raw in text.lines() {
         let line = raw.split('#').next().unwrap_or("").trim();
@@ -68,7 +143,9 @@ fn parse_fields(text: &str, package: &str) -> Result<Vec<Field>, String> {
         }
         let mut parts = line.split_whitespace();
         let (Some(type_text), Some(name)) = (parts.next(), parts.next()) else {
-            return Err(format!("cannot read the schema line {raw:?}"));
+            return Err(LayoutError::Line {
+                line: raw.to_string(),
+            });
         };
         if name.contains('=') || parts.clone().next().is_some_and(|p| p.starts_with('=')) {
             continue; // a constant
@@ -83,24 +160,16 @@ fn parse_fields(text: &str, package: &str) -> Result<Vec<Field>, String> {
                     Arity::Sequence(Some(
                         bound
                             .parse()
-                            .map_err(|_| format!("cannot read the sequence bound in {raw:?}"))?,
+                            .map_err(|_| bound_error("sequence bound", raw))?,
                     ))
                 } else {
-                    Arity::Fixed(
-                        inner
-                            .parse()
-                            .map_err(|_| format!("cannot read the array size in {raw:?}"))?,
-                    )
+                    Arity::Fixed(inner.parse().map_err(|_| bound_error("array size", raw))?)
                 };
                 (&type_text[..i], arity)
             }
         };
         let (base, string_capacity) = match base.split_once("<=") {
-            Some((b, n)) => (
-                b,
-                n.parse()
-                    .map_err(|_| format!("cannot read the string bound in {raw:?}"))?,
-            ),
+            Some((b, n)) => (b, n.parse().map_err(|_| bound_error("string bound", raw))?),
             None => (base, 0),
         };
         let ty = if let Some((p, size)) = primitive(base) {
@@ -129,9 +198,22 @@ fn parse_fields(text: &str, package: &str) -> Result<Vec<Field>, String> {
     Ok(fields)
 }
 
+fn bound_error(what: &'static str, line: &str) -> LayoutError {
+    LayoutError::Bound {
+        what,
+        line: line.to_string(),
+    }
+}
+
+fn undefined(type_name: &str) -> LayoutError {
+    LayoutError::Undefined {
+        type_name: type_name.to_string(),
+    }
+}
+
 impl MessageLayout {
     /// Parses a ros2msg schema (`pkg/msg/Type` and its text with `MSG:` sections).
-    pub fn parse(schema_name: &str, text: &str) -> Result<Self, String> {
+    pub fn parse(schema_name: &str, text: &str) -> Result<Self, LayoutError> {
         let package = schema_name.split('/').next().unwrap_or("");
         let separator = format!("\n{}\n", "=".repeat(80));
         let mut sections = text.split(separator.as_str());
@@ -141,7 +223,9 @@ impl MessageLayout {
             let (first, body) = section.split_once('\n').unwrap_or((section, ""));
             let name = first
                 .strip_prefix("MSG: ")
-                .ok_or_else(|| format!("schema section without MSG: line: {first:?}"))?
+                .ok_or_else(|| LayoutError::Section {
+                    first: first.to_string(),
+                })?
                 .trim();
             let name = name.replace("/msg/", "/");
             let pkg = name.split('/').next().unwrap_or("").to_string();
@@ -151,38 +235,43 @@ impl MessageLayout {
     }
 
     /// Whether `path` (dot separated, e.g. `point.z`) names a numeric scalar field.
-    pub fn check_numeric(&self, path: &str) -> Result<(), String> {
+    pub fn check_numeric(&self, path: &str) -> Result<(), LayoutError> {
         let mut fields = &self.top;
         let parts: Vec<&str> = path.split('.').collect();
         for (i, part) in parts.iter().enumerate() {
-            let field = fields.iter().find(|f| f.name == *part).ok_or_else(|| {
-                format!(
-                    "no field {part:?} (fields: {})",
-                    fields
-                        .iter()
-                        .map(|f| f.name.as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            })?;
+            let field =
+                fields
+                    .iter()
+                    .find(|f| f.name == *part)
+                    .ok_or_else(|| LayoutError::NoField {
+                        field: part.to_string(),
+                        fields: fields.iter().map(|f| f.name.clone()).collect(),
+                    })?;
             if field.arity != Arity::One {
-                return Err(format!("field {part:?} is an array"));
+                return Err(LayoutError::Array {
+                    field: part.to_string(),
+                });
             }
             match (&field.ty, i + 1 == parts.len()) {
                 (FieldType::Primitive(p, _), true) if *p != "bool" => return Ok(()),
                 (FieldType::Message(name), false) => {
-                    fields = self
-                        .types
-                        .get(name)
-                        .ok_or_else(|| format!("the schema lacks the definition of {name}"))?;
+                    fields = self.types.get(name).ok_or_else(|| undefined(name))?;
                 }
                 (FieldType::Message(_), true) => {
-                    return Err(format!("field {part:?} is a message, not a number"))
+                    return Err(LayoutError::Message {
+                        field: part.to_string(),
+                    })
                 }
-                _ => return Err(format!("field {part:?} is not a number")),
+                _ => {
+                    return Err(LayoutError::NotANumber {
+                        field: part.to_string(),
+                    })
+                }
             }
         }
-        Err(format!("empty field path {path:?}"))
+        Err(LayoutError::EmptyPath {
+            path: path.to_string(),
+        })
     }
 
     /// Whether the message starts with a `std_msgs/Header` named `header`.
@@ -193,11 +282,11 @@ impl MessageLayout {
     }
 
     /// The value of the numeric field at `path` in a CDR message (with its 4-byte header).
-    pub fn read_f64(&self, cdr: &[u8], path: &str) -> Result<f64, String> {
+    pub fn read_f64(&self, cdr: &[u8], path: &str) -> Result<f64, LayoutError> {
         let little = match cdr.get(1) {
             Some(1) => true,
             Some(0) => false,
-            _ => return Err("message shorter than its CDR header".into()),
+            _ => return Err(LayoutError::NoHeader),
         };
         let mut cursor = Cursor {
             data: cdr.get(4..).unwrap_or(&[]),
@@ -206,10 +295,17 @@ impl MessageLayout {
         };
         let parts: Vec<&str> = path.split('.').collect();
         self.walk(&self.top, &parts, &mut cursor)?
-            .ok_or_else(|| format!("no field {path:?}"))
+            .ok_or_else(|| LayoutError::NoPath {
+                path: path.to_string(),
+            })
     }
 
-    fn walk(&self, fields: &[Field], path: &[&str], c: &mut Cursor) -> Result<Option<f64>, String> {
+    fn walk(
+        &self,
+        fields: &[Field],
+        path: &[&str],
+        c: &mut Cursor,
+    ) -> Result<Option<f64>, LayoutError> {
         for field in fields {
             let wanted = path.first() == Some(&field.name.as_str());
             if wanted && field.arity == Arity::One {
@@ -218,13 +314,14 @@ impl MessageLayout {
                         return c.number(p, *size).map(Some)
                     }
                     FieldType::Message(name) => {
-                        let inner = self
-                            .types
-                            .get(name)
-                            .ok_or_else(|| format!("the schema lacks {name}"))?;
+                        let inner = self.types.get(name).ok_or_else(|| undefined(name))?;
                         return self.walk(inner, &path[1..], c);
                     }
-                    _ => return Err(format!("field {:?} is not a number", field.name)),
+                    _ => {
+                        return Err(LayoutError::NotANumber {
+                            field: field.name.clone(),
+                        })
+                    }
                 }
             }
             self.skip(field, c)?;
@@ -232,7 +329,7 @@ impl MessageLayout {
         Ok(None)
     }
 
-    fn skip_one(&self, ty: &FieldType, c: &mut Cursor) -> Result<(), String> {
+    fn skip_one(&self, ty: &FieldType, c: &mut Cursor) -> Result<(), LayoutError> {
         match ty {
             FieldType::Primitive(_, size) => c.advance(*size, *size),
             FieldType::String => {
@@ -244,10 +341,7 @@ impl MessageLayout {
                 c.advance(4 * n, 1)
             }
             FieldType::Message(name) => {
-                let inner = self
-                    .types
-                    .get(name)
-                    .ok_or_else(|| format!("the schema lacks {name}"))?;
+                let inner = self.types.get(name).ok_or_else(|| undefined(name))?;
                 for f in inner {
                     self.skip(f, c)?;
                 }
@@ -256,7 +350,7 @@ impl MessageLayout {
         }
     }
 
-    fn skip(&self, field: &Field, c: &mut Cursor) -> Result<(), String> {
+    fn skip(&self, field: &Field, c: &mut Cursor) -> Result<(), LayoutError> {
         let count = match field.arity {
             Arity::One => 1,
             Arity::Fixed(n) => n,
@@ -272,7 +366,7 @@ impl MessageLayout {
 impl MessageLayout {
     /// The ROS 2 type hash (REP 2011, `RIHS01_` + SHA-256 of the type description as rosidl
     /// serialises it), which rosbag2 records as `topic_type_hash`.
-    pub fn type_hash(&self, schema_name: &str) -> Result<String, String> {
+    pub fn type_hash(&self, schema_name: &str) -> Result<String, LayoutError> {
         use sha2::Digest;
         let long = |short: &str| match short.split_once('/') {
             Some((pkg, ty)) => format!("{pkg}/msg/{ty}"),
@@ -292,10 +386,7 @@ impl MessageLayout {
             if referenced.contains_key(&name) {
                 continue;
             }
-            let fields = self
-                .types
-                .get(&name)
-                .ok_or_else(|| format!("the schema lacks the definition of {name}"))?;
+            let fields = self.types.get(&name).ok_or_else(|| undefined(&name))?;
             collect(fields, &mut queue);
             referenced.insert(name, fields);
         }
@@ -376,16 +467,16 @@ struct Cursor<'a> {
 }
 
 impl Cursor<'_> {
-    fn advance(&mut self, len: usize, align: usize) -> Result<(), String> {
+    fn advance(&mut self, len: usize, align: usize) -> Result<(), LayoutError> {
         self.pos = self.pos.div_ceil(align) * align;
         if self.pos + len > self.data.len() {
-            return Err("the message ends before the field".into());
+            return Err(LayoutError::Truncated);
         }
         self.pos += len;
         Ok(())
     }
 
-    fn bytes<const N: usize>(&mut self) -> Result<[u8; N], String> {
+    fn bytes<const N: usize>(&mut self) -> Result<[u8; N], LayoutError> {
         self.advance(N, N)?;
         let mut out = [0u8; N];
         out.copy_from_slice(&self.data[self.pos - N..self.pos]);
@@ -395,11 +486,11 @@ impl Cursor<'_> {
         Ok(out)
     }
 
-    fn u32(&mut self) -> Result<u32, String> {
+    fn u32(&mut self) -> Result<u32, LayoutError> {
         self.bytes::<4>().map(u32::from_le_bytes)
     }
 
-    fn number(&mut self, kind: &str, size: usize) -> Result<f64, String> {
+    fn number(&mut self, kind: &str, size: usize) -> Result<f64, LayoutError> {
         Ok(match (kind, size) {
             ("float64", _) => f64::from_le_bytes(self.bytes::<8>()?),
             ("float32", _) => f32::from_le_bytes(self.bytes::<4>()?) as f64,
@@ -456,14 +547,13 @@ mod tests {
         assert_eq!(layout.read_f64(&data, "header.stamp.sec").unwrap(), 1.0);
         assert_eq!(layout.read_f64(&data, "header.stamp.nanosec").unwrap(), 5e8);
         layout.check_numeric("suspension_travel").unwrap();
-        assert!(layout
-            .check_numeric("header")
-            .unwrap_err()
-            .contains("message"));
-        assert!(layout
-            .check_numeric("speed")
-            .unwrap_err()
-            .contains("no field \"speed\""));
+        assert!(matches!(
+            layout.check_numeric("header"),
+            Err(LayoutError::Message { field }) if field == "header"
+        ));
+        let err = layout.check_numeric("speed").unwrap_err();
+        assert!(matches!(&err, LayoutError::NoField { field, .. } if field == "speed"));
+        assert!(err.to_string().contains("no field \"speed\""), "{err}");
     }
 
     #[test]
@@ -484,6 +574,9 @@ mod tests {
             z: 9.25,
         });
         assert_eq!(layout.read_f64(&data, "z").unwrap(), 9.25);
-        assert!(layout.check_numeric("xs").unwrap_err().contains("array"));
+        assert!(matches!(
+            layout.check_numeric("xs"),
+            Err(LayoutError::Array { field }) if field == "xs"
+        ));
     }
 }

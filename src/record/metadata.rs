@@ -254,8 +254,8 @@ impl DamperReport {
     }
 
     /// The mode it describes; the error names what is missing or unknown.
-    pub fn mode(&self) -> Result<SuspensionMode, String> {
-        let need = |v: Option<f64>, key: &str| v.ok_or_else(|| format!("no {key}"));
+    pub fn mode(&self) -> Result<SuspensionMode, DamperReportError> {
+        let need = |v: Option<f64>, key: &'static str| v.ok_or(DamperReportError::Missing { key });
         let sky = || need(self.sky_damping_n_s_per_m, "sky_damping_n_s_per_m");
         let law = match self.mode.as_str() {
             "passive" => return Ok(SuspensionMode::Passive),
@@ -274,7 +274,11 @@ impl DamperReport {
                     "ground_damping_n_s_per_m",
                 )?,
             },
-            other => return Err(format!("unknown mode {other:?}")),
+            other => {
+                return Err(DamperReportError::UnknownMode {
+                    mode: other.to_string(),
+                })
+            }
         };
         let bounds = DamperBounds {
             min_n_s_per_m: need(self.min_damping_n_s_per_m, "min_damping_n_s_per_m")?,
@@ -282,6 +286,23 @@ impl DamperReport {
         };
         Ok(SuspensionMode::SemiActive { law, bounds })
     }
+}
+
+/// Why a recorded damper does not describe a mode.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DamperReportError {
+    /// A key the mode needs is missing.
+    #[error("no {key}")]
+    Missing {
+        /// The key.
+        key: &'static str,
+    },
+    /// The mode's name is none this program knows.
+    #[error("unknown mode {mode:?}")]
+    UnknownMode {
+        /// The name recorded.
+        mode: String,
+    },
 }
 
 /// Sines from rest: one frequency (`sine`) or a stepped-sine sweep (`stepped_sine`).

@@ -19,7 +19,7 @@ mod writer;
 use std::path::{Path, PathBuf};
 
 pub use live::{LiveRecording, LiveSummary, LiveTopics, RecordItem};
-pub use reader::{decode_cdr, ChannelSummary, Recording, StateSeries, Timed};
+pub use reader::{decode_cdr, CdrError, ChannelSummary, Recording, StateSeries, Timed};
 pub use recover::{recover, recoverable, RecoverReport};
 pub use writer::{
     ChannelId, Overwrite, Qos, Recorder, RecordingSummary, CDR_LE_HEADER, DEFAULT_FLUSH_INTERVAL_NS,

@@ -160,23 +160,35 @@ pub struct Timed<T> {
     pub message: T,
 }
 
+/// Why a CDR message could not be decoded.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CdrError {
+    /// The encapsulation is not plain CDR (little or big endian).
+    #[error("unsupported CDR encapsulation 0x{:02x}{:02x} (expected plain CDR)", .0[0], .0[1])]
+    Encapsulation([u8; 2]),
+    /// The message is shorter than its 4-byte header.
+    #[error("message shorter than its CDR header")]
+    NoHeader,
+    /// The payload does not decode as the type.
+    #[error("{0}")]
+    Decode(String),
+}
+
 /// Decodes a CDR message (with its 4-byte encapsulation header).
-pub fn decode_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, String> {
+pub fn decode_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, CdrError> {
     match data {
         [0x00, 0x01, _, _, payload @ ..] => {
             cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(payload)
                 .map(|(value, _)| value)
-                .map_err(|e| e.to_string())
+                .map_err(|e| CdrError::Decode(e.to_string()))
         }
         [0x00, 0x00, _, _, payload @ ..] => {
             cdr_encoding::from_bytes::<T, byteorder::BigEndian>(payload)
                 .map(|(value, _)| value)
-                .map_err(|e| e.to_string())
+                .map_err(|e| CdrError::Decode(e.to_string()))
         }
-        [a, b, ..] => Err(format!(
-            "unsupported CDR encapsulation 0x{a:02x}{b:02x} (expected plain CDR)"
-        )),
-        _ => Err("message shorter than its CDR header".to_string()),
+        [a, b, ..] => Err(CdrError::Encapsulation([*a, *b])),
+        _ => Err(CdrError::NoHeader),
     }
 }
 
@@ -375,7 +387,7 @@ impl Recording {
     fn map_chunks<R: Send>(
         &self,
         channel_id: Option<u16>,
-        f: impl Fn(&mcap::Message) -> Result<R, String> + Sync,
+        f: impl Fn(&mcap::Message) -> Result<R, CdrError> + Sync,
     ) -> Result<Vec<Vec<R>>, RecordError> {
         use rayon::prelude::*;
         enum Unit<'a> {
@@ -463,7 +475,7 @@ impl Recording {
     fn decode_channel_with<R: Send>(
         &self,
         channel_id: Option<u16>,
-        f: impl Fn(&mcap::Message) -> Result<R, String> + Sync,
+        f: impl Fn(&mcap::Message) -> Result<R, CdrError> + Sync,
     ) -> Result<Vec<R>, RecordError> {
         Ok(self
             .map_chunks(channel_id, f)?

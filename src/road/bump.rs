@@ -2,8 +2,7 @@
 
 use std::f64::consts::{PI, TAU};
 
-use super::error::{finite, non_negative, positive};
-use super::params::{ROAD_BUMP_HEIGHT, ROAD_BUMP_LENGTH, ROAD_BUMP_START, ROAD_VEHICLE_SPEED};
+use super::error::{finite, non_negative, positive, RoadQuantity as Q};
 use super::{Road, RoadError};
 
 /// The bump's profile along its length.
@@ -48,10 +47,10 @@ impl Bump {
         start_s: f64,
         shape: BumpShape,
     ) -> Result<Self, RoadError> {
-        let height_m = finite(ROAD_BUMP_HEIGHT, height_m)?;
-        let length_m = positive(ROAD_BUMP_LENGTH, length_m)?;
-        let vehicle_speed_m_per_s = positive(ROAD_VEHICLE_SPEED, vehicle_speed_m_per_s)?;
-        let start_s = non_negative(ROAD_BUMP_START, start_s)?;
+        let height_m = finite(Q::BumpHeight, height_m)?;
+        let length_m = positive(Q::BumpLength, length_m)?;
+        let vehicle_speed_m_per_s = positive(Q::VehicleSpeed, vehicle_speed_m_per_s)?;
+        let start_s = non_negative(Q::BumpStart, start_s)?;
         Ok(Self {
             height_m,
             length_m,

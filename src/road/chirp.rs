@@ -2,10 +2,7 @@
 
 use std::f64::consts::TAU;
 
-use super::error::{non_negative, positive};
-use super::params::{
-    ROAD_AMPLITUDE, ROAD_CHIRP_DURATION, ROAD_CHIRP_END_FREQUENCY, ROAD_CHIRP_START_FREQUENCY,
-};
+use super::error::{non_negative, positive, RoadQuantity as Q};
 use super::{Road, RoadError};
 
 /// How the instantaneous frequency moves from the start to the end frequency.
@@ -58,10 +55,10 @@ impl Chirp {
         amplitude_m: f64,
         sweep: Sweep,
     ) -> Result<Self, RoadError> {
-        let f0 = positive(ROAD_CHIRP_START_FREQUENCY, start_frequency_hz)?;
-        let f1 = positive(ROAD_CHIRP_END_FREQUENCY, end_frequency_hz)?;
-        let duration_s = positive(ROAD_CHIRP_DURATION, duration_s)?;
-        let amplitude_m = non_negative(ROAD_AMPLITUDE, amplitude_m)?;
+        let f0 = positive(Q::ChirpStartFrequency, start_frequency_hz)?;
+        let f1 = positive(Q::ChirpEndFrequency, end_frequency_hz)?;
+        let duration_s = positive(Q::ChirpDuration, duration_s)?;
+        let amplitude_m = non_negative(Q::Amplitude, amplitude_m)?;
         let mut chirp = Self {
             start_frequency_hz: f0,
             end_frequency_hz: f1,

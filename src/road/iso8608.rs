@@ -26,8 +26,7 @@
 
 use std::f64::consts::TAU;
 
-use super::error::positive;
-use super::params::ROAD_VEHICLE_SPEED;
+use super::error::{positive, RoadQuantity as Q};
 use super::rng::SplitMix64;
 use super::{Road, RoadError};
 
@@ -149,7 +148,7 @@ impl Iso8608 {
         vehicle_speed_m_per_s: f64,
         seed: u64,
     ) -> Result<Self, RoadError> {
-        let v = positive(ROAD_VEHICLE_SPEED, vehicle_speed_m_per_s)?;
+        let v = positive(Q::VehicleSpeed, vehicle_speed_m_per_s)?;
         let mut rng = SplitMix64::new(seed);
         let mut terms = Vec::with_capacity(ISO8608_TERMS);
         let mut lower = ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M;

@@ -3,8 +3,8 @@
 //! A road is anything with [`Road::displacement_m`]; [`span`] samples it at the three points
 //! of a step that the integrators take (start, middle, end).
 //!
-//! Generators (each validated at construction, errors as [`RoadError`] naming the ROS
-//! parameter and the value): [`Sine`] (the paper's), [`SteppedSine`], [`Chirp`], [`Step`],
+//! Generators (each validated at construction, errors as [`RoadError`] naming the setting
+//! as a [`RoadQuantity`] and the value): [`Sine`] (the paper's), [`SteppedSine`], [`Chirp`], [`Step`],
 //! [`Bump`], [`Iso8608`] (seeded random road); [`SampledRoad`] interpolates samples from the
 //! `road_profile` topic. [`RoadSource`] is all of them behind one type, built from the ROS
 //! parameters listed in [`ROAD_PARAMETERS`].
@@ -27,7 +27,7 @@ mod stepped_sine;
 
 pub use bump::{Bump, BumpShape};
 pub use chirp::{Chirp, Sweep};
-pub use error::RoadError;
+pub use error::{RoadError, RoadQuantity};
 pub use iso8608::{
     Iso8608, RoughnessClass, ISO8608_MAX_SPATIAL_FREQUENCY_CYCLES_PER_M,
     ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M, ISO8608_OCTAVES,

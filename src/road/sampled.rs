@@ -1,8 +1,7 @@
 //! A road from samples (stamp [s], displacement [m]) arriving from a topic
 //! (`road_source = topic`, the `road_profile` subscription), interpolated linearly.
 
-use super::error::non_negative;
-use super::params::{ROAD_TOPIC_CAPACITY, ROAD_TOPIC_MAX_LEAD};
+use super::error::{non_negative, RoadQuantity as Q};
 use super::{Road, RoadError};
 
 /// Why [`SampledRoad::push`] refused a sample. The road is unchanged.
@@ -89,12 +88,12 @@ impl SampledRoad {
     pub fn new(capacity: usize, max_lead_s: f64) -> Result<Self, RoadError> {
         if capacity < 2 {
             return Err(RoadError::InvalidInteger {
-                name: ROAD_TOPIC_CAPACITY,
+                quantity: Q::TopicCapacity,
                 value: i64::try_from(capacity).unwrap_or(i64::MAX),
                 rule: "must be at least 2",
             });
         }
-        let max_lead_s = non_negative(ROAD_TOPIC_MAX_LEAD, max_lead_s)?;
+        let max_lead_s = non_negative(Q::TopicMaxLead, max_lead_s)?;
         Ok(Self {
             stamps_s: vec![0.0; capacity].into_boxed_slice(),
             values_m: vec![0.0; capacity].into_boxed_slice(),

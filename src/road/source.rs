@@ -2,7 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use super::error::{non_negative, positive};
+use super::error::{non_negative, positive, RoadQuantity as Q};
 use super::params::*;
 use super::{
     Bump, BumpShape, Chirp, Iso8608, Road, RoadError, RoughnessClass, SampledRoad, Sine, Step,
@@ -75,94 +75,94 @@ impl RoadSource {
         lookup: impl Fn(&str) -> Option<RoadSetting>,
     ) -> Result<Self, RoadError> {
         let p = Lookup(&lookup);
-        let source = p.string(ROAD_SOURCE)?;
+        let source = p.string(Q::Source)?;
         Ok(match source.as_str() {
             "zero" => RoadSource::Zero,
             "sine" => RoadSource::Sine(Sine {
-                amplitude_m: non_negative(ROAD_AMPLITUDE, p.double(ROAD_AMPLITUDE)?)?,
-                frequency_hz: positive(ROAD_FREQUENCY, p.double(ROAD_FREQUENCY)?)?,
+                amplitude_m: non_negative(Q::Amplitude, p.double(Q::Amplitude)?)?,
+                frequency_hz: positive(Q::Frequency, p.double(Q::Frequency)?)?,
             }),
             "sweep" => RoadSource::SteppedSine(SteppedSine::new(
-                &p.double_array(ROAD_SWEEP_FREQUENCIES)?,
-                p.double(ROAD_AMPLITUDE)?,
-                p.double(ROAD_SWEEP_DWELL)?,
+                &p.double_array(Q::SweepFrequencies)?,
+                p.double(Q::Amplitude)?,
+                p.double(Q::SweepDwell)?,
             )?),
             "chirp" => {
-                let sweep = match p.string(ROAD_CHIRP_SWEEP)?.as_str() {
+                let sweep = match p.string(Q::ChirpSweep)?.as_str() {
                     "linear" => Sweep::Linear,
                     "logarithmic" => Sweep::Logarithmic,
                     other => {
                         return Err(RoadError::InvalidChoice {
-                            name: ROAD_CHIRP_SWEEP,
+                            quantity: Q::ChirpSweep,
                             value: other.to_owned(),
                             expected: "linear, logarithmic",
                         })
                     }
                 };
                 RoadSource::Chirp(Chirp::new(
-                    p.double(ROAD_CHIRP_START_FREQUENCY)?,
-                    p.double(ROAD_CHIRP_END_FREQUENCY)?,
-                    p.double(ROAD_CHIRP_DURATION)?,
-                    p.double(ROAD_AMPLITUDE)?,
+                    p.double(Q::ChirpStartFrequency)?,
+                    p.double(Q::ChirpEndFrequency)?,
+                    p.double(Q::ChirpDuration)?,
+                    p.double(Q::Amplitude)?,
                     sweep,
                 )?)
             }
             "step" => RoadSource::Step(Step::new(
-                p.double(ROAD_STEP_HEIGHT)?,
-                p.double(ROAD_STEP_START)?,
+                p.double(Q::StepHeight)?,
+                p.double(Q::StepStart)?,
             )?),
             "bump" => {
-                let shape = match p.string(ROAD_BUMP_SHAPE)?.as_str() {
+                let shape = match p.string(Q::BumpShape)?.as_str() {
                     "half_sine" => BumpShape::HalfSine,
                     "one_minus_cosine" => BumpShape::OneMinusCosine,
                     other => {
                         return Err(RoadError::InvalidChoice {
-                            name: ROAD_BUMP_SHAPE,
+                            quantity: Q::BumpShape,
                             value: other.to_owned(),
                             expected: "one_minus_cosine, half_sine",
                         })
                     }
                 };
                 RoadSource::Bump(Bump::new(
-                    p.double(ROAD_BUMP_HEIGHT)?,
-                    p.double(ROAD_BUMP_LENGTH)?,
-                    p.double(ROAD_VEHICLE_SPEED)?,
-                    p.double(ROAD_BUMP_START)?,
+                    p.double(Q::BumpHeight)?,
+                    p.double(Q::BumpLength)?,
+                    p.double(Q::VehicleSpeed)?,
+                    p.double(Q::BumpStart)?,
                     shape,
                 )?)
             }
             "iso8608" => {
-                let letter = p.string(ROAD_ISO8608_CLASS)?;
+                let letter = p.string(Q::Iso8608Class)?;
                 let class =
                     RoughnessClass::from_letter(&letter).ok_or(RoadError::InvalidChoice {
-                        name: ROAD_ISO8608_CLASS,
+                        quantity: Q::Iso8608Class,
                         value: letter,
                         expected: "A, B, C, D, E, F, G, H",
                     })?;
-                let seed = p.integer(ROAD_SEED)?;
+                let seed = p.integer(Q::Seed)?;
                 let seed = u64::try_from(seed).map_err(|_| RoadError::InvalidInteger {
-                    name: ROAD_SEED,
+                    quantity: Q::Seed,
                     value: seed,
                     rule: "must not be negative",
                 })?;
-                RoadSource::Iso8608(Iso8608::new(class, p.double(ROAD_VEHICLE_SPEED)?, seed)?)
+                RoadSource::Iso8608(Iso8608::new(class, p.double(Q::VehicleSpeed)?, seed)?)
             }
             "topic" => {
-                let capacity = p.integer(ROAD_TOPIC_CAPACITY)?;
+                let capacity = p.integer(Q::TopicCapacity)?;
                 // Beyond 2^24 samples (two 128 MiB buffers) is a mistake, not a need.
                 let capacity = usize::try_from(capacity)
                     .ok()
                     .filter(|c| (2..=1 << 24).contains(c))
                     .ok_or(RoadError::InvalidInteger {
-                        name: ROAD_TOPIC_CAPACITY,
+                        quantity: Q::TopicCapacity,
                         value: capacity,
                         rule: "must be between 2 and 16777216",
                     })?;
-                RoadSource::Sampled(SampledRoad::new(capacity, p.double(ROAD_TOPIC_MAX_LEAD)?)?)
+                RoadSource::Sampled(SampledRoad::new(capacity, p.double(Q::TopicMaxLead)?)?)
             }
             other => {
                 return Err(RoadError::InvalidChoice {
-                    name: ROAD_SOURCE,
+                    quantity: Q::Source,
                     value: other.to_owned(),
                     expected: ROAD_SOURCE_CHOICES,
                 })
@@ -212,11 +212,11 @@ impl RoadSource {
 struct Lookup<'a, F: Fn(&str) -> Option<RoadSetting>>(&'a F);
 
 impl<F: Fn(&str) -> Option<RoadSetting>> Lookup<'_, F> {
-    fn value(&self, name: &'static str) -> Option<RoadSetting> {
-        (self.0)(name).or_else(|| road_parameter(name).map(|p| p.default.to_setting()))
+    fn value(&self, q: Q) -> Option<RoadSetting> {
+        (self.0)(q.name()).or_else(|| road_parameter(q.name()).map(|p| p.default.to_setting()))
     }
 
-    fn double(&self, name: &'static str) -> Result<f64, RoadError> {
+    fn double(&self, name: Q) -> Result<f64, RoadError> {
         match self.value(name) {
             Some(RoadSetting::Double(v)) => Ok(v),
             Some(RoadSetting::Integer(i)) => exact_f64(name, i),
@@ -224,21 +224,21 @@ impl<F: Fn(&str) -> Option<RoadSetting>> Lookup<'_, F> {
         }
     }
 
-    fn integer(&self, name: &'static str) -> Result<i64, RoadError> {
+    fn integer(&self, name: Q) -> Result<i64, RoadError> {
         match self.value(name) {
             Some(RoadSetting::Integer(i)) => Ok(i),
             other => Err(wrong_type(name, "integer", &other)),
         }
     }
 
-    fn string(&self, name: &'static str) -> Result<String, RoadError> {
+    fn string(&self, name: Q) -> Result<String, RoadError> {
         match self.value(name) {
             Some(RoadSetting::String(s)) => Ok(s),
             other => Err(wrong_type(name, "string", &other)),
         }
     }
 
-    fn double_array(&self, name: &'static str) -> Result<Vec<f64>, RoadError> {
+    fn double_array(&self, name: Q) -> Result<Vec<f64>, RoadError> {
         match self.value(name) {
             Some(RoadSetting::DoubleArray(v)) => Ok(v),
             Some(RoadSetting::IntegerArray(v)) => {
@@ -249,28 +249,28 @@ impl<F: Fn(&str) -> Option<RoadSetting>> Lookup<'_, F> {
     }
 }
 
-fn exact_f64(name: &'static str, i: i64) -> Result<f64, RoadError> {
+fn exact_f64(name: Q, i: i64) -> Result<f64, RoadError> {
     let v = i as f64;
     // i64 -> f64 -> i128 round trip: exact iff the integer has at most 53 significant bits.
     if v as i128 == i as i128 {
         Ok(v)
     } else {
         Err(RoadError::InvalidInteger {
-            name,
+            quantity: name,
             value: i,
             rule: "is not exactly representable as a double",
         })
     }
 }
 
-fn wrong_type(name: &'static str, expected: &'static str, got: &Option<RoadSetting>) -> RoadError {
+fn wrong_type(name: Q, expected: &'static str, got: &Option<RoadSetting>) -> RoadError {
     let got = match got {
         Some(RoadSetting::Other(text)) => text.clone(),
         Some(v) => format!("{v:?}"),
         None => "NotSet".to_string(),
     };
     RoadError::WrongType {
-        name,
+        quantity: name,
         expected,
         got,
     }

@@ -1,7 +1,6 @@
 //! A step: the road rises (or drops) by a height at one instant, e.g. driving up a kerb.
 
-use super::error::{finite, non_negative};
-use super::params::{ROAD_STEP_HEIGHT, ROAD_STEP_START};
+use super::error::{finite, non_negative, RoadQuantity as Q};
 use super::{Road, RoadError};
 
 /// An **ideal** step: r(t) = 0 for t < `start_s`, `height_m` for t >= `start_s`.
@@ -20,8 +19,8 @@ impl Step {
     /// A step of `height_m` [m] (finite; negative drops) at `start_s` [s] (finite, >= 0).
     pub fn new(height_m: f64, start_s: f64) -> Result<Self, RoadError> {
         Ok(Self {
-            height_m: finite(ROAD_STEP_HEIGHT, height_m)?,
-            start_s: non_negative(ROAD_STEP_START, start_s)?,
+            height_m: finite(Q::StepHeight, height_m)?,
+            start_s: non_negative(Q::StepStart, start_s)?,
         })
     }
 

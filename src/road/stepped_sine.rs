@@ -3,8 +3,7 @@
 
 use std::f64::consts::TAU;
 
-use super::error::{non_negative, positive};
-use super::params::{ROAD_AMPLITUDE, ROAD_SWEEP_DWELL, ROAD_SWEEP_FREQUENCIES};
+use super::error::{non_negative, positive, RoadQuantity as Q};
 use super::{Road, RoadError};
 
 /// r(t) = A sin(phi_k + 2 pi f_k (t - k T)) for k T <= t < (k + 1) T, where f_k is the k-th
@@ -33,21 +32,21 @@ impl SteppedSine {
     pub fn new(frequencies_hz: &[f64], amplitude_m: f64, dwell_s: f64) -> Result<Self, RoadError> {
         if frequencies_hz.is_empty() {
             return Err(RoadError::EmptyList {
-                name: ROAD_SWEEP_FREQUENCIES,
+                quantity: Q::SweepFrequencies,
             });
         }
         for (index, &value) in frequencies_hz.iter().enumerate() {
             if !(value.is_finite() && value > 0.0) {
                 return Err(RoadError::InvalidElement {
-                    name: ROAD_SWEEP_FREQUENCIES,
+                    quantity: Q::SweepFrequencies,
                     index,
                     value,
                     rule: "must be finite and greater than 0",
                 });
             }
         }
-        let amplitude_m = non_negative(ROAD_AMPLITUDE, amplitude_m)?;
-        let dwell_s = positive(ROAD_SWEEP_DWELL, dwell_s)?;
+        let amplitude_m = non_negative(Q::Amplitude, amplitude_m)?;
+        let dwell_s = positive(Q::SweepDwell, dwell_s)?;
         let mut start_phases_rad = Vec::with_capacity(frequencies_hz.len());
         let mut phase_rad = 0.0_f64;
         for &f in frequencies_hz {
@@ -163,7 +162,7 @@ mod tests {
         assert_eq!(
             SteppedSine::new(&[], 0.02, 1.0),
             Err(RoadError::EmptyList {
-                name: "road_sweep_frequencies"
+                quantity: crate::road::RoadQuantity::SweepFrequencies
             })
         );
         let err = SteppedSine::new(&[1.0, -2.0], 0.02, 1.0).unwrap_err();

@@ -31,7 +31,7 @@ use std::f64::consts::PI;
 
 use num_complex::Complex64;
 
-use crate::model::{Outputs, Params};
+use crate::model::{characteristic_polynomial, Outputs, Params};
 use crate::road::{
     RoughnessClass, ISO8608_MAX_SPATIAL_FREQUENCY_CYCLES_PER_M,
     ISO8608_MIN_SPATIAL_FREQUENCY_CYCLES_PER_M,
@@ -531,7 +531,6 @@ impl SpectralLine {
 /// largest steady-state amplitudes (A |H|); for random roads they are `None`.
 pub fn analytic_metrics(params: &Params, spectrum: &RoadSpectrum) -> Metrics {
     let m2 = params.sprung_mass_kg();
-    let m1 = params.unsprung_mass_kg();
     let ks = params.suspension_stiffness_n_per_m();
     let c = params.suspension_damping_n_s_per_m();
     let kw = params.tire_stiffness_n_per_m();
@@ -541,11 +540,7 @@ pub fn analytic_metrics(params: &Params, spectrum: &RoadSpectrum) -> Metrics {
     for line in &spectrum.lines {
         let s = Complex64::new(0.0, 2.0 * PI * line.frequency_hz);
         let s2 = s * s;
-        let d = s2 * s2 * (m1 * m2)
-            + s2 * s * (c * (m1 + m2))
-            + s2 * (ks * (m1 + m2) + kw * m2)
-            + s * (c * kw)
-            + ks * kw;
+        let d = characteristic_polynomial(params, s);
         let inv_d2 = 1.0 / d.norm_sqr();
         // y2'' / r = s^2 Kw (C s + Ks) / D; (y2 - y1) / r = -Kw m2 s^2 / D;
         // (y1 - r) / r = (Kw (m2 s^2 + C s + Ks) - D) / D.

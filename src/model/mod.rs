@@ -30,7 +30,8 @@ pub use params::{
     PAPER_TIRE_STIFFNESS_N_PER_M, PAPER_UNSPRUNG_MASS_KG, PARAM_NAMES, STANDARD_GRAVITY_M_PER_S2,
 };
 pub use response::{
-    find_peaks, frequency_response, golden_section_max, peak_kind, Output, Peak, PeakKind,
+    characteristic_polynomial, find_peaks, frequency_response, golden_section_max, peak_kind,
+    Output, Peak, PeakKind,
 };
 pub use semi_active::{DamperBounds, DamperLaw, SemiActiveModel, Suspension, SuspensionMode};
 pub(crate) use stepper::ExactCoefficients;

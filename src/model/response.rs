@@ -67,20 +67,31 @@ impl Output {
     }
 }
 
-/// The complex ratio output / road at `frequency_hz`.
-pub fn frequency_response(params: &Params, output: Output, frequency_hz: f64) -> Complex64 {
+/// The characteristic polynomial D(s) = m1 m2 s^4 + C (m1 + m2) s^3 + (Ks (m1 + m2) + Kw m2) s^2
+/// + C Kw s + Ks Kw: the denominator of every transfer function road -> output.
+pub fn characteristic_polynomial(params: &Params, s: Complex64) -> Complex64 {
     let m2 = params.sprung_mass_kg();
     let m1 = params.unsprung_mass_kg();
     let ks = params.suspension_stiffness_n_per_m();
     let c = params.suspension_damping_n_s_per_m();
     let kw = params.tire_stiffness_n_per_m();
-    let s = Complex64::new(0.0, 2.0 * PI * frequency_hz);
     let s2 = s * s;
-    let d = s2 * s2 * (m1 * m2)
+    s2 * s2 * (m1 * m2)
         + s2 * s * (c * (m1 + m2))
         + s2 * (ks * (m1 + m2) + kw * m2)
         + s * (c * kw)
-        + ks * kw;
+        + ks * kw
+}
+
+/// The complex ratio output / road at `frequency_hz`.
+pub fn frequency_response(params: &Params, output: Output, frequency_hz: f64) -> Complex64 {
+    let m2 = params.sprung_mass_kg();
+    let ks = params.suspension_stiffness_n_per_m();
+    let c = params.suspension_damping_n_s_per_m();
+    let kw = params.tire_stiffness_n_per_m();
+    let s = Complex64::new(0.0, 2.0 * PI * frequency_hz);
+    let s2 = s * s;
+    let d = characteristic_polynomial(params, s);
     match output {
         Output::SprungDisplacement => kw * (s * c + ks) / d,
         Output::UnsprungDisplacement => kw * (s2 * m2 + s * c + ks) / d,

@@ -28,12 +28,14 @@ mod report;
 mod section_4_4;
 mod verdict;
 
+use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use serde_json::{json, Value};
 
 use crate::analysis::gain::{self, Analysis, Options};
+use crate::analysis::plot::{Layout, Plot};
 use crate::model::{Integrator, Params};
 use crate::record::Recording;
 use crate::sim::{self, Settle, SineRun};
@@ -337,6 +339,21 @@ pub fn run(out: &Path, options: &StudyOptions, progress: Progress) -> Result<Val
             cycles,
         },
     )
+}
+
+/// Draws a plot into `out` and notes any layout problem it has.
+fn draw(
+    plot: &Plot,
+    out: &Path,
+    stem: &str,
+    problems: &mut BTreeMap<String, Vec<String>>,
+) -> Result<Layout, StudyError> {
+    let (_, layout) = plot.write_both(out, stem)?;
+    let p = layout.problems(plot);
+    if !p.is_empty() {
+        problems.insert(stem.to_string(), p);
+    }
+    Ok(layout)
 }
 
 /// How the study ran, for the report.

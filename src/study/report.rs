@@ -14,29 +14,14 @@ use super::verdict::{
     argmax, argmin, join, judge, resolution, resolution_pick, strictly_increasing, Claims, Verdict,
 };
 use super::{
-    params_json, write, CaseResult, Run, StudyError, DAMPING_RATIOS, GRID_HZ,
+    draw, params_json, write, CaseResult, Run, StudyError, DAMPING_RATIOS, GRID_HZ,
     NATURAL_FREQUENCIES_HZ, SECTION_4_3_RESONANCE_HZ,
 };
-use crate::analysis::plot::{Curve, Layout, Marker, Plot, Scale};
+use crate::analysis::plot::{Curve, Marker, Plot, Scale};
 use crate::model::{frequency_response, Output, Params, PeakKind};
 
 /// A 4.2 case: its parameters and the located maxima of its gain, paper's MSA and RMS y2''.
 type Row42 = (Params, Vec<Located>, Vec<Located>, Vec<Located>);
-
-/// Draws a plot into `out` and notes any layout problem it has.
-pub(super) fn draw(
-    plot: &Plot,
-    out: &Path,
-    stem: &str,
-    problems: &mut BTreeMap<String, Vec<String>>,
-) -> Result<Layout, StudyError> {
-    let (_, layout) = plot.write_both(out, stem)?;
-    let p = layout.problems(plot);
-    if !p.is_empty() {
-        problems.insert(stem.to_string(), p);
-    }
-    Ok(layout)
-}
 
 #[allow(clippy::too_many_lines, clippy::approx_constant)] // the paper's tables, as printed
 pub(super) fn report(

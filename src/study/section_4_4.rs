@@ -8,9 +8,8 @@ use std::path::Path;
 use serde_json::{json, Value};
 
 use super::exact::{minimise_over_damping, params_4_4, startup_4_4, steady_4_4};
-use super::report::draw;
 use super::verdict::{argmin, Claims, Verdict};
-use super::{Run, StudyError, SECTION_4_4_DAMPING_RATIOS};
+use super::{draw, Run, StudyError, SECTION_4_4_DAMPING_RATIOS};
 use crate::analysis::plot::{Curve, Marker, Plot, Scale};
 use crate::model::golden_section_max;
 

@@ -417,6 +417,29 @@ pub struct SimArgs {
     pub settle: f64,
 }
 
+/// The `simulation` object of `optimize --json` and `metrics --json`: how the simulated objective
+/// ran.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct SimulationReport {
+    /// Simulation step [s].
+    pub dt_s: f64,
+    /// Simulated time per design [s].
+    pub duration_s: f64,
+    /// Time before the metrics start counting [s].
+    pub settle_s: f64,
+}
+
+impl SimArgs {
+    /// The options as the `--json` documents report them.
+    pub fn report(&self) -> SimulationReport {
+        SimulationReport {
+            dt_s: self.dt,
+            duration_s: self.duration,
+            settle_s: self.settle,
+        }
+    }
+}
+
 /// Semi-active damper options.
 #[derive(Debug, Clone, Args)]
 pub struct SemiActiveArgs {

@@ -145,7 +145,7 @@ pub fn run(args: &MetricsArgs) -> Result<()> {
             "road": road.json,
             "parameters": params_json(&params),
             "analytic": metrics_json(&analytic),
-            "simulation": simulated.as_ref().map(|_| json!({ "dt_s": args.sim.dt, "duration_s": args.sim.duration, "settle_s": args.sim.settle })),
+            "simulation": simulated.as_ref().map(|_| args.sim.report()),
             "simulated": simulated.as_ref().map(|m| modes_json(m, None)),
         }));
     }

@@ -307,7 +307,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
         return print_json(&json!({
             "road": road.json,
             "method": match args.method { Method::Analytic => "analytic", Method::Simulation => "simulation" },
-            "simulation": sim.as_ref().map(|_| json!({ "dt_s": args.sim.dt, "duration_s": args.sim.duration, "settle_s": args.sim.settle })),
+            "simulation": sim.as_ref().map(|_| args.sim.report()),
             "car": { "sprung_mass_kg": reference.sprung_mass_kg(), "unsprung_mass_kg": reference.unsprung_mass_kg(), "tire_stiffness_n_per_m": reference.tire_stiffness_n_per_m(), "static_tire_load_n": reference.static_tire_load_n() },
             "limits": { "max_rms_working_space_m": limits.max_rms_working_space_m, "max_rms_dynamic_tire_load_ratio": limits.max_rms_dynamic_tire_load_ratio },
             "search_range": {

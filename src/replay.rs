@@ -60,25 +60,13 @@ pub struct NodeRun {
     pub mode: SuspensionMode,
     /// The actuator commands the loop took, in order (a closed-loop run; empty otherwise).
     pub commands: Vec<RecordedCommand>,
+    /// The damper's changes after the start (mode or settings), in order.
+    pub mode_changes: Vec<ModePeriod>,
     /// `command_timeout` [ns] of the run.
     pub command_timeout_ns: i64,
 }
 
-/// An actuator command as a node recording holds it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RecordedCommand {
-    /// When the loop took it in: the stamp of the latest state then [ns] (it applies from the
-    /// next step on).
-    pub taken_ns: i64,
-    /// Its stamp [ns] (for the staleness).
-    pub stamp_ns: i64,
-    /// The step of the state it answers.
-    pub step: u64,
-    /// Force [N].
-    pub force_n: f64,
-    /// Damping [N s/m].
-    pub damping_n_s_per_m: f64,
-}
+pub use crate::record::closed_loop::{ModePeriod, RecordedCommand};
 
 /// What went wrong.
 #[derive(Debug, thiserror::Error)]
@@ -202,6 +190,7 @@ fn replay_node(
     let mut report = ReplayReport::default();
     let mut last_good = model.state();
     let (mut next_sample, mut next_params, mut next_command) = (0usize, 0usize, 0usize);
+    let mut next_mode = 0usize;
     let mut command: Option<RecordedCommand> = None;
     let mut prev_r: Option<f64> = None;
     let steps = if lock_step {
@@ -217,10 +206,21 @@ fn replay_node(
             model.set_params(run.param_changes[next_params].1)?;
             next_params += 1;
         }
+        // A change of damper, before the commands taken at the same step (the loop's order);
+        // one of another name forgets the latest command.
+        while next_mode < run.mode_changes.len() && run.mode_changes[next_mode].from_step <= k + 1
+        {
+            let mode = run.mode_changes[next_mode].mode;
+            if model.mode().name() != mode.name() {
+                command = None;
+            }
+            model.reconfigure(*model.params(), mode)?;
+            next_mode += 1;
+        }
         // A closed loop in lock-step on a generated road steps over the generator's road (the
         // open lock-step, and a `topic` road, over the samples).
         let generated =
-            matches!(run.mode, SuspensionMode::ClosedLoop(_)) && road.sampled_mut().is_none();
+            matches!(model.mode(), SuspensionMode::ClosedLoop(_)) && road.sampled_mut().is_none();
         let span = if lock_step && generated {
             road::span(&road, k, dt_s)
         } else if lock_step {
@@ -566,12 +566,21 @@ fn node_run(
             .map_err(|e| anyhow!("{path}: a recorded parameter set is invalid: {e}"))?;
         param_changes.push((t.log_time_ns as i64, set));
     }
-    // Road and damper settings changed at run time are not replayed: say so.
+    let closed = crate::record::closed_loop::ClosedLoopRecording::read(rec)?.unwrap_or_default();
+    let (commands, mode_changes) = (
+        closed.commands.clone(),
+        closed.modes.iter().skip(1).copied().collect(),
+    );
+    // Road settings changed at run time are not replayed: say so.
     if let Ok(channel) = rec.channel_by_topic("/parameter_events") {
         let events =
             rec.decode_channel::<ros2_client::parameters::raw::ParameterEvent>(channel.id)?;
-        let not_replayed =
-            |name: &str| name.starts_with("road_") || crate::model::is_damper_parameter(name);
+        // The damper's changes are replayed when the recording says each one's step and
+        // settings (its `suspension_mode` records).
+        let not_replayed = |name: &str| {
+            name.starts_with("road_")
+                || (crate::model::is_damper_parameter(name) && !closed.modes_with_settings)
+        };
         if let Some(e) = events.iter().find(|e| {
             e.message
                 .changed_parameters
@@ -584,18 +593,6 @@ fn node_run(
             );
         }
     }
-    let commands = crate::record::optional(rec.actuator_commands(None))?
-        .map(|(_, c)| c)
-        .unwrap_or_default()
-        .iter()
-        .map(|t| RecordedCommand {
-            taken_ns: t.log_time_ns as i64,
-            stamp_ns: t.message.header.stamp.to_nanos(),
-            step: t.message.step,
-            force_n: t.message.force,
-            damping_n_s_per_m: t.message.damping,
-        })
-        .collect();
     let command_timeout_ns = match map.get(crate::node::params::COMMAND_TIMEOUT) {
         Some(ParameterValue::Double(t)) => (t * 1e9) as i64,
         _ => (crate::node::params::COMMAND_TIMEOUT_DEFAULT_S * 1e9) as i64,
@@ -612,6 +609,7 @@ fn node_run(
         param_changes,
         mode,
         commands,
+        mode_changes,
         command_timeout_ns,
     };
     let description = format!(

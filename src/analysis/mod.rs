@@ -3,6 +3,7 @@
 mod sine_fit;
 
 pub use sine_fit::{fit_sine, wrap_deg, SineFit, SineFitAccumulator, SineFitError};
+pub mod closed_loop;
 pub mod comfort;
 pub mod gain;
 pub mod plot;

@@ -247,13 +247,61 @@ fn plots(dir: &Path, a: &Analysis) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
+/// A closed-loop recording from which no gain can be estimated: its closed loop alone, and
+/// why there is no gain.
+fn closed_loop_only(
+    args: &AnalyzeArgs,
+    summary: &quarter_car::record::closed_loop::ClosedLoopSummary,
+    why: &str,
+) -> Result<()> {
+    let note = format!("no gain estimated: {why}");
+    if args.json {
+        return print_json(&json!({
+            "file": args.file.display().to_string(),
+            "method": Value::Null,
+            "segments": [],
+            "spectra": [],
+            "closed_loop": summary.to_json(),
+            "notes": [note],
+        }));
+    }
+    if args.csv {
+        bail!("{}: {note}; no estimates for --csv", args.file.display());
+    }
+    println!("{}: a closed loop; {note}", args.file.display());
+    for line in summary.lines() {
+        println!("  {line}");
+    }
+    Ok(())
+}
+
 /// `quarter-car analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<()> {
     let started = std::time::Instant::now();
     let spinner = super::output::progress::spinner("analyze");
     spinner.set_message(format!("reading {}", args.file.display()));
     let recording = Recording::open(&args.file)?;
-    let input = gain::load(&recording, args.topic.as_deref())?;
+    // A closed loop: the force or damping over time beside the states, whether or not a gain
+    // can be estimated (a controller on a flat road excites no road gain).
+    let closed_loop = quarter_car::record::closed_loop::summarize(&recording)?;
+    if let Some((cl, applied, _)) = &closed_loop {
+        if let Some(dir) = &args.plot {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create the plot folder {}", dir.display()))?;
+            let (_, states) = recording.states(args.topic.as_deref())?;
+            let written =
+                quarter_car::analysis::closed_loop::time_plots(dir, &states, cl, applied)?;
+            log::info!("wrote {} closed-loop plots into {}", written.len(), dir.display());
+        }
+    }
+    let input = match (gain::load(&recording, args.topic.as_deref()), &closed_loop) {
+        (Ok(input), _) => input,
+        (Err(e), Some((_, _, summary))) => {
+            spinner.finish_and_clear();
+            return closed_loop_only(args, summary, &format!("{e:#}"));
+        }
+        (Err(e), None) => return Err(e.into()),
+    };
     let read_s = started.elapsed().as_secs_f64();
     let topic = recording
         .find_channel(
@@ -282,8 +330,16 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         "estimating gains from {} states",
         input.series.len()
     ));
-    let a = gain::analyze(&input, &options)
-        .with_context(|| format!("{}: no gain estimated", args.file.display()))?;
+    let a = match (gain::analyze(&input, &options), &closed_loop) {
+        (Ok(a), _) => a,
+        (Err(e), Some((_, _, summary))) => {
+            spinner.finish_and_clear();
+            return closed_loop_only(args, summary, &e.to_string());
+        }
+        (Err(e), None) => {
+            return Err(e).with_context(|| format!("{}: no gain estimated", args.file.display()))
+        }
+    };
     let analysis_s = analysis_started.elapsed().as_secs_f64();
     spinner.finish_and_clear();
     for n in &a.notes {
@@ -304,6 +360,7 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     if args.json {
         let mut doc = analysis_json(&args.file, &topic, &a);
         doc["states"] = json!(input.series.len());
+        doc["closed_loop"] = json!(closed_loop.as_ref().map(|(_, _, s)| s.to_json()));
         doc["timing"] = json!({"read_decode_s": read_s, "analysis_s": analysis_s});
         return print_json(&doc);
     }
@@ -437,6 +494,15 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
     }
     for n in &a.notes {
         writeln!(out, "note: {n}")?;
+    }
+    if let Some((_, _, summary)) = &closed_loop {
+        writeln!(
+            out,
+            "closed loop (the analytic gains above are the passive car's; this car had its damper from the commands):"
+        )?;
+        for line in summary.lines() {
+            writeln!(out, "  {line}")?;
+        }
     }
     if !a.excluded.is_empty() {
         writeln!(out, "left out:")?;

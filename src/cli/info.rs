@@ -1,4 +1,5 @@
-//! `quarter-car info`: topics, types, counts, duration, rates, parameters, gaps in step.
+//! `quarter-car info`: topics, types, counts, duration, rates, parameters, gaps in step, and
+//! a closed loop's modes, commands, force or damping applied and delays.
 
 use std::path::PathBuf;
 
@@ -68,6 +69,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         })
         .collect();
     let quarter_car_meta = metadata.get("quarter_car").cloned().unwrap_or_default();
+    let closed_loop = record::closed_loop::summarize(&rec)?.map(|(_, _, summary)| summary);
 
     if args.json {
         let topics: Vec<Value> = channels
@@ -92,6 +94,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "topics": topics,
             "parameter_sets": sets_json,
             "steps": steps,
+            "closed_loop": closed_loop.as_ref().map(|c| c.to_json()),
             "metadata": metadata,
         }));
     }
@@ -147,6 +150,12 @@ pub fn run(args: &InfoArgs) -> Result<()> {
                 p.suspension_damping,
                 p.tire_stiffness
             );
+        }
+    }
+    if let Some(c) = &closed_loop {
+        println!("closed loop (the commands on their steps, by the node's rules)");
+        for line in c.lines() {
+            println!("  {line}");
         }
     }
     if !quarter_car_meta.is_empty() {

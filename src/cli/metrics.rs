@@ -86,6 +86,9 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
     let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples)
         .map_err(|e| comfort_error(e, "the recording's sample step"))?;
     let duration_s = s.stamp_s[s.len() - 1] - t0;
+    // A closed loop: the actuator's figures beside the car's (summed over the same states).
+    let closed_loop = quarter_car::record::closed_loop::summarize(&recording)?
+        .map(|(_, _, summary)| summary);
     if args.json {
         return print_json(&json!({
             "recording": path.display().to_string(),
@@ -97,6 +100,7 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             "step_gaps": gaps.len(),
             "parameters": params_json(&params),
             "metrics": metrics_json(&m),
+            "closed_loop": closed_loop.as_ref().map(|c| c.to_json()),
         }));
     }
     println!(
@@ -110,6 +114,12 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
         args.sim.settle
     );
     print_metrics(&m);
+    if let Some(c) = &closed_loop {
+        println!("Closed loop (over the whole recording):");
+        for line in c.lines() {
+            println!("  {line}");
+        }
+    }
     if !gaps.is_empty() {
         println!(
             "  note: {} gaps in step; the Wk filter assumes evenly spaced samples",

@@ -41,7 +41,7 @@ use ros2_client::ParameterValue;
 use super::actuator::CommandIn;
 use super::ring::Producer;
 use super::rt::{ClockMode, Input, Replayed};
-use crate::model::{Params, PARAM_NAMES};
+use crate::model::{Params, SuspensionMode, PARAM_NAMES};
 use crate::replay::{NodeRun, ReplayRoad};
 
 /// A replay, ready to run.
@@ -96,7 +96,8 @@ impl Plan {
             }
             ReplayRoad::LockStep(run) => {
                 let parameters = node_parameters(recorded.node_parameters);
-                Ok(Self::lock_step(run, parameters, recorded.description))
+                Self::lock_step(run, parameters, recorded.description)
+                    .map_err(|e| anyhow::anyhow!("{name}: {e}"))
             }
             ReplayRoad::BatchSine { template, .. } => {
                 let period_ns = (template.dt_s * 1e9).round() as u64;
@@ -171,6 +172,13 @@ impl Plan {
                 .iter()
                 .map(|&(k, set)| (k, Replayed::Params(set))),
         );
+        // A change of damper from step n at step count n - 1, before that count's commands.
+        tagged.extend(run.mode_changes.iter().map(|m| {
+            (
+                m.from_step.saturating_sub(1),
+                Replayed::Damper(m.mode),
+            )
+        }));
         // A command taken after state n (its log_time that state's stamp) at step count n.
         tagged.extend(run.commands.iter().map(|c| {
             (
@@ -213,7 +221,7 @@ impl Plan {
         run: NodeRun,
         parameters: Vec<(String, ParameterValue)>,
         description: String,
-    ) -> Plan {
+    ) -> anyhow::Result<Plan> {
         let p = run.period_ns as i64;
         // In lock-step a set first used by state n is stamped n p (the loop has no time base).
         let param_changes: Vec<(u64, Params)> = run
@@ -222,6 +230,9 @@ impl Plan {
             .map(|&(stamp_ns, set)| ((ceil_div(stamp_ns, p) - 1).max(0) as u64, set))
             .collect();
         let first_stamp = run.samples.first().map_or(0, |s| s.1);
+        if matches!(run.mode, SuspensionMode::ClosedLoop(_)) {
+            return Self::lock_step_closed(run, parameters, param_changes, description);
+        }
         let (mut items, mut due_ns) = (Vec::new(), Vec::new());
         let mut changes = param_changes.iter().peekable();
         for (k, &(_, stamp_ns, r_m)) in run.samples.iter().enumerate() {
@@ -240,7 +251,14 @@ impl Plan {
             items.push(Input::Road { stamp_ns, r_m });
             due_ns.push(due);
         }
-        Plan {
+        if let Some(m) = run.mode_changes.first() {
+            bail!(
+                "a lock-step run switched into the closed loop ({} from step {}): --replay cannot repeat a run that is open lock-step at its start and closed later (quarter-car replay can)",
+                m.mode.name(),
+                m.from_step
+            );
+        }
+        Ok(Plan {
             period_ns: run.period_ns,
             steps: run.samples.len() as u64,
             lock_step: true,
@@ -252,7 +270,91 @@ impl Plan {
                 due_ns: Some(due_ns),
                 next: 0,
             },
+        })
+    }
+
+    /// A lock-step closed loop: each step's inputs held until the loop's step count they were
+    /// taken at (parameter sets, damper changes, then the commands answering that state), the
+    /// road sample of the next step after them (a `topic` road; a generated one is the
+    /// node's own). Each step count's inputs are due at the recorded stamp of its state.
+    fn lock_step_closed(
+        run: NodeRun,
+        parameters: Vec<(String, ParameterValue)>,
+        param_changes: Vec<(u64, Params)>,
+        description: String,
+    ) -> anyhow::Result<Plan> {
+        let topic_road = run.road.sampled().is_some();
+        let open = run
+            .mode_changes
+            .iter()
+            .find(|m| !matches!(m.mode, SuspensionMode::ClosedLoop(_)));
+        if let Some(m) = open {
+            bail!(
+                "a lock-step run switched out of the closed loop ({} from step {}): the open lock-step steps on road samples the recording does not hold as they came, so --replay cannot repeat it (quarter-car replay can)",
+                m.mode.name(),
+                m.from_step
+            );
         }
+        // The loop's step count when each command was taken: the latest state stamped at or
+        // before its log_time.
+        let stamps: Vec<i64> = run.samples.iter().map(|s| s.1).collect();
+        let count_at = |t_ns: i64| stamps.partition_point(|&s| s <= t_ns) as u64;
+        let mut tagged: Vec<(u64, Input)> = Vec::new();
+        for &(take_at, set) in &param_changes {
+            tagged.push((take_at, Input::Replayed { take_at, what: Replayed::Params(set) }));
+        }
+        for m in &run.mode_changes {
+            let take_at = m.from_step.saturating_sub(1);
+            tagged.push((take_at, Input::Replayed { take_at, what: Replayed::Damper(m.mode) }));
+        }
+        for c in &run.commands {
+            let take_at = count_at(c.taken_ns);
+            let what = Replayed::Command(CommandIn {
+                stamp_ns: c.stamp_ns,
+                step: c.step,
+                force_n: c.force_n,
+                damping_n_s_per_m: c.damping_n_s_per_m,
+            });
+            tagged.push((take_at, Input::Replayed { take_at, what }));
+        }
+        if topic_road {
+            // Sample k + 1 is stepped over from step count k on (after that count's command).
+            for (k, &(_, stamp_ns, r_m)) in run.samples.iter().enumerate() {
+                tagged.push((k as u64, Input::Road { stamp_ns, r_m }));
+            }
+        }
+        tagged.sort_by_key(|&(k, _)| k); // stable: each kind keeps its order
+        let first_stamp = run.samples.first().map_or(0, |s| s.1);
+        let p = run.period_ns as i64;
+        let due_of = |k: u64| match k {
+            0 => 0,
+            k => run
+                .samples
+                .get(k as usize - 1)
+                .map_or(k as i64 * p, |s| s.1 - first_stamp + p)
+                .max(0) as u64,
+        };
+        let due_ns = tagged.iter().map(|&(k, _)| due_of(k)).collect();
+        let mut items: Vec<Input> = tagged.into_iter().map(|(_, i)| i).collect();
+        items.push(Input::Replayed {
+            take_at: u64::MAX,
+            what: Replayed::End,
+        });
+        let mut due_ns: Vec<u64> = due_ns;
+        due_ns.push(due_ns.last().copied().unwrap_or(0));
+        Ok(Plan {
+            period_ns: run.period_ns,
+            steps: run.samples.len() as u64,
+            lock_step: true,
+            parameters,
+            param_changes,
+            description,
+            feeder: Feeder {
+                items,
+                due_ns: Some(due_ns),
+                next: 0,
+            },
+        })
     }
 
     /// A `topic` road of samples (time since the start [ns], r [m]): sample `i` is taken at the
@@ -423,6 +525,7 @@ mod tests {
             .unwrap();
         let run = NodeRun {
             commands: vec![],
+            mode_changes: vec![],
             command_timeout_ns: 50_000_000,
             road: RoadSource::default(),
             t0_ns: t0,
@@ -477,6 +580,7 @@ mod tests {
             .unwrap();
         let run = NodeRun {
             commands: vec![],
+            mode_changes: vec![],
             command_timeout_ns: 50_000_000,
             road: road.clone(),
             t0_ns: t0,

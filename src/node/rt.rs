@@ -146,6 +146,8 @@ pub enum Replayed {
     /// An actuator command, its stamp relative to the loop's start (so its age at each step is
     /// the recorded run's).
     Command(CommandIn),
+    /// A change of damper (mode or settings, already validated), the parameters kept.
+    Damper(SuspensionMode),
     /// The end of the recording (queued with `take_at` = `u64::MAX`, so it is held for good and
     /// shows the feed is ahead).
     End,
@@ -339,14 +341,14 @@ impl Loop {
                 Command::Suspension(p, mode) => {
                     let before = self.model.mode();
                     let applied = self.model.reconfigure(p, mode);
-                    let switched = applied.is_ok() && before.name() != mode.name();
-                    if switched {
+                    let changed = applied.is_ok() && before != mode;
+                    if changed && before.name() != mode.name() {
                         // A force is no damping: the new mode starts from its fallback.
                         self.commands.clear();
                     }
                     self.record_params(applied, p);
-                    if switched {
-                        self.record_mode();
+                    if changed {
+                        self.record_mode(); // settings too, so a replay rebuilds the damper
                     }
                 }
                 Command::CommandTimeout(ns) => self.cfg.command_timeout_ns = ns,
@@ -439,7 +441,7 @@ impl Loop {
         let item = crate::record::RecordItem::Mode {
             stamp_ns: self.last_stamp_ns.max(0) as u64,
             from_step: self.step + 1,
-            mode: self.model.mode().name(),
+            mode: self.model.mode(),
         };
         self.record(item);
     }
@@ -505,6 +507,16 @@ impl Loop {
             Replayed::Command(c) => {
                 let stamp_ns = self.t0_ns.unwrap_or(0) + c.stamp_ns;
                 self.take_command(CommandIn { stamp_ns, ..c });
+            }
+            Replayed::Damper(mode) => {
+                let before = self.model.mode();
+                let applied = self.model.reconfigure(*self.model.params(), mode);
+                if applied.is_ok() && before != mode {
+                    if before.name() != mode.name() {
+                        self.commands.clear();
+                    }
+                    self.record_mode();
+                }
             }
             Replayed::End => {}
         }
@@ -925,8 +937,22 @@ impl Loop {
             if self.closed_loop().is_none() || self.paused {
                 return;
             }
-            while let Some(i) = self.io.inputs.try_pop() {
+            let mut readable = self.take_held();
+            while let Some(i) = readable.then(|| self.io.inputs.try_pop()).flatten() {
                 match i {
+                    // A replay's inputs (`run --replay`), each at the step count it was taken.
+                    Input::Replayed { take_at, what } => {
+                        self.replaying = true;
+                        if take_at > self.step {
+                            self.held = Some((take_at, what));
+                            readable = false;
+                        } else {
+                            self.take_replayed(take_at, what);
+                        }
+                        if self.closed_loop().is_none() {
+                            return;
+                        }
+                    }
                     Input::Actuator(c) => self.take_command(c),
                     Input::Road { stamp_ns, r_m } if topic_road => {
                         if self.lockstep_roads.len() < LOCKSTEP_ROAD_BACKLOG {
@@ -940,7 +966,8 @@ impl Loop {
                     _ => {}
                 }
             }
-            if !self.subscribed {
+            // A replay answers itself: nobody need listen.
+            if !self.subscribed && !self.replaying {
                 self.wait_for_input();
                 continue;
             }

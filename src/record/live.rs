@@ -71,15 +71,16 @@ pub enum RecordItem {
         /// Damping [N s/m].
         damping_n_s_per_m: f64,
     },
-    /// The damper mode from a step on (at the start and after each switch): a `suspension_mode`
-    /// metadata record with `mode`, `from_step` and `stamp_ns`.
+    /// The damper from a step on (at the start and after each change of mode or settings): a
+    /// `suspension_mode` metadata record with `mode`, `from_step`, `stamp_ns` and the damper's
+    /// settings by parameter name (`min_damping`, ...).
     Mode {
         /// The stamp of the latest state before the switch [ns].
         stamp_ns: u64,
         /// The first step run in this mode.
         from_step: u64,
-        /// The `suspension_mode` value.
-        mode: &'static str,
+        /// The damper (its `suspension_mode` word and settings are written).
+        mode: crate::model::SuspensionMode,
     },
     /// A message the node published on /parameter_events.
     ParameterEvent {
@@ -292,12 +293,8 @@ impl LiveRecording {
                 from_step,
                 mode,
             } => recorder.write_metadata(
-                "suspension_mode",
-                BTreeMap::from([
-                    ("mode".to_string(), mode.to_string()),
-                    ("from_step".to_string(), from_step.to_string()),
-                    ("stamp_ns".to_string(), stamp_ns.to_string()),
-                ]),
+                super::closed_loop::MODE_RECORD,
+                super::closed_loop::mode_record(mode, *from_step, *stamp_ns),
             ),
             RecordItem::ParameterEvent { stamp_ns, event } => {
                 recorder.write(self.events, *stamp_ns, *stamp_ns, event)

@@ -375,7 +375,7 @@ pub struct Segment {
 }
 
 /// The live node's run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct NodeRun {
     /// The command line.
     pub command_line: String,

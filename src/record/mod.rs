@@ -4,9 +4,11 @@
 //! - [`schema`]: the ros2msg schemas, built from `msg/`.
 //! - [`Recorder`]: writing, crash-safe to within a flush interval.
 //! - [`LiveRecording`]: the node's recording, fed with [`RecordItem`]s off the loop thread.
+//! - [`closed_loop`]: a closed-loop node recording, typed: commands, modes, delays.
 //! - [`metadata`]: the `quarter_car` metadata record, one typed contract for every writer and
 //!   reader.
 
+pub mod closed_loop;
 pub mod dynamic;
 mod live;
 pub mod metadata;

@@ -308,6 +308,37 @@ impl Recording {
         Ok(out)
     }
 
+    /// Every metadata record named `name`, in the order written.
+    pub fn metadata_records(
+        &self,
+        name: &str,
+    ) -> Result<Vec<BTreeMap<String, String>>, RecordError> {
+        let mut indexes: Vec<_> = self
+            .summary
+            .metadata_indexes
+            .iter()
+            .filter(|i| i.name == name)
+            .collect();
+        indexes.sort_by_key(|i| i.offset);
+        let mut out = Vec::with_capacity(indexes.len());
+        for index in indexes {
+            let invalid = |e: String| RecordError::Invalid {
+                path: self.path.clone(),
+                reason: format!(
+                    "the metadata record at byte {} is corrupt ({e})",
+                    index.offset
+                ),
+            };
+            let record = scan::contain("a metadata record", || {
+                mcap::read::metadata(&self.data, index)
+            })
+            .map_err(invalid)?
+            .map_err(|e| invalid(e.to_string()))?;
+            out.push(record.metadata);
+        }
+        Ok(out)
+    }
+
     /// The first channel whose schema is `schema_name`, preferring `topic` when given.
     pub fn find_channel(
         &self,

@@ -1,0 +1,91 @@
+"""Peer: a lock-step closed loop whose suspension_mode is switched at run time, recorded.
+
+    closed_loop_switch.py RECORD_PATH
+
+Starts the node (`--clock lock-step --record RECORD_PATH`, suspension_mode active on a flat
+road), and an rclpy controller answering every state it receives (a repeat again): force
+-c_sky y2' + F sin(2 pi f k dt) (in damper_in_loop -C (y2' - y1') + F sin), damping
+1500 + 1000 sin(2 pi f k dt) N s/m. After SWITCH_1 states it sets suspension_mode:=semi_active
+through the standard SetParameters service, after SWITCH_2 damper_in_loop, and stops the node
+after STATES. Prints one JSON line: the states received, the switches' replies, the node's
+report.
+"""
+
+import math
+import sys
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import qc_peers  # noqa: E402
+
+SWITCH_1, SWITCH_2, STATES = 600, 1200, 1800
+C_SKY, C, F, F_HZ, DT = 2500.0, 750.0, 300.0, 1.5, 0.001
+
+
+def main() -> None:
+    qc_peers.assert_loopback_only()
+    record = sys.argv[1]
+    out: dict = {"ok": False}
+    args = ["run", "--json", "--clock", "lock-step", "--record", record, "--ros-args",
+            "-p", "suspension_mode:=active", "-p", "road_amplitude:=0.0",
+            "-p", f"suspension_damping:={C}"]
+    node = qc_peers.NodeProcess(*args).start()
+    try:
+        with qc_peers.rclpy_node("qc_switching_controller") as n:
+            from quarter_car_msgs.msg import ActuatorCommand, QuarterCarState
+            from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+            qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+            pub = n.create_publisher(ActuatorCommand, "/quarter_car/actuator_command", qos)
+            lock = threading.Lock()
+            seen: list = []
+            bench = [False]
+
+            def on_state(s):
+                with lock:
+                    if not seen or s.step > seen[-1]:
+                        seen.append(s.step)
+                wave = math.sin(2 * math.pi * F_HZ * s.step * DT)
+                msg = ActuatorCommand()
+                msg.header.stamp = n.get_clock().now().to_msg()
+                msg.step = s.step
+                if bench[0]:
+                    msg.force = -C * (s.sprung_velocity - s.unsprung_velocity) + F * wave
+                else:
+                    msg.force = -C_SKY * s.sprung_velocity + F * wave
+                msg.damping = 1500.0 + 1000.0 * wave
+                pub.publish(msg)
+
+            state_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                                   durability=DurabilityPolicy.VOLATILE)
+            n.create_subscription(QuarterCarState, "/quarter_car/state", on_state, state_qos)
+
+            def count():
+                with lock:
+                    return len(seen)
+
+            replies = []
+            for at, mode in [(SWITCH_1, "semi_active"), (SWITCH_2, "damper_in_loop")]:
+                qc_peers.wait_until(lambda: count() >= at, 120.0)
+                if mode == "damper_in_loop":
+                    bench[0] = True
+                replies.append((count(), qc_peers.rclpy_set_parameters(
+                    n, "/quarter_car", {"suspension_mode": mode})))
+            qc_peers.wait_until(lambda: count() >= STATES, 120.0)
+            out["states"] = count()
+            out["switches"] = replies
+            time.sleep(0.2)
+    finally:
+        node.stop()
+        out.update(node_rc=node.returncode, node_stderr=node.stderr[-3000:],
+                   node_report=qc_peers.last_json_line(node.stdout))
+    out["ok"] = True
+    qc_peers.emit(out)
+
+
+if __name__ == "__main__":
+    main()

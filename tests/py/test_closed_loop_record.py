@@ -1,0 +1,180 @@
+"""Closed-loop recordings read back (INTERFACE.md "Closing the loop", issue 13 item 4): `info`,
+`metrics --recording` and `analyze` say which mode ran from which step, how many commands,
+the force or damping applied and the loop delay; `run --replay` repeats the run bit for bit,
+a run-time switch of suspension_mode included.
+
+Recordings are made by the node closed over DDS by a real rclpy controller
+(examples/closed_loop.py, or tests/py/peers/closed_loop_switch.py for the switches), in
+lock-step. Independent truth: the files as the PyPI mcap readers read them (mcap,
+mcap-ros2-support), and the node's loop rules computed here from those: a command whose
+log_time is the stamp of state k applies from step k + 1, held until the next one; its delay
+is its first applied step minus the step it answers; a mode switch forgets the held command.
+"""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.reader import read_ros2_messages
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import qc_peers  # noqa: E402
+from test_examples import run_example  # noqa: E402
+
+FIELDS = ["road_displacement", "sprung_displacement", "unsprung_displacement",
+          "sprung_velocity", "unsprung_velocity", "sprung_acceleration",
+          "unsprung_acceleration", "suspension_travel", "tire_deflection"]
+MIN_DAMPING, MAX_DAMPING = 300.0, 5000.0  # the node's defaults
+
+
+def qc(*args):
+    p = subprocess.run([str(qc_peers.qc_bin()), *map(str, args)], capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    return p.stdout
+
+
+def qc_json(*args):
+    return json.loads(qc(*args, "--json"))
+
+
+def recorded(path, topic):
+    return [(m.log_time_ns, m.ros_msg) for m in read_ros2_messages(str(path), topics=[topic])]
+
+
+def stamp_ns(m):
+    return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+
+
+def mode_records(path):
+    with open(path, "rb") as f:
+        return [m.metadata for m in make_reader(f).iter_metadata() if m.name == "suspension_mode"]
+
+
+def expected_closed_loop(path):
+    """The loop's rules over the file as the PyPI readers read it (lock-step: nothing stale)."""
+    states = [m for _, m in recorded(path, "/quarter_car/state")]
+    commands = recorded(path, "/quarter_car/actuator_command")
+    modes = sorted(((int(m["from_step"]), m["mode"]) for m in mode_records(path)))
+    step_of_stamp = {stamp_ns(s): s.step for s in states}
+    taken_after = [step_of_stamp.get(t, 0) for t, _ in commands]
+    delays, force, damping = [], [], []
+    ci, latest, measured, mode, mi = 0, None, False, None, 0
+    for s in states:
+        while mi < len(modes) and modes[mi][0] <= s.step:
+            if mode is not None and mode != modes[mi][1]:
+                latest, measured = None, False
+            mode = modes[mi][1]
+            mi += 1
+        while ci < len(commands) and taken_after[ci] < s.step:
+            latest, measured = commands[ci][1], False
+            ci += 1
+        if latest is None:
+            continue
+        if not measured:
+            measured = True
+            if latest.step != 0:  # 0: "not known", taken without a delay
+                delays.append(s.step - latest.step)
+        if mode == "semi_active":
+            damping.append(min(max(latest.damping, MIN_DAMPING), MAX_DAMPING))
+        else:
+            force.append(latest.force)
+    return states, commands, modes, delays, force, damping
+
+
+def check_info(path):
+    states, commands, modes, delays, force, damping = expected_closed_loop(path)
+    info = qc_json("info", path)
+    cl = info["closed_loop"]
+    assert [(m["from_step"], m["mode"]) for m in cl["modes"]] == modes, cl["modes"]
+    assert cl["commands"] == len(commands), cl
+    d = sorted(delays)
+    rank = lambda q: d[max(math.ceil(q * len(d)), 1) - 1]  # noqa: E731 (the node's rule)
+    assert cl["delay"]["commands_measured"] == len(d), cl["delay"]
+    assert (cl["delay"]["p50_steps"], cl["delay"]["p99_steps"], cl["delay"]["max_steps"]) \
+        == (rank(0.5), rank(0.99), d[-1]), cl["delay"]
+    assert cl["delay"]["one_step"] == d.count(1) and cl["delay"]["two_steps"] == d.count(2)
+    assert cl["delay"]["one_step_share"] == pytest.approx(d.count(1) / len(d))
+    for key, values in (("force_n", force), ("damping_n_s_per_m", damping)):
+        if not values:
+            assert cl[key] is None, cl
+            continue
+        rms = math.sqrt(sum(v * v for v in values) / len(values))
+        got = cl[key]
+        assert got["steps"] == len(values), (key, got)
+        assert (got["min"], got["max"]) == (min(values), max(values)), (key, got)
+        assert got["rms"] == pytest.approx(rms, rel=1e-12), (key, got)
+    text = qc("info", path)
+    assert "closed loop" in text and "delay      p50" in text, text
+    return states, cl
+
+
+def replayed_states_bit_for_bit(tmp_path, path, states):
+    again = tmp_path / "again.mcap"
+    res = qc_peers.run_in_netns([str(qc_peers.qc_bin()), "run", "--replay", str(path), "--clock",
+                                 "fast", "--record", str(again), "--json"], timeout_s=180,
+                                env=qc_peers.peer_env())
+    assert res.returncode == 0, res.describe()
+    assert res.json["replay_late_inputs"] == 0, res.json
+    got = {m.step: tuple(getattr(m, f) for f in FIELDS)
+           for _, m in recorded(again, "/quarter_car/state")}
+    want = {s.step: tuple(getattr(s, f) for f in FIELDS) for s in states}
+    assert got == want  # every field, bit for bit (floats compared with ==)
+    return again
+
+
+def test_lock_step_closed_loop_recording_is_understood_and_replays_bit_for_bit(tmp_path):
+    rec = tmp_path / "sky.mcap"
+    node = ["run", "--json", "--record", str(rec), "--clock", "lock-step", "--ros-args",
+            "-p", "suspension_mode:=active", "-p", "road_amplitude:=0.0"]
+    r = run_example(node, "closed_loop.py", "--law", "skyhook", "--sky-damping", 2500.0,
+                    "--test-force", 300.0, "--test-frequency", 1.5, "--states", 3001, "--json")
+    assert r["result"]["states"] == 3001, r["result"]
+    states, cl = check_info(rec)
+    rep = r["node_report"]
+    # The node's own statistics of the run say the same.
+    assert cl["delay"]["max_steps"] == rep["command_delay_max_steps"] == 1, (cl, rep)
+    assert cl["delay"]["one_step"] == rep["command_delay_one_step"], (cl, rep)
+    assert cl["force_n"]["max"] > 100.0, cl  # the force moved: not a comparison of zeros
+
+    # metrics: the comfort and road-holding figures of the states, and the actuator's.
+    m = qc_json("metrics", "--recording", rec, "--settle", 0.5)
+    assert m["states"] == len(states) and m["closed_loop"] == cl, m
+    assert m["metrics"]["rms_sprung_acceleration_m_per_s2"] > 0, m
+    assert "Closed loop" in qc("metrics", "--recording", rec)
+
+    # analyze: no road gain on a flat road, but no refusal: the closed loop and its plots.
+    plots = tmp_path / "plots"
+    a = qc_json("analyze", rec, "--plot", plots)
+    assert a["closed_loop"] == cl, a
+    for stem in ("closed_loop_states", "closed_loop_force"):
+        assert (plots / f"{stem}.png").stat().st_size > 0 and (plots / f"{stem}.svg").exists()
+    assert "closed loop" in qc("analyze", rec)
+
+    again = replayed_states_bit_for_bit(tmp_path, rec, states)
+    # The replay recorded the same commands at the same steps: its info agrees.
+    assert qc_json("info", again)["closed_loop"] == cl
+
+
+def test_run_time_switches_of_suspension_mode_are_recorded_understood_and_replayed(tmp_path):
+    rec = tmp_path / "switch.mcap"
+    res = qc_peers.run_peer("peers/closed_loop_switch.py", str(rec), timeout_s=300)
+    print(res.describe())
+    assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    out = res.json
+    assert out["node_rc"] == 0, out["node_stderr"]
+    assert [ok for _, replies in out["switches"] for ok, _ in replies] == [True, True], out
+    records = mode_records(rec)
+    assert [m["mode"] for m in records] == ["active", "semi_active", "damper_in_loop"], records
+    # The switches took effect where the controller asked, give or take the loop's wait.
+    assert 1 < int(records[1]["from_step"]) < int(records[2]["from_step"]), records
+    assert float(records[1]["max_damping"]) == MAX_DAMPING, records
+    states, cl = check_info(rec)
+    assert cl["damping_n_s_per_m"]["steps"] > 0 and cl["force_n"]["steps"] > 0, cl
+    batch = qc_json("replay", rec)
+    assert batch["compared_states"] == len(states) == batch["bit_identical_states"], batch
+    replayed_states_bit_for_bit(tmp_path, rec, states)

@@ -145,7 +145,7 @@ def test_lock_step_closed_loop_recording_is_understood_and_replays_bit_for_bit(t
     m = qc_json("metrics", "--recording", rec, "--settle", 0.5)
     assert m["states"] == len(states) and m["closed_loop"] == cl, m
     assert m["metrics"]["rms_sprung_acceleration_m_per_s2"] > 0, m
-    assert "Closed loop" in qc("metrics", "--recording", rec)
+    assert "Closed loop" in qc("metrics", "--recording", rec, "--settle", 0.5)
 
     # analyze: no road gain on a flat road, but no refusal: the closed loop and its plots.
     plots = tmp_path / "plots"

@@ -178,3 +178,28 @@ def test_run_time_switches_of_suspension_mode_are_recorded_understood_and_replay
     batch = qc_json("replay", rec)
     assert batch["compared_states"] == len(states) == batch["bit_identical_states"], batch
     replayed_states_bit_for_bit(tmp_path, rec, states)
+
+
+def test_wall_clock_closed_loop_info_agrees_with_the_nodes_own_statistics(tmp_path):
+    """On the wall clock, with the controller stopping after 1500 answers (the stale fallback):
+    info, reading the file, says what the node counted while it ran."""
+    rec = tmp_path / "wall.mcap"
+    node = ["run", "--json", "--record", str(rec), "--ros-args",
+            "-p", "suspension_mode:=semi_active", "-p", "road_amplitude:=0.0"]
+    r = run_example(node, "closed_loop.py", "--law", "semi", "--sky-damping", 2500.0,
+                    "--states", 2500, "--answer-first", 1500, "--json")
+    rep = r["node_report"]
+    assert rep["record_drops"] == 0 and rep["commands_rejected"] == 0, rep
+    cl = qc_json("info", rec)["closed_loop"]
+    print(json.dumps(cl))
+    assert cl["commands"] == rep["commands_received"] == 1500, (cl, rep)
+    assert cl["commands_superseded"] == rep["commands_superseded"], (cl, rep)
+    assert cl["stale_steps"] == rep["command_stale_steps"] > 0, (cl, rep)
+    d = cl["delay"]
+    assert (d["p50_steps"], d["p99_steps"], d["max_steps"], d["one_step"], d["two_steps"],
+            d["more_steps"]) == (rep["command_delay_p50_steps"], rep["command_delay_p99_steps"],
+                                 rep["command_delay_max_steps"], rep["command_delay_one_step"],
+                                 rep["command_delay_two_steps"],
+                                 rep["command_delay_more_steps"]), (d, rep)
+    assert MIN_DAMPING <= cl["damping_n_s_per_m"]["min"] <= cl["damping_n_s_per_m"]["max"] \
+        <= MAX_DAMPING, cl

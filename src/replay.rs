@@ -208,8 +208,7 @@ fn replay_node(
         }
         // A change of damper, before the commands taken at the same step (the loop's order);
         // one of another name forgets the latest command.
-        while next_mode < run.mode_changes.len() && run.mode_changes[next_mode].from_step <= k + 1
-        {
+        while next_mode < run.mode_changes.len() && run.mode_changes[next_mode].from_step <= k + 1 {
             let mode = run.mode_changes[next_mode].mode;
             if model.mode().name() != mode.name() {
                 command = None;

@@ -47,7 +47,12 @@ pub fn time_plots(
     written.extend(states_plot.write_both(dir, "closed_loop_states")?.0);
     for (damping, stem, title, unit) in [
         (false, "closed_loop_force", "force applied", "force [N]"),
-        (true, "closed_loop_damping", "damping applied", "damping [N s/m]"),
+        (
+            true,
+            "closed_loop_damping",
+            "damping applied",
+            "damping [N s/m]",
+        ),
     ] {
         let of_kind = |k: usize| match cl.mode_at(applied.step[k]).map(|m| m.mode) {
             Some(SuspensionMode::ClosedLoop(ClosedLoop::SemiActive { .. })) => damping,
@@ -69,7 +74,11 @@ pub fn time_plots(
         }
         let mut curves = vec![Curve::line("commanded", by_command, 3)];
         if !fallback.is_empty() {
-            curves.push(Curve::markers("fallback (no command, or stale)", fallback, 4));
+            curves.push(Curve::markers(
+                "fallback (no command, or stale)",
+                fallback,
+                4,
+            ));
         }
         let plot = Plot {
             title: format!("closed loop: {title}"),

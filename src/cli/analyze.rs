@@ -291,7 +291,11 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
             let (_, states) = recording.states(args.topic.as_deref())?;
             let written =
                 quarter_car::analysis::closed_loop::time_plots(dir, &states, cl, applied)?;
-            log::info!("wrote {} closed-loop plots into {}", written.len(), dir.display());
+            log::info!(
+                "wrote {} closed-loop plots into {}",
+                written.len(),
+                dir.display()
+            );
         }
     }
     let input = match (gain::load(&recording, args.topic.as_deref()), &closed_loop) {

@@ -87,8 +87,8 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
         .map_err(|e| comfort_error(e, "the recording's sample step"))?;
     let duration_s = s.stamp_s[s.len() - 1] - t0;
     // A closed loop: the actuator's figures beside the car's (summed over the same states).
-    let closed_loop = quarter_car::record::closed_loop::summarize(&recording)?
-        .map(|(_, _, summary)| summary);
+    let closed_loop =
+        quarter_car::record::closed_loop::summarize(&recording)?.map(|(_, _, summary)| summary);
     if args.json {
         return print_json(&json!({
             "recording": path.display().to_string(),

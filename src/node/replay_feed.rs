@@ -173,12 +173,11 @@ impl Plan {
                 .map(|&(k, set)| (k, Replayed::Params(set))),
         );
         // A change of damper from step n at step count n - 1, before that count's commands.
-        tagged.extend(run.mode_changes.iter().map(|m| {
-            (
-                m.from_step.saturating_sub(1),
-                Replayed::Damper(m.mode),
-            )
-        }));
+        tagged.extend(
+            run.mode_changes
+                .iter()
+                .map(|m| (m.from_step.saturating_sub(1), Replayed::Damper(m.mode))),
+        );
         // A command taken after state n (its log_time that state's stamp) at step count n.
         tagged.extend(run.commands.iter().map(|c| {
             (
@@ -253,7 +252,7 @@ impl Plan {
         }
         if let Some(m) = run.mode_changes.first() {
             bail!(
-                "a lock-step run switched into the closed loop ({} from step {}): --replay cannot repeat a run that is open lock-step at its start and closed later (quarter-car replay can)",
+                "a lock-step run switched into the closed loop ({} from step {}): --replay cannot repeat a run that is open lock-step at its start and closed later",
                 m.mode.name(),
                 m.from_step
             );
@@ -290,7 +289,7 @@ impl Plan {
             .find(|m| !matches!(m.mode, SuspensionMode::ClosedLoop(_)));
         if let Some(m) = open {
             bail!(
-                "a lock-step run switched out of the closed loop ({} from step {}): the open lock-step steps on road samples the recording does not hold as they came, so --replay cannot repeat it (quarter-car replay can)",
+                "a lock-step run switched out of the closed loop ({} from step {}): the open lock-step steps on road samples the recording does not hold as they came, so --replay cannot repeat it",
                 m.mode.name(),
                 m.from_step
             );
@@ -301,11 +300,23 @@ impl Plan {
         let count_at = |t_ns: i64| stamps.partition_point(|&s| s <= t_ns) as u64;
         let mut tagged: Vec<(u64, Input)> = Vec::new();
         for &(take_at, set) in &param_changes {
-            tagged.push((take_at, Input::Replayed { take_at, what: Replayed::Params(set) }));
+            tagged.push((
+                take_at,
+                Input::Replayed {
+                    take_at,
+                    what: Replayed::Params(set),
+                },
+            ));
         }
         for m in &run.mode_changes {
             let take_at = m.from_step.saturating_sub(1);
-            tagged.push((take_at, Input::Replayed { take_at, what: Replayed::Damper(m.mode) }));
+            tagged.push((
+                take_at,
+                Input::Replayed {
+                    take_at,
+                    what: Replayed::Damper(m.mode),
+                },
+            ));
         }
         for c in &run.commands {
             let take_at = count_at(c.taken_ns);

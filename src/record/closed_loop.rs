@@ -8,9 +8,7 @@
 use std::collections::BTreeMap;
 
 use super::{RecordError, Recording, StateSeries};
-use crate::model::{
-    damper_mode, ClosedLoop, SuspensionMode, DAMPER_PARAMETERS, SUSPENSION_MODE,
-};
+use crate::model::{damper_mode, ClosedLoop, SuspensionMode, DAMPER_PARAMETERS, SUSPENSION_MODE};
 
 /// The name of the metadata records that say which damper ran from which step.
 pub const MODE_RECORD: &str = "suspension_mode";
@@ -509,7 +507,9 @@ impl ClosedLoopSummary {
     /// As JSON, keys with their units.
     pub fn to_json(&self) -> serde_json::Value {
         let stats = |s: &Option<ValueStats>| {
-            s.map(|s| serde_json::json!({"steps": s.steps, "min": s.min, "max": s.max, "rms": s.rms}))
+            s.map(
+                |s| serde_json::json!({"steps": s.steps, "min": s.min, "max": s.max, "rms": s.rms}),
+            )
         };
         let [one, two, more] = self.delay.shares();
         serde_json::json!({
@@ -607,7 +607,11 @@ pub fn summarize(
 }
 
 /// The keys of a `suspension_mode` metadata record for `mode` from `from_step`.
-pub fn mode_record(mode: &SuspensionMode, from_step: u64, stamp_ns: u64) -> BTreeMap<String, String> {
+pub fn mode_record(
+    mode: &SuspensionMode,
+    from_step: u64,
+    stamp_ns: u64,
+) -> BTreeMap<String, String> {
     let mut m = BTreeMap::from([
         ("mode".to_string(), mode.name().to_string()),
         ("from_step".to_string(), from_step.to_string()),
@@ -644,6 +648,9 @@ mod tests {
             .unwrap()
             .unwrap();
         assert_eq!(back, mode);
-        assert_eq!((r["from_step"].as_str(), r["stamp_ns"].as_str()), ("7", "99"));
+        assert_eq!(
+            (r["from_step"].as_str(), r["stamp_ns"].as_str()),
+            ("7", "99")
+        );
     }
 }

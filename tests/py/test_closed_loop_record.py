@@ -203,3 +203,18 @@ def test_wall_clock_closed_loop_info_agrees_with_the_nodes_own_statistics(tmp_pa
                                  rep["command_delay_more_steps"]), (d, rep)
     assert MIN_DAMPING <= cl["damping_n_s_per_m"]["min"] <= cl["damping_n_s_per_m"]["max"] \
         <= MAX_DAMPING, cl
+
+
+def test_run_replay_refuses_a_lock_step_run_switched_out_of_the_closed_loop(tmp_path):
+    """In lock-step, the open loop steps on road samples as they come, which the recording does
+    not hold: run --replay refuses such a run, saying why."""
+    rec = tmp_path / "to_passive.mcap"
+    res = qc_peers.run_peer("peers/closed_loop_switch.py", str(rec), "passive", timeout_s=300)
+    assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    assert [m["mode"] for m in mode_records(rec)] == ["active", "passive"]
+    assert qc_json("info", rec)["closed_loop"]["modes"][1]["mode"] == "passive"
+    p = qc_peers.run_in_netns([str(qc_peers.qc_bin()), "run", "--replay", str(rec), "--clock",
+                               "fast"], timeout_s=60, env=qc_peers.peer_env())
+    assert p.returncode != 0, p.describe()
+    assert "switched out of the closed loop (passive from step" in p.stderr, p.describe()
+    assert "cannot repeat it" in p.stderr, p.describe()

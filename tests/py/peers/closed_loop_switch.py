@@ -1,13 +1,14 @@
 """Peer: a lock-step closed loop whose suspension_mode is switched at run time, recorded.
 
-    closed_loop_switch.py RECORD_PATH
+    closed_loop_switch.py RECORD_PATH [MODES]
 
 Starts the node (`--clock lock-step --record RECORD_PATH`, suspension_mode active on a flat
 road), and an rclpy controller answering every state it receives (a repeat again): force
 -c_sky y2' + F sin(2 pi f k dt) (in damper_in_loop -C (y2' - y1') + F sin), damping
 1500 + 1000 sin(2 pi f k dt) N s/m. After SWITCH_1 states it sets suspension_mode:=semi_active
 through the standard SetParameters service, after SWITCH_2 damper_in_loop, and stops the node
-after STATES. Prints one JSON line: the states received, the switches' replies, the node's
+after STATES (MODES, comma-separated, replaces the two; after a switch to an open mode, which
+in lock-step waits for road samples, the node is stopped at once). Prints one JSON line: the states received, the switches' replies, the node's
 report.
 """
 
@@ -28,6 +29,8 @@ C_SKY, C, F, F_HZ, DT = 2500.0, 750.0, 300.0, 1.5, 0.001
 def main() -> None:
     qc_peers.assert_loopback_only()
     record = sys.argv[1]
+    modes = sys.argv[2].split(",") if len(sys.argv) > 2 else ["semi_active", "damper_in_loop"]
+    closed = ("active", "semi_active", "damper_in_loop")
     out: dict = {"ok": False}
     args = ["run", "--json", "--clock", "lock-step", "--record", record, "--ros-args",
             "-p", "suspension_mode:=active", "-p", "road_amplitude:=0.0",
@@ -69,13 +72,14 @@ def main() -> None:
                     return len(seen)
 
             replies = []
-            for at, mode in [(SWITCH_1, "semi_active"), (SWITCH_2, "damper_in_loop")]:
+            for at, mode in zip((SWITCH_1, SWITCH_2), modes):
                 qc_peers.wait_until(lambda: count() >= at, 120.0)
                 if mode == "damper_in_loop":
                     bench[0] = True
                 replies.append((count(), qc_peers.rclpy_set_parameters(
                     n, "/quarter_car", {"suspension_mode": mode})))
-            qc_peers.wait_until(lambda: count() >= STATES, 120.0)
+            if modes[-1] in closed:
+                qc_peers.wait_until(lambda: count() >= STATES, 120.0)
             out["states"] = count()
             out["switches"] = replies
             time.sleep(0.2)

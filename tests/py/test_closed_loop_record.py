@@ -160,9 +160,12 @@ def test_lock_step_closed_loop_recording_is_understood_and_replays_bit_for_bit(t
     assert qc_json("info", again)["closed_loop"] == cl
 
 
-def test_run_time_switches_of_suspension_mode_are_recorded_understood_and_replayed(tmp_path):
+@pytest.mark.parametrize("clock", ["lock-step", "wall"])
+def test_run_time_switches_of_suspension_mode_are_recorded_understood_and_replayed(
+        tmp_path, clock):
     rec = tmp_path / "switch.mcap"
-    res = qc_peers.run_peer("peers/closed_loop_switch.py", str(rec), timeout_s=300)
+    res = qc_peers.run_peer("peers/closed_loop_switch.py", str(rec),
+                            "semi_active,damper_in_loop", clock, timeout_s=300)
     print(res.describe())
     assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
     out = res.json
@@ -173,7 +176,14 @@ def test_run_time_switches_of_suspension_mode_are_recorded_understood_and_replay
     # The switches took effect where the controller asked, give or take the loop's wait.
     assert 1 < int(records[1]["from_step"]) < int(records[2]["from_step"]), records
     assert float(records[1]["max_damping"]) == MAX_DAMPING, records
-    states, cl = check_info(rec)
+    if clock == "lock-step":
+        states, cl = check_info(rec)  # (the check computes no staleness)
+    else:
+        states = [m for _, m in recorded(rec, "/quarter_car/state")]
+        cl = qc_json("info", rec)["closed_loop"]
+        rep = out["node_report"]
+        assert cl["stale_steps"] == rep["command_stale_steps"], (cl, rep)
+        assert cl["delay"]["max_steps"] == rep["command_delay_max_steps"], (cl, rep)
     assert cl["damping_n_s_per_m"]["steps"] > 0 and cl["force_n"]["steps"] > 0, cl
     batch = qc_json("replay", rec)
     assert batch["compared_states"] == len(states) == batch["bit_identical_states"], batch

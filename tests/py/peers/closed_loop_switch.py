@@ -1,8 +1,8 @@
 """Peer: a lock-step closed loop whose suspension_mode is switched at run time, recorded.
 
-    closed_loop_switch.py RECORD_PATH [MODES]
+    closed_loop_switch.py RECORD_PATH [MODES [CLOCK]]
 
-Starts the node (`--clock lock-step --record RECORD_PATH`, suspension_mode active on a flat
+Starts the node (`--clock lock-step --record RECORD_PATH`, or CLOCK, suspension_mode active on a flat
 road), and an rclpy controller answering every state it receives (a repeat again): force
 -c_sky y2' + F sin(2 pi f k dt) (in damper_in_loop -C (y2' - y1') + F sin), damping
 1500 + 1000 sin(2 pi f k dt) N s/m. After SWITCH_1 states it sets suspension_mode:=semi_active
@@ -30,9 +30,10 @@ def main() -> None:
     qc_peers.assert_loopback_only()
     record = sys.argv[1]
     modes = sys.argv[2].split(",") if len(sys.argv) > 2 else ["semi_active", "damper_in_loop"]
+    clock = sys.argv[3] if len(sys.argv) > 3 else "lock-step"
     closed = ("active", "semi_active", "damper_in_loop")
     out: dict = {"ok": False}
-    args = ["run", "--json", "--clock", "lock-step", "--record", record, "--ros-args",
+    args = ["run", "--json", "--clock", clock, "--record", record, "--ros-args",
             "-p", "suspension_mode:=active", "-p", "road_amplitude:=0.0",
             "-p", f"suspension_damping:={C}"]
     node = qc_peers.NodeProcess(*args).start()

@@ -565,11 +565,12 @@ fn node_run(
             .map_err(|e| anyhow!("{path}: a recorded parameter set is invalid: {e}"))?;
         param_changes.push((t.log_time_ns as i64, set));
     }
-    let closed = crate::record::closed_loop::ClosedLoopRecording::read(rec)?.unwrap_or_default();
-    let (commands, mode_changes) = (
-        closed.commands.clone(),
-        closed.modes.iter().skip(1).copied().collect(),
-    );
+    let commands = crate::record::closed_loop::ClosedLoopRecording::read(rec)?
+        .unwrap_or_default()
+        .commands;
+    // Every change of damper, open or closed loop, at the step its record says.
+    let (modes, modes_with_settings) = crate::record::closed_loop::read_modes(rec)?;
+    let mode_changes = modes.iter().skip(1).copied().collect();
     // Road settings changed at run time are not replayed: say so.
     if let Ok(channel) = rec.channel_by_topic("/parameter_events") {
         let events =
@@ -578,7 +579,7 @@ fn node_run(
         // settings (its `suspension_mode` records).
         let not_replayed = |name: &str| {
             name.starts_with("road_")
-                || (crate::model::is_damper_parameter(name) && !closed.modes_with_settings)
+                || (crate::model::is_damper_parameter(name) && !modes_with_settings)
         };
         if let Some(e) = events.iter().find(|e| {
             e.message

@@ -252,7 +252,7 @@ impl Plan {
         }
         if let Some(m) = run.mode_changes.first() {
             bail!(
-                "a lock-step run switched into the closed loop ({} from step {}): --replay cannot repeat a run that is open lock-step at its start and closed later",
+                "a lock-step run whose damper changed at run time ({} from step {}): --replay repeats the damper changes of a lock-step run only when it is a closed loop throughout",
                 m.mode.name(),
                 m.from_step
             );

@@ -98,61 +98,74 @@ fn invalid(rec: &Recording, reason: String) -> RecordError {
     }
 }
 
+/// The damper at the start and after each change, as a node recording's `suspension_mode`
+/// records say (in order of `from_step`; empty without records, as in a batch recording), and
+/// whether every record carries the settings of its damper (recordings made before they did
+/// give only the word: the settings are then the start-up parameters'). Errors name the file
+/// and the record that is wrong.
+pub fn read_modes(rec: &Recording) -> Result<(Vec<ModePeriod>, bool), RecordError> {
+    let records = rec.metadata_records(MODE_RECORD)?;
+    let meta = super::metadata::RunMetadata::of(rec).unwrap_or_default();
+    let node = meta.node.unwrap_or_default();
+    let start_value = |name: &str| node.parameters.get(name).and_then(|v| v.as_f64());
+    let mut modes = Vec::new();
+    let mut with_settings = !records.is_empty();
+    for r in &records {
+        let get = |key: &str| {
+            r.get(key).ok_or_else(|| {
+                invalid(rec, format!("a {MODE_RECORD} metadata record has no {key}"))
+            })
+        };
+        let word = get("mode")?;
+        let number = |key: &str| -> Result<i128, RecordError> {
+            get(key)?.parse().map_err(|_| {
+                invalid(
+                    rec,
+                    format!("a {MODE_RECORD} metadata record's {key} is not a whole number"),
+                )
+            })
+        };
+        let (from_step, stamp_ns) = (number("from_step")?, number("stamp_ns")?);
+        let settings_here = DAMPER_PARAMETERS.iter().any(|(n, _, _)| r.contains_key(*n))
+            || matches!(word.as_str(), "passive" | "active" | "damper_in_loop");
+        with_settings &= settings_here;
+        let value = |name: &str| match r.get(name) {
+            Some(v) => Some(v.parse().unwrap_or(f64::NAN)),
+            None => start_value(name),
+        };
+        let mode = damper_mode(word, value)
+            .map_err(|e| {
+                invalid(
+                    rec,
+                    format!("the {MODE_RECORD} {word:?} from step {from_step}: {e}"),
+                )
+            })?
+            .ok_or_else(|| {
+                invalid(
+                    rec,
+                    format!("a {MODE_RECORD} metadata record names the unknown mode {word:?}"),
+                )
+            })?;
+        modes.push(ModePeriod {
+            from_step: from_step.max(0) as u64,
+            stamp_ns: stamp_ns as i64,
+            mode,
+        });
+    }
+    modes.sort_by_key(|m| m.from_step); // stable: two records of one step keep their order
+    Ok((modes, with_settings))
+}
+
 impl ClosedLoopRecording {
     /// Reads the closed loop of a node recording: `None` when no closed-loop mode ran in it
     /// (an open-loop or batch recording). Errors name the file and the record that is wrong.
     pub fn read(rec: &Recording) -> Result<Option<Self>, RecordError> {
-        let records = rec.metadata_records(MODE_RECORD)?;
+        let (mut modes, with_settings) = read_modes(rec)?;
         // The metadata only says the start-up parameters and the clock: a file whose metadata
         // breaks the contract is still read (its modes from their own records).
         let meta = super::metadata::RunMetadata::of(rec).unwrap_or_default();
         let node = meta.node.unwrap_or_default();
         let start_value = |name: &str| node.parameters.get(name).and_then(|v| v.as_f64());
-        let mut modes = Vec::new();
-        let mut with_settings = !records.is_empty();
-        for r in &records {
-            let get = |key: &str| {
-                r.get(key).ok_or_else(|| {
-                    invalid(rec, format!("a {MODE_RECORD} metadata record has no {key}"))
-                })
-            };
-            let word = get("mode")?;
-            let number = |key: &str| -> Result<i128, RecordError> {
-                get(key)?.parse().map_err(|_| {
-                    invalid(
-                        rec,
-                        format!("a {MODE_RECORD} metadata record's {key} is not a whole number"),
-                    )
-                })
-            };
-            let (from_step, stamp_ns) = (number("from_step")?, number("stamp_ns")?);
-            let settings_here = DAMPER_PARAMETERS.iter().any(|(n, _, _)| r.contains_key(*n))
-                || matches!(word.as_str(), "passive" | "active" | "damper_in_loop");
-            with_settings &= settings_here;
-            let value = |name: &str| match r.get(name) {
-                Some(v) => Some(v.parse().unwrap_or(f64::NAN)),
-                None => start_value(name),
-            };
-            let mode = damper_mode(word, value)
-                .map_err(|e| {
-                    invalid(
-                        rec,
-                        format!("the {MODE_RECORD} {word:?} from step {from_step}: {e}"),
-                    )
-                })?
-                .ok_or_else(|| {
-                    invalid(
-                        rec,
-                        format!("a {MODE_RECORD} metadata record names the unknown mode {word:?}"),
-                    )
-                })?;
-            modes.push(ModePeriod {
-                from_step: from_step.max(0) as u64,
-                stamp_ns: stamp_ns as i64,
-                mode,
-            });
-        }
-        modes.sort_by_key(|m| m.from_step); // stable: two records of one step keep their order
         let commands: Vec<RecordedCommand> = super::optional(rec.actuator_commands(None))?
             .map(|(_, c)| c)
             .unwrap_or_default()

@@ -206,11 +206,14 @@ def test_wall_clock_closed_loop_info_agrees_with_the_nodes_own_statistics(tmp_pa
     assert cl["commands_superseded"] == rep["commands_superseded"], (cl, rep)
     assert cl["stale_steps"] == rep["command_stale_steps"] > 0, (cl, rep)
     d = cl["delay"]
-    assert (d["p50_steps"], d["p99_steps"], d["max_steps"], d["one_step"], d["two_steps"],
-            d["more_steps"]) == (rep["command_delay_p50_steps"], rep["command_delay_p99_steps"],
-                                 rep["command_delay_max_steps"], rep["command_delay_one_step"],
-                                 rep["command_delay_two_steps"],
-                                 rep["command_delay_more_steps"]), (d, rep)
+    assert (d["max_steps"], d["one_step"], d["two_steps"], d["more_steps"]) == (
+        rep["command_delay_max_steps"], rep["command_delay_one_step"],
+        rep["command_delay_two_steps"], rep["command_delay_more_steps"]), (d, rep)
+    # The node's quantiles come from a histogram with one bucket per step up to 30, then one
+    # for more (reported as the maximum); below that they are exact, as info's always are.
+    for q in ("p50_steps", "p99_steps"):
+        if d[q] <= 30:
+            assert d[q] == rep[f"command_delay_{q}"], (q, d, rep)
     assert MIN_DAMPING <= cl["damping_n_s_per_m"]["min"] <= cl["damping_n_s_per_m"]["max"] \
         <= MAX_DAMPING, cl
 
@@ -228,3 +231,19 @@ def test_run_replay_refuses_a_lock_step_run_switched_out_of_the_closed_loop(tmp_
     assert p.returncode != 0, p.describe()
     assert "switched out of the closed loop (passive from step" in p.stderr, p.describe()
     assert "cannot repeat it" in p.stderr, p.describe()
+
+
+def test_run_time_switches_to_open_modes_replay_bit_for_bit_on_the_wall_clock(tmp_path):
+    """active, then skyhook (the node's own semi-active law, its settings in the record), then
+    passive: both replays make the recorded states, the damper changes at their steps."""
+    rec = tmp_path / "open.mcap"
+    res = qc_peers.run_peer("peers/closed_loop_switch.py", str(rec), "skyhook,passive", "wall",
+                            timeout_s=300)
+    assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    records = mode_records(rec)
+    assert [m["mode"] for m in records] == ["active", "skyhook", "passive"], records
+    assert float(records[1]["sky_damping"]) == 2500.0, records
+    states = [m for _, m in recorded(rec, "/quarter_car/state")]
+    batch = qc_json("replay", rec)
+    assert batch["compared_states"] == len(states) == batch["bit_identical_states"], batch
+    replayed_states_bit_for_bit(tmp_path, rec, states)

@@ -651,6 +651,94 @@ mod tests {
         assert_eq!(DelayStats::of(&[]), DelayStats::default());
     }
 
+    /// States 1..=n every 1 ms from t0, all at rest.
+    fn states(n: u64, t0: i64) -> StateSeries {
+        let mut s = StateSeries::default();
+        for k in 1..=n {
+            s.step.push(k);
+            s.stamp_ns.push(t0 + k as i64 * 1_000_000);
+            s.sprung_velocity_m_per_s.push(0.0);
+            s.unsprung_velocity_m_per_s.push(0.0);
+        }
+        s
+    }
+
+    fn command(taken_after: i64, step: u64, force_n: f64, t0: i64) -> RecordedCommand {
+        let taken_ns = t0 + taken_after * 1_000_000;
+        RecordedCommand {
+            taken_ns,
+            stamp_ns: taken_ns,
+            step,
+            force_n,
+            damping_n_s_per_m: force_n,
+        }
+    }
+
+    /// The loop's rules (src/node/actuator.rs) on a small wall-clock run: a command taken after
+    /// state k holds from step k + 1; two taken before one step: the first is replaced; older
+    /// than the timeout at a step's start: stale; a switch to another mode forgets it.
+    #[test]
+    fn each_step_holds_what_the_loop_held() {
+        let t0 = 5_000_000_000;
+        let semi = ClosedLoop::SemiActive {
+            bounds: crate::model::DamperBounds {
+                min_n_s_per_m: 300.0,
+                max_n_s_per_m: 5000.0,
+            },
+        };
+        let cl = ClosedLoopRecording {
+            commands: vec![
+                command(0, 0, 10.0, t0), // before step 1: not measured (step 0)
+                command(2, 1, 20.0, t0), // replaced before step 3 by the next
+                command(2, 2, 30.0, t0), // applied to 3: one step late
+                command(8, 7, 9e3, t0),  // after the switch: clipped to 5000
+            ],
+            modes: vec![
+                ModePeriod {
+                    from_step: 1,
+                    stamp_ns: t0,
+                    mode: ClosedLoop::Active.into(),
+                },
+                ModePeriod {
+                    from_step: 8,
+                    stamp_ns: t0 + 7_000_000,
+                    mode: semi.into(),
+                },
+            ],
+            modes_with_settings: true,
+            lock_step: false,
+            command_timeout_ns: 3_000_000,
+        };
+        let s = states(10, t0);
+        let a = cl.applied(&s, &[751.0; 10]);
+        use Source::*;
+        assert_eq!(
+            a.source,
+            [
+                Command(0),
+                Command(0),
+                Command(2),
+                Command(2),
+                Command(2),
+                Command(2),
+                Stale,    // step 7 starts 4 ms after command 2's stamp
+                Fallback, // the switch forgot it
+                Command(3),
+                Command(3)
+            ]
+        );
+        assert_eq!(&a.value[..3], &[10.0, 10.0, 30.0]);
+        assert_eq!((a.value[6], a.value[7], a.value[8]), (0.0, 751.0, 5000.0));
+        assert_eq!((a.delays_steps.clone(), a.superseded), (vec![1, 2], 1));
+        let sum = cl.summary(&a);
+        assert_eq!(
+            (sum.commanded_steps, sum.fallback_steps, sum.stale_steps),
+            (8, 1, 1)
+        );
+        assert_eq!(sum.damping_n_s_per_m.map(|d| d.max), Some(5000.0));
+        assert_eq!(sum.modes, [(1, "active"), (8, "semi_active")]);
+    }
+
     #[test]
     fn a_mode_record_holds_the_settings_that_rebuild_the_damper() {
         let mode = damper_mode("semi_active", |n| (n == "max_damping").then_some(4321.5))

@@ -1,5 +1,6 @@
 //! `quarter-car info`: topics, types, counts, duration, rates, parameters, gaps in step,
-//! simulation control.
+//! simulation control, and a closed loop's modes, commands, force or damping applied and
+//! delays.
 
 use std::path::PathBuf;
 
@@ -70,6 +71,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         .collect();
     let quarter_car_meta = metadata.get("quarter_car").cloned().unwrap_or_default();
     let sim_events = record::sim_events::read(&rec)?;
+    let closed_loop = record::closed_loop::summarize(&rec)?.map(|(_, _, summary)| summary);
 
     if args.json {
         let topics: Vec<Value> = channels
@@ -95,6 +97,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "parameter_sets": sets_json,
             "steps": steps,
             "simulation_control": sim_events,
+            "closed_loop": closed_loop.as_ref().map(|c| c.to_json()),
             "metadata": metadata,
         }));
     }
@@ -153,6 +156,12 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         }
     }
     super::info_sim::print(&sim_events);
+    if let Some(c) = &closed_loop {
+        println!("closed loop (the commands on their steps, by the node's rules)");
+        for line in c.lines() {
+            println!("  {line}");
+        }
+    }
     if !quarter_car_meta.is_empty() {
         println!("run settings (metadata record quarter_car)");
         for (k, v) in &quarter_car_meta {

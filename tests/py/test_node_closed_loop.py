@@ -40,6 +40,17 @@ def node_args(*extra, clock=None, ros=()):
     return args
 
 
+def never_applied(rep):
+    """Commands received that no step applied and no later command replaced. The node applies
+    each command from its next step, unless it is already older than `command_timeout` then
+    (INTERFACE.md: the fallback); a stale command stays the latest until the next one
+    supersedes it, so only the last command of a run can end up never applied."""
+    applied = rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
+        + rep["command_delay_more_steps"]
+    return rep["commands_received"] - rep["commands_rejected"] \
+        - rep["commands_dropped_queue_full"] - applied - rep["commands_superseded"]
+
+
 def zoh(damping):
     """(phi, gamma): x_{k+1} = phi x_k + gamma u_k over one step, u held, no road."""
     a = np.array([[0, 0, 1, 0], [0, 0, 0, 1],
@@ -124,8 +135,8 @@ def test_wall_clock_closed_loop_at_1khz_then_stale_fallback_matches_its_recorded
     assert rep["published"] == rep["steps"] and rep["output_drops"] == 0, rep
     assert rep["commands_received"] == out["commands_sent"] == 2000, rep
     assert rep["commands_rejected"] == 0 and rep["commands_dropped_queue_full"] == 0, rep
-    assert rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
-        + rep["command_delay_more_steps"] + rep["commands_superseded"] == 2000, rep
+    # (the last command applied, or stale on arrival: see never_applied)
+    assert never_applied(rep) in (0, 1), rep
     assert rep["command_delay_p50_steps"] >= 1 and rep["command_round_trip_p50_us"] > 0, rep
     # The controller stopped: the node fell back once, said so once, and went on stepping.
     # (How many steps ran stale depends on when the node is stopped; which steps did is checked
@@ -250,10 +261,11 @@ def test_cyclone_controller_closes_the_loop_at_1khz_without_a_gap_or_a_lost_comm
     assert rep["published"] == rep["steps"] and rep["output_drops"] == 0, rep
     assert rep["commands_received"] == out["commands_sent"], rep
     assert rep["commands_rejected"] == 0 and rep["non_finite_steps"] == 0, rep
-    measured = rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
-        + rep["command_delay_more_steps"]
     # Every command is applied, one step late or more, or replaced by the next before a step
     # took it (two answers within one step); how many are one step late is the machine's
-    # business: BENCHMARKS.md has the figures.
-    assert measured + rep["commands_superseded"] == rep["commands_received"], rep
+    # business: BENCHMARKS.md has the figures. The last one may be neither: one that comes
+    # later than `command_timeout` after its stamp (a stalled controller) is stale, and only
+    # a next command would have replaced it.
+    assert out["states_after_the_last_command"] >= 1000, out
+    assert never_applied(rep) in (0, 1), rep
     assert rep["command_delay_p50_steps"] >= 1, rep

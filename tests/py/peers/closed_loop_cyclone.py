@@ -6,7 +6,7 @@ answered at once with the skyhook force -c_sky y2' for its step.
 
 --open: read the states without answering (the open loop, for the CPU beside it). Prints one
 JSON line: states taken, their gaps, commands sent, the node's CPU over the run [% of one
-core], and the node's report at exit.
+core], and the node's report at exit (after the node has stepped 1 s past the last command).
 """
 
 import sys
@@ -61,6 +61,15 @@ def main() -> None:
             if t_end is not None and cpu0 is None:
                 cpu0 = (cpu_s(node.proc.pid), time.monotonic())
         cpu1 = (cpu_s(node.proc.pid), time.monotonic())
+        if answer:
+            # The answers still on their way reach the loop before it stops: read (without
+            # answering) until 1000 more states have come, 1 s of the node's steps, far more
+            # than a round trip on a busy machine (0.2 s at most seen).
+            drained, deadline = 0, time.monotonic() + 20.0
+            while drained < 1000 and time.monotonic() < deadline:
+                ws.wait(duration(milliseconds=100))
+                drained += len(qc_peers.take_samples(reader, 64))
+            out["states_after_the_last_command"] = drained
         node.stop()
         out["node_cpu_percent"] = 100 * (cpu1[0] - cpu0[0]) / (cpu1[1] - cpu0[1])
         out.update(states=len(steps), step_gaps=qc_peers.step_gaps(steps), commands_sent=sent,

@@ -122,6 +122,8 @@ def test_simulate_steps_goal_with_feedback(run):
     assert run["goal_2000_accepted"] and code(run, "goal 2000") == OK
     assert run["goal_2000_status"] == SUCCEEDED
     assert run["after goal 2000"] == {"count": 2000, "steps": [1501, 3500], "gaps": 0}
+    # Feedback as the node sent it on the action's feedback topic (rclpy's ActionClient drops
+    # the feedback that comes after the result, which on a busy machine can be the last ones).
     fb = run["goal_2000_feedback"]
     assert fb["count"] >= 1 and fb["monotonic"] and fb["sums"] == [2000]
     assert fb["last"] == [2000, 0]

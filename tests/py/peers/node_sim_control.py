@@ -67,6 +67,24 @@ def main() -> None:
                          durability=DurabilityPolicy.VOLATILE,
                          history=HistoryPolicy.KEEP_LAST, depth=100000)
         n.create_subscription(QuarterCarState, "/quarter_car/state", on_state, qos)
+        # The action's feedback as it is on the wire. rclpy's ActionClient drops a goal's
+        # feedback callback once its result has come, and the result (a service reply) and
+        # the feedback (a topic) are two DDS writers with no order between them: on a busy
+        # machine the last feedback can come after the result and never reach the callback.
+        wire_feedback = []
+        feedback_topic = "/quarter_car/simulate_steps/_action/feedback"
+
+        def on_wire_feedback(m) -> None:
+            with lock:
+                wire_feedback.append((bytes(m.goal_id.uuid), int(m.feedback.completed_steps),
+                                      int(m.feedback.remaining_steps)))
+
+        n.create_subscription(SimulateSteps.Impl.FeedbackMessage, feedback_topic,
+                              on_wire_feedback, qos)
+
+        def feedback_of(goal_id) -> list:
+            with lock:
+                return [[a, b] for g, a, b in wire_feedback if g == bytes(goal_id.uuid)]
         node = qc_peers.NodeProcess("run", "--paused", *clock_args, "--record", str(record),
                                     "--json")
         with node:
@@ -81,6 +99,7 @@ def main() -> None:
                 raise SystemExit("no action server")
             # The node's state writer must have matched our reader before the first step.
             qc_peers.wait_until(lambda: n.count_publishers("/quarter_car/state") > 0, 20.0)
+            qc_peers.wait_until(lambda: n.count_publishers(feedback_topic) > 0, 20.0)
             time.sleep(0.5)
 
             def call(service: str, client=None, **fields):
@@ -201,13 +220,17 @@ def main() -> None:
             calls["goal 2000"] = [int(r.result.result.result), r.result.result.error_message]
             out["goal_2000_status"] = int(r.status)
             steps_run("after goal 2000", k, 2000)
-            time.sleep(0.2)
-            out["goal_2000_feedback"] = {"count": len(feedback),
-                                         "first": feedback[0] if feedback else None,
-                                         "last": feedback[-1] if feedback else None,
-                                         "sums": sorted({a + b for a, b in feedback}),
+            # The node sends the last feedback (2000 done, 0 left) before the result, reliably:
+            # it comes, whatever the callback saw.
+            qc_peers.wait_until(lambda: feedback_of(handle.goal_id)[-1:] == [[2000, 0]], 10.0)
+            wire = feedback_of(handle.goal_id)
+            out["goal_2000_feedback"] = {"count": len(wire),
+                                         "first": wire[0] if wire else None,
+                                         "last": wire[-1] if wire else None,
+                                         "sums": sorted({a + b for a, b in wire}),
                                          "monotonic": all(a[0] < b[0] for a, b in
-                                                          zip(feedback, feedback[1:]))}
+                                                          zip(wire, wire[1:])),
+                                         "callback_count": len(feedback)}
 
             # A long goal, then a second harness, a reset and a play in its middle, then cancel.
             feedback.clear()

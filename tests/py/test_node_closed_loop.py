@@ -263,9 +263,10 @@ def test_cyclone_controller_closes_the_loop_at_1khz_without_a_gap_or_a_lost_comm
     assert rep["commands_rejected"] == 0 and rep["non_finite_steps"] == 0, rep
     # Every command is applied, one step late or more, or replaced by the next before a step
     # took it (two answers within one step); how many are one step late is the machine's
-    # business: BENCHMARKS.md has the figures. The last one may be neither: one that comes
-    # later than `command_timeout` after its stamp (a stalled controller) is stale, and only
-    # a next command would have replaced it.
+    # business: BENCHMARKS.md has the figures. The peer lets the node step 1 s past its last
+    # answer, so none is still on its way or waiting for a step when the node stops; the last
+    # one may still be neither applied nor superseded: one that comes later than
+    # `command_timeout` after its stamp (a stalled controller) is stale on arrival.
     assert out["states_after_the_last_command"] >= 1000, out
     assert never_applied(rep) in (0, 1), rep
     assert rep["command_delay_p50_steps"] >= 1, rep

@@ -62,9 +62,10 @@ def main() -> None:
                 cpu0 = (cpu_s(node.proc.pid), time.monotonic())
         cpu1 = (cpu_s(node.proc.pid), time.monotonic())
         if answer:
-            # The answers still on their way reach the loop before it stops: read (without
-            # answering) until 1000 more states have come, 1 s of the node's steps, far more
-            # than a round trip on a busy machine (0.2 s at most seen).
+            # The answers still on their way reach the loop, and a step applies the last one,
+            # before the node stops: read (without answering) until 1000 more states have come,
+            # 1 s of the node's steps, more than a round trip on a busy machine (0.7 s at most
+            # seen). Stopped at once, the node had received up to four answers it never applied.
             drained, deadline = 0, time.monotonic() + 20.0
             while drained < 1000 and time.monotonic() < deadline:
                 ws.wait(duration(milliseconds=100))

@@ -33,11 +33,12 @@ def main() -> None:
     rows = []
     lock = threading.Lock()
 
-    def on_state(m) -> None:
+    def on_state(m, info) -> None:
         t = time.monotonic()
         with lock:
             rows.append((t, m.step, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
-                         m.header.frame_id, [getattr(m, f) for f in node_ref.FIELDS]))
+                         m.header.frame_id, [getattr(m, f) for f in node_ref.FIELDS],
+                         info["source_timestamp"]))
 
     with qc_peers.rclpy_node("qc_test_state") as n:
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -93,8 +94,16 @@ def main() -> None:
     out["gaps"] = qc_peers.step_gaps(steps)
     out["frame_ids"] = sorted({r[3] for r in data})
     if len(data) > 1:
+        # The node's rate, from when it wrote each state (the DDS source timestamp [ns]): the
+        # slope of a least-squares line through them, so that a stall that the loop catches up
+        # (its deadlines are absolute) does not count. When this process took them in is its
+        # own scheduling on a busy machine: kept only as information.
+        import numpy as np
+        written_s = np.array([r[5] for r in data], dtype=float) * 1e-9
+        slope_s = np.polyfit(np.array(steps, dtype=float), written_s - written_s[0], 1)[0]
+        out["rate_hz"] = 1.0 / slope_s if slope_s > 0 else None
         span_s = data[-1][0] - data[0][0]
-        out["rate_hz"] = (len(data) - 1) / span_s if span_s > 0 else None
+        out["arrival_rate_hz"] = (len(data) - 1) / span_s if span_s > 0 else None
         stamps = [r[2] for r in data]
         d = [b - a for a, b in zip(stamps, stamps[1:])]
         out["stamp_step_ns"] = [min(d), max(d)]

@@ -83,7 +83,15 @@ def main() -> None:
         out["node_rc"] = node.returncode
         out["node_report"] = qc_peers.last_json_line(node.stdout)
         out["node_stderr_tail"] = node.stderr[-3000:]
-        time.sleep(0.5)
+        # DDS has the states; this process's callbacks may be far behind on a busy machine (0.5 s
+        # was once 478 states short). Wait for the last one the node says it published.
+        last = (out["node_report"] or {}).get("published", 0)
+
+        def last_step_in() -> bool:
+            with lock:
+                return bool(rows) and rows[-1][1] >= last
+
+        qc_peers.wait_until(last_step_in, 30.0)
 
     with lock:
         data = list(rows)

@@ -102,14 +102,19 @@ def main() -> None:
     out["gaps"] = qc_peers.step_gaps(steps)
     out["frame_ids"] = sorted({r[3] for r in data})
     if len(data) > 1:
-        # The node's rate, from when it wrote each state (the DDS source timestamp [ns]): the
-        # slope of a least-squares line through them, so that a stall that the loop catches up
-        # (its deadlines are absolute) does not count. When this process took them in is its
-        # own scheduling on a busy machine: kept only as information.
-        import numpy as np
-        written_s = np.array([r[5] for r in data], dtype=float) * 1e-9
-        slope_s = np.polyfit(np.array(steps, dtype=float), written_s - written_s[0], 1)[0]
-        out["rate_hz"] = 1.0 / slope_s if slope_s > 0 else None
+        # The node's rate, from when it wrote each state (the DDS source timestamp): a state
+        # is written at its step's time plus a latency >= 0, large while the node's threads
+        # wait for a core and then catch up (the loop's deadlines are absolute). The least
+        # latency in the first and in the last fifth of the run is that of a state written
+        # at once, so the rate between those two is the loop's, not the machine's stalls.
+        # When this process took the states in is its own scheduling: information only.
+        written_ns = [r[5] for r in data]
+        fifth = max(1, len(data) // 5)
+        lag = [w - k * 1_000_000 for w, k in zip(written_ns, steps)]
+        a = min(range(fifth), key=lambda i: lag[i])
+        b = min(range(len(data) - fifth, len(data)), key=lambda i: lag[i])
+        dt_s = (written_ns[b] - written_ns[a]) * 1e-9
+        out["rate_hz"] = (steps[b] - steps[a]) / dt_s if dt_s > 0 else None
         span_s = data[-1][0] - data[0][0]
         out["arrival_rate_hz"] = (len(data) - 1) / span_s if span_s > 0 else None
         stamps = [r[2] for r in data]

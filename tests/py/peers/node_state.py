@@ -33,11 +33,12 @@ def main() -> None:
     rows = []
     lock = threading.Lock()
 
-    def on_state(m) -> None:
+    def on_state(m, info) -> None:
         t = time.monotonic()
         with lock:
             rows.append((t, m.step, m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec,
-                         m.header.frame_id, [getattr(m, f) for f in node_ref.FIELDS]))
+                         m.header.frame_id, [getattr(m, f) for f in node_ref.FIELDS],
+                         info["source_timestamp"]))
 
     with qc_peers.rclpy_node("qc_test_state") as n:
         qos = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -82,7 +83,15 @@ def main() -> None:
         out["node_rc"] = node.returncode
         out["node_report"] = qc_peers.last_json_line(node.stdout)
         out["node_stderr_tail"] = node.stderr[-3000:]
-        time.sleep(0.5)
+        # DDS has the states; this process's callbacks may be far behind on a busy machine (0.5 s
+        # was once 478 states short). Wait for the last one the node says it published.
+        last = (out["node_report"] or {}).get("published", 0)
+
+        def last_step_in() -> bool:
+            with lock:
+                return bool(rows) and rows[-1][1] >= last
+
+        qc_peers.wait_until(last_step_in, 30.0)
 
     with lock:
         data = list(rows)
@@ -93,8 +102,21 @@ def main() -> None:
     out["gaps"] = qc_peers.step_gaps(steps)
     out["frame_ids"] = sorted({r[3] for r in data})
     if len(data) > 1:
+        # The node's rate, from when it wrote each state (the DDS source timestamp): a state
+        # is written at its step's time plus a latency >= 0, large while the node's threads
+        # wait for a core and then catch up (the loop's deadlines are absolute). The least
+        # latency in the first and in the last fifth of the run is that of a state written
+        # at once, so the rate between those two is the loop's, not the machine's stalls.
+        # When this process took the states in is its own scheduling: information only.
+        written_ns = [r[5] for r in data]
+        fifth = max(1, len(data) // 5)
+        lag = [w - k * 1_000_000 for w, k in zip(written_ns, steps)]
+        a = min(range(fifth), key=lambda i: lag[i])
+        b = min(range(len(data) - fifth, len(data)), key=lambda i: lag[i])
+        dt_s = (written_ns[b] - written_ns[a]) * 1e-9
+        out["rate_hz"] = (steps[b] - steps[a]) / dt_s if dt_s > 0 else None
         span_s = data[-1][0] - data[0][0]
-        out["rate_hz"] = (len(data) - 1) / span_s if span_s > 0 else None
+        out["arrival_rate_hz"] = (len(data) - 1) / span_s if span_s > 0 else None
         stamps = [r[2] for r in data]
         d = [b - a for a, b in zip(stamps, stamps[1:])]
         out["stamp_step_ns"] = [min(d), max(d)]

@@ -80,6 +80,7 @@ def sim(T, dp, out) -> None:
     out["received"] = len(rows)
     out["steps"] = [steps[0], steps[-1]] if steps else None
     out["gaps"] = sum(1 for a, b in zip(steps, steps[1:]) if b != a + 1)
+    out["missing"] = sorted(set(range(1, 2001)) - set(steps))
     out["stamps"] = [stamp_of(rows[0]), stamp_of(rows[-1])] if rows else None
     out["stamp_is_clock_plus_step"] = all(stamp_of(m) == out["clock_start_ns"] + m.step * 1_000_000 for m in rows)
 

@@ -38,20 +38,6 @@ BASELINE_NODE = "rclpy_baseline"
 FIRST_DAMPING_NS_PER_M = 1000.0  # suspension_damping of request i is this + i [N s/m]
 
 
-def serve_rclpy() -> None:
-    """The baseline server: an rclpy node declaring suspension_damping [N s/m]."""
-    qc_peers.assert_loopback_only()
-    import signal
-    stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
-    with qc_peers.rclpy_node(BASELINE_NODE) as n:
-        n.declare_parameter("suspension_damping", 1500.0)
-        print("ready", flush=True)
-        while not stop:
-            time.sleep(0.05)
-
-
 def inner(requests: int, rounds: int, quiet_s: float, node_args: list[str], before_bin: str) -> dict:
     qc_peers.assert_loopback_only()
     from rcl_interfaces.msg import ParameterEvent
@@ -139,7 +125,7 @@ def main() -> None:
     ap.add_argument("node_args", nargs="*", help="extra arguments of `quarter-car run` (after --)")
     a = ap.parse_args()
     if a.serve_rclpy:
-        serve_rclpy()
+        qc_peers.serve_rclpy_damping(BASELINE_NODE)
         return
     if a.inner:
         qc_peers.emit(inner(a.requests, a.rounds, a.quiet, a.node_args, a.before_bin))

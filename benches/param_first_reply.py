@@ -37,20 +37,6 @@ REPLY_TIMEOUT_S = 10.0
 BASELINE_NODE = "rclpy_baseline"
 
 
-def serve_rclpy() -> None:
-    """The baseline server: an rclpy node declaring suspension_damping [N s/m]."""
-    qc_peers.assert_loopback_only()
-    import signal
-    stop = []
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
-    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
-    with qc_peers.rclpy_node(BASELINE_NODE) as n:
-        n.declare_parameter("suspension_damping", 1500.0)
-        print("ready", flush=True)
-        while not stop:
-            time.sleep(0.05)
-
-
 def pct(xs: list[float], q: float) -> float:
     s = sorted(xs)
     if not s:
@@ -136,7 +122,7 @@ def main() -> None:
     ap.add_argument("node_args", nargs="*", help="extra arguments of `quarter-car run` (after --)")
     a = ap.parse_args()
     if a.serve_rclpy:
-        serve_rclpy()
+        qc_peers.serve_rclpy_damping(BASELINE_NODE)
         return
     if a.inner:
         qc_peers.emit(inner(a.trials, a.pause, a.node_args, a.node_log))

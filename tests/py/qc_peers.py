@@ -691,6 +691,20 @@ def rclpy_node(name: str = "qc_peer", namespace: str = "", domain_id: Optional[i
         rclpy.shutdown(context=ctx)
 
 
+def serve_rclpy_damping(name: str) -> None:
+    """An rclpy node `name` declaring suspension_damping [N s/m], the baseline parameter server
+    the benches measure the node beside; prints "ready" once serving, runs until SIGTERM/SIGINT."""
+    assert_loopback_only()
+    stop: list[int] = []
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    signal.signal(signal.SIGINT, lambda *_: stop.append(1))
+    with rclpy_node(name) as n:
+        n.declare_parameter("suspension_damping", 1500.0)
+        print("ready", flush=True)
+        while not stop:
+            time.sleep(0.05)
+
+
 def rclpy_call_once(node: Any, srv_type: Any, name: str, request: Any, timeout_s: float,
                     poll_s: float = 0.02) -> dict:
     """What `ros2 param set` and one-shot scripts do: a NEW client of service `name`,

@@ -111,21 +111,7 @@ mod tests {
             let o = model.step(road::span(&road, k - origin, dt_s));
             let n = k + 1;
             let stamp_steps = if time_reset { n - origin } else { n };
-            s.step.push(n);
-            s.stamp_s.push(stamp_steps as f64 * dt_s);
-            s.stamp_ns.push(stamp_steps as i64 * 1_000_000);
-            s.road_displacement_m.push(o.road_displacement_m);
-            s.sprung_displacement_m.push(o.sprung_displacement_m);
-            s.unsprung_displacement_m.push(o.unsprung_displacement_m);
-            s.sprung_velocity_m_per_s.push(o.sprung_velocity_m_per_s);
-            s.unsprung_velocity_m_per_s
-                .push(o.unsprung_velocity_m_per_s);
-            s.sprung_acceleration_m_per_s2
-                .push(o.sprung_acceleration_m_per_s2);
-            s.unsprung_acceleration_m_per_s2
-                .push(o.unsprung_acceleration_m_per_s2);
-            s.suspension_travel_m.push(o.suspension_travel_m);
-            s.tire_deflection_m.push(o.tire_deflection_m);
+            s.push_outputs(n, stamp_steps as f64 * dt_s, &o);
         }
         s
     }

@@ -139,6 +139,27 @@ impl StateSeries {
         self.tire_deflection_m.push(s.tire_deflection);
     }
 
+    /// Appends the model's outputs as the state of `step` stamped `stamp_s` [s], as the node
+    /// publishes it: tests build series this way without a recording.
+    #[cfg(test)]
+    pub(crate) fn push_outputs(&mut self, step: u64, stamp_s: f64, o: &crate::model::Outputs) {
+        self.step.push(step);
+        self.stamp_s.push(stamp_s);
+        self.stamp_ns.push((stamp_s * 1e9).round() as i64);
+        self.road_displacement_m.push(o.road_displacement_m);
+        self.sprung_displacement_m.push(o.sprung_displacement_m);
+        self.unsprung_displacement_m.push(o.unsprung_displacement_m);
+        self.sprung_velocity_m_per_s.push(o.sprung_velocity_m_per_s);
+        self.unsprung_velocity_m_per_s
+            .push(o.unsprung_velocity_m_per_s);
+        self.sprung_acceleration_m_per_s2
+            .push(o.sprung_acceleration_m_per_s2);
+        self.unsprung_acceleration_m_per_s2
+            .push(o.unsprung_acceleration_m_per_s2);
+        self.suspension_travel_m.push(o.suspension_travel_m);
+        self.tire_deflection_m.push(o.tire_deflection_m);
+    }
+
     /// Gaps in `step`: (last step before the gap, number of steps missing), in order.
     pub fn gaps(&self) -> Vec<(u64, u64)> {
         self.step

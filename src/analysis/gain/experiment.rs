@@ -16,7 +16,7 @@ fn iso_grid() {
         let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
         let mut s = StateSeries::default();
         crate::sim::run_road(&mut model, &iso, (dur * 1000.0) as u64, |n, t, o| {
-            super::tests::push(&mut s, n, t, o)
+            s.push_outputs(n, t, o)
         });
         let hints = Hints {
             road_source: Some("iso8608".into()),
@@ -78,7 +78,7 @@ fn chirp_grid() {
         let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
         let mut s = StateSeries::default();
         crate::sim::run_road(&mut model, &chirp, (dur * 1000.0) as u64, |n, t, o| {
-            super::tests::push(&mut s, n, t, o)
+            s.push_outputs(n, t, o)
         });
         let hints = Hints {
             road_source: Some("chirp".into()),

@@ -1,4 +1,3 @@
-use super::tests::push;
 use super::*;
 use crate::model::{Integrator, Model};
 use crate::road;
@@ -16,7 +15,7 @@ fn short_sweep_dwell_is_never_silently_wrong() {
     let steps = (freqs.len() as f64 * 10.0 / 1e-3) as u64;
     crate::sim::run_road(&mut model, &road, steps, |n, t, o| {
         if n % 2 == 0 {
-            push(&mut s, n, t, o)
+            s.push_outputs(n, t, o)
         }
     });
     let input = Input {
@@ -95,7 +94,7 @@ fn default_node_sweep_measures_to_1e_6() {
     let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
     let mut s = StateSeries::default();
     let steps = (freqs.len() as f64 * dwell_s / 1e-3) as u64;
-    crate::sim::run_road(&mut model, &road, steps, |n, t, o| push(&mut s, n, t, o));
+    crate::sim::run_road(&mut model, &road, steps, |n, t, o| s.push_outputs(n, t, o));
     let input = Input {
         series: s,
         params: vec![(0, p)],

@@ -2,30 +2,13 @@ use super::*;
 use crate::model::{Integrator, Model, RoadSpan};
 use crate::road::{self, Road};
 
-pub(super) fn push(s: &mut StateSeries, step: u64, t: f64, o: &crate::model::Outputs) {
-    s.step.push(step);
-    s.stamp_s.push(t);
-    s.road_displacement_m.push(o.road_displacement_m);
-    s.sprung_displacement_m.push(o.sprung_displacement_m);
-    s.unsprung_displacement_m.push(o.unsprung_displacement_m);
-    s.sprung_velocity_m_per_s.push(o.sprung_velocity_m_per_s);
-    s.unsprung_velocity_m_per_s
-        .push(o.unsprung_velocity_m_per_s);
-    s.sprung_acceleration_m_per_s2
-        .push(o.sprung_acceleration_m_per_s2);
-    s.unsprung_acceleration_m_per_s2
-        .push(o.unsprung_acceleration_m_per_s2);
-    s.suspension_travel_m.push(o.suspension_travel_m);
-    s.tire_deflection_m.push(o.tire_deflection_m);
-}
-
 /// A continuous-phase stepped sine from rest (as the node runs it): no metadata at all.
 fn stepped(params: &Params, freqs: &[f64], dwell_s: f64) -> StateSeries {
     let road = road::SteppedSine::new(freqs, 0.02, dwell_s).unwrap();
     let mut model = Model::new(*params, 1e-3, Integrator::Exact).unwrap();
     let mut s = StateSeries::default();
     let steps = (freqs.len() as f64 * dwell_s / 1e-3).round() as u64;
-    crate::sim::run_road(&mut model, &road, steps, |n, t, o| push(&mut s, n, t, o));
+    crate::sim::run_road(&mut model, &road, steps, |n, t, o| s.push_outputs(n, t, o));
     s
 }
 
@@ -171,7 +154,7 @@ fn gaps_and_parameter_changes_split_the_run() {
             model.set_params(stiff).unwrap();
         }
         let o = model.step(road::span(&road, k, 1e-3));
-        push(&mut s, k + 1, (k + 1) as f64 * 1e-3, &o);
+        s.push_outputs(k + 1, (k + 1) as f64 * 1e-3, &o);
     }
     let input = Input {
         series: s,
@@ -203,7 +186,7 @@ fn zero_road_and_too_few_states() {
     let mut s = StateSeries::default();
     let o = crate::model::Outputs::default();
     for k in 1..100 {
-        push(&mut s, k, k as f64 * 1e-3, &o);
+        s.push_outputs(k, k as f64 * 1e-3, &o);
     }
     let input = Input {
         series: s,
@@ -231,7 +214,9 @@ fn h1_of_a_chirp_matches_theory_where_coherent() {
     let road = road::Chirp::new(0.2, 30.0, 400.0, 0.02, road::Sweep::Logarithmic).unwrap();
     let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
     let mut s = StateSeries::default();
-    crate::sim::run_road(&mut model, &road, 400_000, |n, t, o| push(&mut s, n, t, o));
+    crate::sim::run_road(&mut model, &road, 400_000, |n, t, o| {
+        s.push_outputs(n, t, o)
+    });
     let hints = Hints {
         road_source: Some("chirp".into()),
         chirp: Some(road),

@@ -64,8 +64,10 @@ pub struct NodeRun {
     pub commands: Vec<RecordedCommand>,
     /// The damper's changes after the start (mode or settings), in order.
     pub mode_changes: Vec<ModePeriod>,
-    /// `command_timeout` [ns] of the run.
+    /// `command_timeout` [ns] of the run at its start.
     pub command_timeout_ns: i64,
+    /// Its run-time changes: (the first step run with it, timeout [ns]), in step order.
+    pub timeout_changes: Vec<(u64, i64)>,
     /// Simulation control's resets, in step order (see [`crate::record::sim_events`]).
     pub resets: Vec<crate::record::sim_events::SimReset>,
 }
@@ -287,10 +289,13 @@ fn replay_node(
             command = Some(run.commands[next_command]);
             next_command += 1;
         }
+        let timeout_ns = crate::record::closed_loop::timeout_at(
+            &run.timeout_changes,
+            k + 1,
+            run.command_timeout_ns,
+        );
         let u = match command {
-            Some(c)
-                if lock_step || start_ns.saturating_sub(c.stamp_ns) <= run.command_timeout_ns =>
-            {
+            Some(c) if lock_step || start_ns.saturating_sub(c.stamp_ns) <= timeout_ns => {
                 Actuation::Command {
                     force_n: c.force_n,
                     damping_n_s_per_m: c.damping_n_s_per_m,
@@ -635,6 +640,7 @@ fn node_run(
         commands,
         mode_changes,
         command_timeout_ns,
+        timeout_changes: crate::record::closed_loop::read_timeouts(rec)?,
         resets: Vec::new(),
     };
     sim_control::place(rec, &mut run, &state_channel, &states, lock_step)?;

@@ -18,6 +18,12 @@
 //! - in lock-step step k+1 is computed when the command answering k has arrived; nothing is
 //!   ever stale there.
 //!
+//! Every command received ends in one count: `commands_received` + `commands_replayed` =
+//! `commands_applied` + `commands_superseded` + `commands_rejected` +
+//! `commands_dropped_queue_full` + `commands_never_applied` (taken or queued, but the run ended
+//! or a mode switch or reset forgot it before a step applied it). `commands_replayed`: those a
+//! replay (`run --replay`) took from its recording, by the same rules.
+//!
 //! The delay of a command is `applied step - step answered` (1 at best: the state k out, the
 //! command answering it applied to step k+1), recorded once per command, when first applied.
 //! The round trip is from the publication of state k to the node's receipt of the command
@@ -154,6 +160,8 @@ impl StepHistogram {
 pub struct CommandStats {
     /// Commands received from `~/actuator_command`.
     pub received: Counter,
+    /// Commands a replay took from its recording (`run --replay`).
+    pub replayed: Counter,
     /// Refused: a non-finite force or a non-finite or negative damping.
     pub rejected_invalid: Counter,
     /// Refused: answering a step not computed yet.
@@ -166,9 +174,14 @@ pub struct CommandStats {
     pub dropped_queue_full: Counter,
     /// Commands taken in by the loop.
     pub taken: Counter,
+    /// Taken, then applied by a step (at least one step took its force or damping).
+    pub applied: Counter,
     /// Taken, then replaced by a later one before any step applied them (two answers within
     /// one step).
     pub superseded: Counter,
+    /// Received (or replayed) but never applied: forgotten by a mode switch or a reset before a
+    /// step applied it, or still the latest unapplied one, or still queued, when the run ended.
+    pub never_applied: Counter,
     /// Steps computed with the fallback because the latest command was stale.
     pub stale_steps: Counter,
     /// Stale episodes: the latest command went stale (counted by the loop when it does).
@@ -191,6 +204,8 @@ pub struct CommandStats {
 pub struct CommandReport {
     /// Commands received.
     pub commands_received: u64,
+    /// Commands a replay took from its recording.
+    pub commands_replayed: u64,
     /// Commands refused (invalid, future, out of order) or ignored (not a closed loop).
     pub commands_rejected: u64,
     /// Of them: invalid values.
@@ -203,8 +218,12 @@ pub struct CommandReport {
     pub commands_ignored_not_closed_loop: u64,
     /// Commands dropped, input queue full.
     pub commands_dropped_queue_full: u64,
+    /// Commands applied by at least one step.
+    pub commands_applied: u64,
     /// Commands replaced by a later one before any step applied them.
     pub commands_superseded: u64,
+    /// Commands never applied: forgotten by a mode switch or reset, or left when the run ended.
+    pub commands_never_applied: u64,
     /// Steps computed with the fallback: the latest command was stale.
     pub command_stale_steps: u64,
     /// Times the latest command went stale.
@@ -241,9 +260,15 @@ pub struct CommandMarks {
     stale_steps: u64,
     stale_episodes: u64,
     superseded: u64,
+    applied: u64,
+    never_applied: u64,
+    replayed: u64,
     delay: [u64; DELAY_BUCKETS],
     round_trip: HistogramMark,
 }
+
+/// The counters of [`CommandStats::counts`].
+const COUNTS: usize = 12;
 
 fn us(ns: u64) -> f64 {
     ns as f64 / 1000.0
@@ -251,21 +276,24 @@ fn us(ns: u64) -> f64 {
 
 impl CommandStats {
     fn report_of(
-        counts: [u64; 9],
+        counts: [u64; COUNTS],
         delay: DelaySummary,
         round_trip: PeriodQuantiles,
     ) -> CommandReport {
-        let [received, invalid, future, out_of_order, ignored, dropped, stale_steps, episodes, superseded] =
+        let [received, invalid, future, out_of_order, ignored, dropped, stale_steps, episodes, superseded, applied, never_applied, replayed] =
             counts;
         CommandReport {
             commands_received: received,
+            commands_replayed: replayed,
             commands_rejected: invalid + future + out_of_order + ignored,
             commands_rejected_invalid: invalid,
             commands_rejected_future: future,
             commands_rejected_out_of_order: out_of_order,
             commands_ignored_not_closed_loop: ignored,
             commands_dropped_queue_full: dropped,
+            commands_applied: applied,
             commands_superseded: superseded,
+            commands_never_applied: never_applied,
             command_stale_steps: stale_steps,
             command_stale_episodes: episodes,
             command_delay_p50_steps: delay.p50_steps,
@@ -280,7 +308,7 @@ impl CommandStats {
         }
     }
 
-    fn counts(&self) -> [u64; 9] {
+    fn counts(&self) -> [u64; COUNTS] {
         [
             self.received.get(),
             self.rejected_invalid.get(),
@@ -291,6 +319,9 @@ impl CommandStats {
             self.stale_steps.get(),
             self.stale_episodes.get(),
             self.superseded.get(),
+            self.applied.get(),
+            self.never_applied.get(),
+            self.replayed.get(),
         ]
     }
 
@@ -319,8 +350,11 @@ impl CommandStats {
             &mut marks.stale_steps,
             &mut marks.stale_episodes,
             &mut marks.superseded,
+            &mut marks.applied,
+            &mut marks.never_applied,
+            &mut marks.replayed,
         ];
-        let mut delta = [0; 9];
+        let mut delta = [0; COUNTS];
         for ((d, b), n) in delta.iter_mut().zip(before).zip(now) {
             *d = n - *b;
             *b = n;
@@ -469,6 +503,7 @@ impl Commands {
         stats.stale.store(false, Relaxed);
         if !self.measured {
             self.measured = true;
+            stats.applied.inc();
             if c.step != 0 {
                 stats.delay.record(step.saturating_sub(c.step));
             }
@@ -476,8 +511,12 @@ impl Commands {
         c.actuation()
     }
 
-    /// Drops the latest command (a mode switch: the new mode starts from its fallback).
-    pub fn clear(&mut self) {
+    /// Drops the latest command (a mode switch: the new mode starts from its fallback); one no
+    /// step applied is counted never applied.
+    pub fn clear(&mut self, stats: &CommandStats) {
+        if self.latest.is_some() && !self.measured {
+            stats.never_applied.inc();
+        }
         self.latest = None;
         self.measured = false;
     }
@@ -553,8 +592,18 @@ mod tests {
             (1, 1, 1, 3)
         );
         assert_eq!(stats.taken.get(), 3);
-        c.clear();
+        // Taken, then the second and third superseded before any step; the last forgotten.
+        c.clear(&stats);
         assert_eq!(c.actuation(6, 0, 50, false, &stats), Actuation::Fallback);
+        let r = stats.report();
+        assert_eq!(
+            (
+                r.commands_applied,
+                r.commands_superseded,
+                r.commands_never_applied
+            ),
+            (0, 2, 1)
+        );
     }
 
     #[test]

@@ -57,6 +57,13 @@ pub struct Plan {
     /// Parameter changes: (the loop's step count when it takes it, set), for the ROS side to
     /// announce on `/parameter_events` once the loop has taken it.
     pub param_changes: Vec<(u64, Params)>,
+    /// Damper changes (mode or settings): (the loop's step count when it takes it, damper), for
+    /// the ROS side to announce on `/parameter_events` and put in its parameter store once the
+    /// loop has taken it, as a live change is.
+    pub damper_changes: Vec<(u64, SuspensionMode)>,
+    /// `command_timeout` changes: (the loop's step count when it takes it, timeout [ns]), for
+    /// the ROS side to put in its store and announce, as a damper change.
+    pub timeout_changes: Vec<(u64, i64)>,
     /// The recorded run's simulation-control events (its resets are replayed as inputs), for
     /// the ROS side to announce on `/diagnostics` once the loop is there, so that the
     /// replay's own recording marks them too.
@@ -183,10 +190,22 @@ impl Plan {
                 .map(|&(k, set)| (k, Replayed::Params(set))),
         );
         // A change of damper from step n at step count n - 1, before that count's commands.
+        let damper_changes = damper_changes(&run);
         tagged.extend(
-            run.mode_changes
+            damper_changes
                 .iter()
-                .map(|m| (m.from_step.saturating_sub(1), Replayed::Damper(m.mode))),
+                .map(|&(k, mode)| (k, Replayed::Damper(mode))),
+        );
+        // A change of `command_timeout` from step n at step count n - 1, as a damper change.
+        let timeout_changes: Vec<(u64, i64)> = run
+            .timeout_changes
+            .iter()
+            .map(|&(from, ns)| (from.saturating_sub(1), ns))
+            .collect();
+        tagged.extend(
+            timeout_changes
+                .iter()
+                .map(|&(k, ns)| (k, Replayed::CommandTimeout(ns))),
         );
         // A command taken after state n (its log_time that state's stamp) at step count n.
         tagged.extend(run.commands.iter().map(|c| {
@@ -200,20 +219,7 @@ impl Plan {
                 }),
             )
         }));
-        // Simulation control's resets first at their step: the loop applies one before it
-        // takes that step's inputs (a command taken then answers the state after it).
-        let resets = run.resets.iter().map(|r| {
-            (
-                r.after_step,
-                Replayed::Reset {
-                    state: r.state,
-                    time: r.time,
-                },
-            )
-        });
-        tagged.splice(0..0, resets);
-        tagged.sort_by_key(|&(k, _)| k); // stable: samples keep their order
-        let mut items: Vec<Input> = tagged
+        let mut items: Vec<Input> = in_step_order(tagged, &run.resets, |_, what| what)
             .into_iter()
             .map(|(take_at, what)| Input::Replayed { take_at, what })
             .collect();
@@ -227,6 +233,8 @@ impl Plan {
             lock_step: false,
             parameters,
             param_changes,
+            damper_changes,
+            timeout_changes,
             sim_events: Vec::new(),
             description,
             feeder: Feeder {
@@ -255,35 +263,31 @@ impl Plan {
         if matches!(run.mode, SuspensionMode::ClosedLoop(_)) {
             return Self::lock_step_closed(run, parameters, param_changes, description);
         }
-        let (mut items, mut due_ns) = (Vec::new(), Vec::new());
-        let mut changes = param_changes.iter().peekable();
-        let mut resets = run.resets.iter().peekable();
+        // Each step count's parameter sets, then the sample of the step after it; all due at
+        // that sample's recorded stamp.
+        let mut tagged: Vec<(u64, Input)> = param_changes
+            .iter()
+            .map(|&(take_at, set)| {
+                let what = Replayed::Params(set);
+                (take_at, Input::Replayed { take_at, what })
+            })
+            .collect();
         for (k, &(_, stamp_ns, r_m)) in run.samples.iter().enumerate() {
-            let due = (stamp_ns - first_stamp).max(0) as u64;
-            while let Some(r) = resets.next_if(|r| r.after_step <= k as u64) {
-                items.push(Input::Replayed {
-                    take_at: r.after_step,
-                    what: Replayed::Reset {
-                        state: r.state,
-                        time: r.time,
-                    },
-                });
-                due_ns.push(due);
-            }
-            while let Some(&&(take_at, set)) = changes.peek() {
-                if take_at > k as u64 {
-                    break;
-                }
-                items.push(Input::Replayed {
-                    take_at,
-                    what: Replayed::Params(set),
-                });
-                due_ns.push(due);
-                changes.next();
-            }
-            items.push(Input::Road { stamp_ns, r_m });
-            due_ns.push(due);
+            tagged.push((k as u64, Input::Road { stamp_ns, r_m }));
         }
+        let tagged = in_step_order(tagged, &run.resets, |take_at, what| Input::Replayed {
+            take_at,
+            what,
+        });
+        let last = run.samples.len().saturating_sub(1);
+        let due_ns = tagged
+            .iter()
+            .map(|&(k, _)| {
+                let stamp_ns = run.samples.get((k as usize).min(last)).map_or(0, |s| s.1);
+                (stamp_ns - first_stamp).max(0) as u64
+            })
+            .collect();
+        let items = tagged.into_iter().map(|(_, i)| i).collect();
         if let Some(m) = run.mode_changes.first() {
             bail!(
                 "a lock-step run whose damper changed at run time ({} from step {}): --replay repeats the damper changes of a lock-step run only when it is a closed loop throughout",
@@ -297,6 +301,8 @@ impl Plan {
             lock_step: true,
             parameters,
             param_changes,
+            damper_changes: Vec::new(),
+            timeout_changes: Vec::new(),
             sim_events: Vec::new(),
             description,
             feeder: Feeder {
@@ -343,15 +349,10 @@ impl Plan {
                 },
             ));
         }
-        for m in &run.mode_changes {
-            let take_at = m.from_step.saturating_sub(1);
-            tagged.push((
-                take_at,
-                Input::Replayed {
-                    take_at,
-                    what: Replayed::Damper(m.mode),
-                },
-            ));
+        let damper_changes = damper_changes(&run);
+        for &(take_at, mode) in &damper_changes {
+            let what = Replayed::Damper(mode);
+            tagged.push((take_at, Input::Replayed { take_at, what }));
         }
         for c in &run.commands {
             let take_at = count_at(c.taken_ns);
@@ -369,7 +370,10 @@ impl Plan {
                 tagged.push((k as u64, Input::Road { stamp_ns, r_m }));
             }
         }
-        tagged.sort_by_key(|&(k, _)| k); // stable: each kind keeps its order
+        let tagged = in_step_order(tagged, &run.resets, |take_at, what| Input::Replayed {
+            take_at,
+            what,
+        });
         let first_stamp = run.samples.first().map_or(0, |s| s.1);
         let p = run.period_ns as i64;
         let due_of = |k: u64| match k {
@@ -394,6 +398,9 @@ impl Plan {
             lock_step: true,
             parameters,
             param_changes,
+            damper_changes,
+            // Nothing is stale in lock-step: the timeout does not act there.
+            timeout_changes: Vec::new(),
             description,
             feeder: Feeder {
                 items,
@@ -450,6 +457,8 @@ impl Plan {
             lock_step: false,
             parameters,
             param_changes: Vec::new(),
+            damper_changes: Vec::new(),
+            timeout_changes: Vec::new(),
             sim_events: Vec::new(),
             description,
             feeder: Feeder {
@@ -459,6 +468,38 @@ impl Plan {
             },
         })
     }
+}
+
+/// The damper's changes of a node run, each at the loop's step count that takes it in: a
+/// change from step n at count n - 1.
+fn damper_changes(run: &NodeRun) -> Vec<(u64, SuspensionMode)> {
+    run.mode_changes
+        .iter()
+        .map(|m| (m.from_step.saturating_sub(1), m.mode))
+        .collect()
+}
+
+/// A plan's inputs, each tagged with the loop's step count to take it at, in that order
+/// (stable: each kind keeps its order), with simulation control's recorded resets spliced in
+/// ahead of the other inputs of their step count: the loop applies a reset before it takes
+/// that count's inputs (a command taken then answers the state after it). The one place every
+/// node plan (the grid and both lock-step ones) takes the resets in; `wrap` makes an input of
+/// a replayed one and its step count.
+fn in_step_order<T>(
+    mut tagged: Vec<(u64, T)>,
+    resets: &[crate::record::sim_events::SimReset],
+    wrap: impl Fn(u64, Replayed) -> T,
+) -> Vec<(u64, T)> {
+    let resets = resets.iter().map(|r| {
+        let what = Replayed::Reset {
+            state: r.state,
+            time: r.time,
+        };
+        (r.after_step, wrap(r.after_step, what))
+    });
+    tagged.splice(0..0, resets);
+    tagged.sort_by_key(|&(k, _)| k);
+    tagged
 }
 
 /// A node recording's start-up parameters, but `use_sim_time`: the replay's clock is its own.
@@ -575,6 +616,7 @@ mod tests {
             commands: vec![],
             mode_changes: vec![],
             command_timeout_ns: 50_000_000,
+            timeout_changes: vec![],
             resets: Vec::new(),
             road: RoadSource::default(),
             t0_ns: t0,
@@ -597,6 +639,68 @@ mod tests {
         );
         assert_eq!(plan.param_changes.len(), 1);
         assert_eq!(plan.param_changes[0].0, 4);
+    }
+
+    /// Both lock-step plans take the recorded resets in, ahead of the other inputs of their
+    /// step count: the closed loop's before the command taken at that count.
+    #[test]
+    fn lock_step_plans_feed_the_resets_before_that_counts_inputs() {
+        use crate::record::sim_events::SimReset;
+        let p = 1_000_000i64;
+        let reset = SimReset {
+            after_step: 2,
+            state: true,
+            time: false,
+        };
+        let closed = crate::model::SuspensionMode::ClosedLoop(crate::model::ClosedLoop::Active);
+        let run = |mode| NodeRun {
+            // one state per step, stamped k p; a command answering each, taken after it
+            commands: (0..4)
+                .map(|k| crate::replay::RecordedCommand {
+                    taken_ns: k * p,
+                    stamp_ns: k * p,
+                    step: k as u64,
+                    force_n: 1.0,
+                    damping_n_s_per_m: 0.0,
+                })
+                .collect(),
+            mode_changes: vec![],
+            command_timeout_ns: 50_000_000,
+            timeout_changes: vec![],
+            resets: vec![reset],
+            road: RoadSource::default(),
+            t0_ns: 0,
+            period_ns: p as u64,
+            steps: 4,
+            samples: (1..=4).map(|k| (k * p, k * p, 0.0)).collect(),
+            param_changes: vec![],
+            mode,
+        };
+        let is_reset = |i: &Input| {
+            matches!(
+                i,
+                Input::Replayed {
+                    what: Replayed::Reset { state: true, .. },
+                    ..
+                }
+            )
+        };
+        let plan = Plan::lock_step(run(closed), vec![], String::new()).unwrap();
+        let items = &plan.feeder.items;
+        assert_eq!(take_ats(items), [0, 1, 2, 2, 3, u64::MAX]);
+        assert!(is_reset(&items[2]), "{:?}", items[2]);
+        assert!(matches!(
+            items[3],
+            Input::Replayed {
+                what: Replayed::Command(CommandIn { step: 2, .. }),
+                ..
+            }
+        ));
+        let open = Plan::lock_step(run(crate::model::SuspensionMode::Passive), vec![], String::new())
+            .unwrap();
+        let items = &open.feeder.items;
+        assert_eq!(items.len(), 5, "{items:?}"); // four samples, the reset before the third
+        assert!(is_reset(&items[2]), "{:?}", items[2]);
     }
 
     /// The loop fed by a [`Feeder`] (a queue much smaller than the feed, so the feeder waits
@@ -631,6 +735,7 @@ mod tests {
             commands: vec![],
             mode_changes: vec![],
             command_timeout_ns: 50_000_000,
+            timeout_changes: vec![],
             resets: Vec::new(),
             road: road.clone(),
             t0_ns: t0,

@@ -337,9 +337,10 @@ impl Ros {
                 changed_parameters: changed,
                 deleted_parameters: vec![],
             };
+            let stamp_ns = self.record_stamp_ns();
             if let Some(r) = self.record.as_mut() {
                 let item = crate::record::RecordItem::ParameterEvent {
-                    stamp_ns: now_ns().max(0) as u64,
+                    stamp_ns,
                     event: ev.clone(),
                 };
                 if r.try_push(item).is_err() {
@@ -350,6 +351,54 @@ impl Ros {
                 self.report_once("parameter_events", || {
                     format!("/parameter_events publish failed: {e:?}")
                 });
+            }
+        }
+    }
+
+    /// A replayed damper change the loop has taken in: into the store (so `get_parameters`
+    /// answers it), on /parameter_events (the values that changed), as a live change is.
+    pub(super) fn announce_replayed_damper(&mut self, mode: SuspensionMode) {
+        let mut updates = vec![(
+            params::SUSPENSION_MODE.to_string(),
+            ParameterValue::String(mode.name().into()),
+        )];
+        updates.extend(
+            crate::record::closed_loop::mode_settings(&mode)
+                .into_iter()
+                .map(|(n, v)| (n.to_string(), ParameterValue::Double(v))),
+        );
+        match self.store.prepare(&updates, false, &|_, _| Ok(())) {
+            Ok(change) => self.announce(&change),
+            Err(e) => self.report_once("replay_damper", || {
+                format!(
+                    "a replayed damper change to {} is not announced: {e}",
+                    mode.name()
+                )
+            }),
+        }
+    }
+
+    /// A replayed `command_timeout` change the loop has taken in: into the store and on
+    /// /parameter_events, as a live change is.
+    pub(super) fn announce_replayed_timeout(&mut self, timeout_ns: i64) {
+        let value = ParameterValue::Double(timeout_ns as f64 / 1e9);
+        let updates = [(params::COMMAND_TIMEOUT.to_string(), value)];
+        match self.store.prepare(&updates, false, &|_, _| Ok(())) {
+            Ok(change) => self.announce(&change),
+            Err(e) => self.report_once("replay_timeout", || {
+                format!("a replayed command_timeout change is not announced: {e}")
+            }),
+        }
+    }
+
+    /// The log time of what this thread records (/diagnostics, /parameter_events): the wall
+    /// clock (ROS time) under `--clock wall`; else the stamp of the loop's latest state (as its
+    /// commands are), so that a recording's time line is its steps' (not 0 to 1.8e9 s).
+    pub(super) fn record_stamp_ns(&self) -> u64 {
+        match self.mode {
+            ClockMode::Wall => now_ns().max(0) as u64,
+            ClockMode::Fast | ClockMode::LockStep | ClockMode::Sim => {
+                self.stats.last_stamp_ns.get()
             }
         }
     }
@@ -610,6 +659,11 @@ pub(super) enum Announce {
     /// A recorded simulation-control event, on `/diagnostics` (and so in the recording) once
     /// the loop has come to its step.
     Sim(crate::record::sim_events::SimEvent),
+    /// A damper change (`suspension_mode` and its settings), into the parameter store and on
+    /// `/parameter_events` once the loop has stepped with it.
+    Damper(SuspensionMode),
+    /// A `command_timeout` change [ns], as a damper change.
+    Timeout(i64),
 }
 
 /// How the ROS thread's loop ended.
@@ -671,7 +725,9 @@ pub(super) fn ros_thread(
         // event once the loop is at its step.
         while let Some((take_at, what)) = replay_params.front() {
             let due = match what {
-                Announce::Params(_) => stats.steps.get() > *take_at,
+                Announce::Params(_) | Announce::Damper(_) | Announce::Timeout(_) => {
+                    stats.steps.get() > *take_at
+                }
                 Announce::Sim(_) => stats.steps.get() >= *take_at,
             };
             if !due {
@@ -679,6 +735,8 @@ pub(super) fn ros_thread(
             }
             match replay_params.pop_front() {
                 Some((_, Announce::Params(p))) => ros.announce_replayed(p),
+                Some((_, Announce::Damper(mode))) => ros.announce_replayed_damper(mode),
+                Some((_, Announce::Timeout(ns))) => ros.announce_replayed_timeout(ns),
                 Some((_, Announce::Sim(e))) => {
                     let msg = crate::record::sim_events::to_diagnostics(&ros.fqn, &e, Time::now());
                     record_diagnostics(ros, &stats, &msg);
@@ -789,9 +847,10 @@ pub(super) fn ros_thread(
 
 /// Queues a /diagnostics message for the recording, if there is one.
 fn record_diagnostics(ros: &mut Ros, stats: &Stats, msg: &DiagnosticArray) {
+    let stamp_ns = ros.record_stamp_ns();
     if let Some(r) = ros.record.as_mut() {
         let item = crate::record::RecordItem::Diagnostics {
-            stamp_ns: now_ns().max(0) as u64,
+            stamp_ns,
             array: msg.clone(),
         };
         if r.try_push(item).is_err() {

@@ -157,6 +157,8 @@ pub enum Replayed {
     },
     /// A change of damper (mode or settings, already validated), the parameters kept.
     Damper(SuspensionMode),
+    /// A change of `command_timeout` [ns].
+    CommandTimeout(i64),
     /// The end of the recording (queued with `take_at` = `u64::MAX`, so it is held for good and
     /// shows the feed is ahead).
     End,
@@ -353,14 +355,14 @@ impl Loop {
                     let changed = applied.is_ok() && before != mode;
                     if changed && before.name() != mode.name() {
                         // A force is no damping: the new mode starts from its fallback.
-                        self.commands.clear();
+                        self.commands.clear(&self.io.stats.commands);
                     }
                     self.record_params(applied, p);
                     if changed {
                         self.record_mode(); // settings too, so a replay rebuilds the damper
                     }
                 }
-                Command::CommandTimeout(ns) => self.cfg.command_timeout_ns = ns,
+                Command::CommandTimeout(ns) => self.set_command_timeout(ns),
                 Command::StateSubscribed => self.subscribed = true,
                 Command::Road(r) => {
                     let old = std::mem::replace(&mut self.road, r);
@@ -423,7 +425,7 @@ impl Loop {
                     self.lockstep_prev_r = None;
                     // The held actuator command answered a state that is gone: the fallback
                     // until the next one.
-                    self.commands.clear();
+                    self.commands.clear(&self.io.stats.commands);
                 }
                 if time {
                     // The next step is stamped one period (the step count goes on).
@@ -514,6 +516,7 @@ impl Loop {
                 self.record_params(applied, p);
             }
             Replayed::Command(c) => {
+                self.io.stats.commands.replayed.inc();
                 let stamp_ns = self.t0_ns.unwrap_or(0) + c.stamp_ns;
                 self.take_command(CommandIn { stamp_ns, ..c });
             }
@@ -529,13 +532,25 @@ impl Loop {
                 let applied = self.model.reconfigure(*self.model.params(), mode);
                 if applied.is_ok() && before != mode {
                     if before.name() != mode.name() {
-                        self.commands.clear();
+                        self.commands.clear(&self.io.stats.commands);
                     }
                     self.record_mode();
                 }
             }
+            Replayed::CommandTimeout(ns) => self.set_command_timeout(ns),
             Replayed::End => {}
         }
+    }
+
+    /// A new `command_timeout` from the next step on, recorded (so a replay repeats it there).
+    fn set_command_timeout(&mut self, ns: i64) {
+        self.cfg.command_timeout_ns = ns;
+        let item = crate::record::RecordItem::CommandTimeout {
+            stamp_ns: self.last_stamp_ns.max(0) as u64,
+            from_step: self.step + 1,
+            timeout_ns: ns,
+        };
+        self.record(item);
     }
 
     fn closed_loop(&self) -> Option<ClosedLoop> {
@@ -640,6 +655,7 @@ impl Loop {
         let out = self.model.step_with(span, u);
         self.step += 1;
         self.last_stamp_ns = stamp_ns;
+        self.io.stats.last_stamp_ns.set(stamp_ns.max(0) as u64);
         self.io.stats.steps.inc();
         let out = if out.is_finite() {
             self.last_good = self.model.state();
@@ -709,6 +725,7 @@ impl Loop {
         let initial = self.model.params().to_array();
         let stamp_ns = self.t0_ns.unwrap_or(0).max(0) as u64;
         self.last_stamp_ns = stamp_ns as i64;
+        self.io.stats.last_stamp_ns.set(stamp_ns);
         self.record(crate::record::RecordItem::Params {
             stamp_ns,
             values: initial,
@@ -742,6 +759,19 @@ impl Loop {
             }
         }
         self.io.publisher.unpark();
+    }
+
+    /// Counts the commands no step will apply now that the run has ended (the latest, if
+    /// unapplied, and those still queued): call it once the loop has ended and nothing more is
+    /// received (the ROS thread has stopped), so every command received is accounted for.
+    pub fn finish_commands(&mut self) {
+        let stats = &self.io.stats.commands;
+        self.commands.clear(stats);
+        while let Some(i) = self.io.inputs.try_pop() {
+            if let Input::Actuator(_) = i {
+                stats.never_applied.inc();
+            }
+        }
     }
 
     /// Paused: no steps but those asked for (each published and recorded, none dropped), then
@@ -873,15 +903,11 @@ impl Loop {
             }
             let mut any = false;
             while let Some(i) = self.io.inputs.try_pop() {
-                // A replayed lock-step run queues each parameter set just before the sample
-                // of its step.
-                if let Input::Replayed {
-                    what: Replayed::Params(p),
-                    ..
-                } = i
-                {
-                    let applied = self.model.set_params(p);
-                    self.record_params(applied, p);
+                // A replayed lock-step run queues each parameter set and reset just before the
+                // sample of its step.
+                if let Input::Replayed { take_at, what } = i {
+                    self.replaying = true;
+                    self.take_replayed(take_at, what);
                 }
                 if let Input::Actuator(c) = i {
                     self.take_command(c); // not a closed loop: refused and counted
@@ -935,7 +961,7 @@ impl Loop {
         let r_now = match self.lockstep_prev_r {
             Some(r) => r,
             None if topic_road => 0.0,
-            None => crate::road::span(&*self.road, self.step, dt_s).start_m,
+            None => crate::road::span(&*self.road, self.step - self.road_origin, dt_s).start_m,
         };
         let mut awaited = Sample {
             step: self.step,
@@ -1006,7 +1032,9 @@ impl Loop {
                         };
                         (span, road_stamp_ns)
                     } else {
-                        let span = crate::road::span(&*self.road, self.step, dt_s);
+                        // The built-in road restarts at a reset of the state.
+                        let k = self.step - self.road_origin;
+                        let span = crate::road::span(&*self.road, k, dt_s);
                         (span, (self.step as i64 + 1) * p)
                     };
                     let now = Instant::now();

@@ -248,6 +248,10 @@ pub struct Stats {
     pub work_time: Histogram,
     /// Model steps taken.
     pub steps: Counter,
+    /// The stamp of the latest state computed [ns] (at the start: the first state's start):
+    /// the run's time, for what the other threads record under `--clock fast` and lock-step,
+    /// where the wall clock is not.
+    pub last_stamp_ns: Counter,
     /// Late wake-ups (at least one tick missed).
     pub overruns: Counter,
     /// Ticks missed by late wake-ups (simulated at once under catch-up).

@@ -202,7 +202,8 @@ pub(super) fn spawn_publisher(
 /// The loop thread, and what it was granted and refused of `--realtime` / `--cpu` (sent once,
 /// before its first step).
 pub(super) struct LoopThread {
-    pub(super) handle: std::thread::JoinHandle<()>,
+    /// Returns the loop, for [`rt::Loop::finish_commands`] once nothing more is received.
+    pub(super) handle: std::thread::JoinHandle<rt::Loop>,
     pub(super) realtime: std::sync::mpsc::Receiver<os::RealtimeOutcome>,
 }
 
@@ -241,6 +242,7 @@ pub(super) fn spawn_loop(
             let _ = rt_tx.send(outcome);
             the_loop.run();
             loop_done.store(true, Ordering::Release);
+            the_loop
         })
         .context("spawning the loop thread")?;
     Ok(LoopThread {
@@ -268,6 +270,16 @@ pub(super) fn spawn_feeder(
         plan.param_changes
             .into_iter()
             .map(|(k, p)| (k, Announce::Params(p))),
+    );
+    replay_params.extend(
+        plan.damper_changes
+            .into_iter()
+            .map(|(k, mode)| (k, Announce::Damper(mode))),
+    );
+    replay_params.extend(
+        plan.timeout_changes
+            .into_iter()
+            .map(|(k, ns)| (k, Announce::Timeout(ns))),
     );
     // The recorded resets, announced as applied: the time only where this loop owns it.
     let owns_time = !paced || plan.lock_step;
@@ -332,7 +344,7 @@ pub(super) fn log_realtime_outcome(
 
 /// The threads `run` starts besides its own.
 pub(super) struct Threads {
-    pub(super) the_loop: std::thread::JoinHandle<()>,
+    pub(super) the_loop: std::thread::JoinHandle<rt::Loop>,
     pub(super) feeder: Option<std::thread::JoinHandle<()>>,
     pub(super) publisher: std::thread::JoinHandle<()>,
     pub(super) recorder: Option<Recorder>,
@@ -350,7 +362,10 @@ impl Threads {
     ) -> Vec<(String, serde_json::Value)> {
         stop.store(true, Ordering::Release);
         self.the_loop.thread().unpark();
-        let _ = self.the_loop.join();
+        // The ROS thread has stopped: the commands left can be counted (never applied).
+        if let Ok(mut the_loop) = self.the_loop.join() {
+            the_loop.finish_commands();
+        }
         if let Some(f) = self.feeder {
             let _ = f.join();
         }

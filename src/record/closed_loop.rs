@@ -13,6 +13,11 @@ use crate::model::{damper_mode, ClosedLoop, SuspensionMode, DAMPER_PARAMETERS, S
 /// The name of the metadata records that say which damper ran from which step.
 pub const MODE_RECORD: &str = "suspension_mode";
 
+/// The metadata record the node writes when `command_timeout` changes at run time: `from_step`
+/// (the first step run with it), `stamp_ns` (the latest state's before it) and
+/// `command_timeout_ns`.
+pub const TIMEOUT_RECORD: &str = "command_timeout";
+
 /// An actuator command as a node recording holds it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RecordedCommand {
@@ -89,6 +94,8 @@ pub struct ClosedLoopRecording {
     pub lock_step: bool,
     /// `command_timeout` at the start [ns].
     pub command_timeout_ns: i64,
+    /// Its run-time changes: (the first step run with it, timeout [ns]), in step order.
+    pub timeout_changes: Vec<(u64, i64)>,
 }
 
 fn invalid(rec: &Recording, reason: String) -> RecordError {
@@ -156,6 +163,45 @@ pub fn read_modes(rec: &Recording) -> Result<(Vec<ModePeriod>, bool), RecordErro
     Ok((modes, with_settings))
 }
 
+/// The run-time changes of `command_timeout` a node recording's `command_timeout` records say:
+/// (the first step run with it, timeout [ns]), in step order (empty in recordings made before
+/// the node wrote them). Errors name the file and the record that is wrong.
+pub fn read_timeouts(rec: &Recording) -> Result<Vec<(u64, i64)>, RecordError> {
+    let mut out = Vec::new();
+    for r in rec.metadata_records(TIMEOUT_RECORD)? {
+        let number = |key: &str| -> Result<i64, RecordError> {
+            r.get(key).and_then(|v| v.parse().ok()).ok_or_else(|| {
+                invalid(
+                    rec,
+                    format!("a {TIMEOUT_RECORD} metadata record has no whole number {key}"),
+                )
+            })
+        };
+        let (from_step, timeout_ns) = (number("from_step")?, number("command_timeout_ns")?);
+        out.push((from_step.max(0) as u64, timeout_ns));
+    }
+    out.sort_by_key(|&(k, _)| k); // stable: two changes before one step keep their order
+    Ok(out)
+}
+
+/// The keys of a `command_timeout` metadata record: `timeout_ns` from `from_step`.
+pub fn timeout_record(from_step: u64, stamp_ns: u64, timeout_ns: i64) -> BTreeMap<String, String> {
+    BTreeMap::from([
+        ("from_step".to_string(), from_step.to_string()),
+        ("stamp_ns".to_string(), stamp_ns.to_string()),
+        ("command_timeout_ns".to_string(), timeout_ns.to_string()),
+    ])
+}
+
+/// `command_timeout` [ns] for step `step`: the latest change from it or before, else `start_ns`.
+pub fn timeout_at(changes: &[(u64, i64)], step: u64, start_ns: i64) -> i64 {
+    changes
+        .iter()
+        .rev()
+        .find(|&&(k, _)| k <= step)
+        .map_or(start_ns, |&(_, t)| t)
+}
+
 impl ClosedLoopRecording {
     /// Reads the closed loop of a node recording: `None` when no closed-loop mode ran in it
     /// (an open-loop or batch recording). Errors name the file and the record that is wrong.
@@ -213,6 +259,7 @@ impl ClosedLoopRecording {
             modes_with_settings: with_settings,
             lock_step: node.clock == "lockstep",
             command_timeout_ns,
+            timeout_changes: read_timeouts(rec)?,
         }))
     }
 
@@ -282,10 +329,10 @@ impl ClosedLoopRecording {
                 states.sprung_velocity_m_per_s[k] - states.unsprung_velocity_m_per_s[k];
             let (source, value) = match mode {
                 Some(SuspensionMode::ClosedLoop(kind)) => {
+                    let timeout_ns = timeout_at(&self.timeout_changes, s, self.command_timeout_ns);
                     let held = latest.filter(|&j| {
                         self.lock_step
-                            || start_ns.saturating_sub(self.commands[j].stamp_ns)
-                                <= self.command_timeout_ns
+                            || start_ns.saturating_sub(self.commands[j].stamp_ns) <= timeout_ns
                     });
                     match held {
                         Some(j) => {
@@ -708,6 +755,7 @@ mod tests {
             modes_with_settings: true,
             lock_step: false,
             command_timeout_ns: 3_000_000,
+            timeout_changes: vec![],
         };
         let s = states(10, t0);
         let a = cl.applied(&s, &[751.0; 10]);
@@ -737,6 +785,21 @@ mod tests {
         );
         assert_eq!(sum.damping_n_s_per_m.map(|d| d.max), Some(5000.0));
         assert_eq!(sum.modes, [(1, "active"), (8, "semi_active")]);
+    }
+
+    #[test]
+    fn the_timeout_of_a_step_is_the_latest_change_from_it_or_before() {
+        let changes = [(5, 10), (9, 20)];
+        let at = |k| timeout_at(&changes, k, 3);
+        assert_eq!(
+            (at(1), at(4), at(5), at(8), at(9), at(100)),
+            (3, 3, 10, 10, 20, 20)
+        );
+        let r = timeout_record(5, 99, 10);
+        assert_eq!(
+            (r["from_step"].as_str(), r["command_timeout_ns"].as_str()),
+            ("5", "10")
+        );
     }
 
     #[test]

@@ -82,6 +82,16 @@ pub enum RecordItem {
         /// The damper (its `suspension_mode` word and settings are written).
         mode: crate::model::SuspensionMode,
     },
+    /// A run-time change of `command_timeout`, as the loop took it: a `command_timeout`
+    /// metadata record ([`super::closed_loop::TIMEOUT_RECORD`]).
+    CommandTimeout {
+        /// The stamp of the latest state before it [ns].
+        stamp_ns: u64,
+        /// The first step run with it.
+        from_step: u64,
+        /// The timeout [ns].
+        timeout_ns: i64,
+    },
     /// A message the node published on /parameter_events.
     ParameterEvent {
         /// When it was published [ns].
@@ -295,6 +305,14 @@ impl LiveRecording {
             } => recorder.write_metadata(
                 super::closed_loop::MODE_RECORD,
                 super::closed_loop::mode_record(mode, *from_step, *stamp_ns),
+            ),
+            RecordItem::CommandTimeout {
+                stamp_ns,
+                from_step,
+                timeout_ns,
+            } => recorder.write_metadata(
+                super::closed_loop::TIMEOUT_RECORD,
+                super::closed_loop::timeout_record(*from_step, *stamp_ns, *timeout_ns),
             ),
             RecordItem::ParameterEvent { stamp_ns, event } => {
                 recorder.write(self.events, *stamp_ns, *stamp_ns, event)

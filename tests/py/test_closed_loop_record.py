@@ -113,6 +113,40 @@ def check_info(path):
     return states, cl
 
 
+def every_command_counted(rep):
+    """Every command the node received (or a replay took from its recording) is counted once:
+    applied, superseded, refused, dropped in a flood, or never applied."""
+    assert rep["commands_received"] + rep["commands_replayed"] == rep["commands_applied"] \
+        + rep["commands_superseded"] + rep["commands_rejected"] \
+        + rep["commands_dropped_queue_full"] + rep["commands_never_applied"], rep
+
+
+def changed(path, name):
+    """The values of parameter `name` in the file's /parameter_events, in order."""
+    out = []
+    for _, e in recorded(path, "/parameter_events"):
+        for p in e.changed_parameters:
+            if p.name == name:
+                v = p.value
+                out.append(v.string_value if v.type == 4 else v.double_value)
+    return out
+
+
+def log_time_span_is_the_steps(path, states):
+    """info's time line runs from the loop's start (its first parameter set, at the stamp
+    before state 1) to the last state: /diagnostics and /parameter_events are logged at the
+    loop's time under `--clock fast` and lock-step, not at the wall clock's."""
+    info = qc_json("info", path)
+    stamps = sorted(stamp_ns(s) for s in states)
+    period_ns = stamps[1] - stamps[0]
+    topics = {t["topic"]: t["message_count"] for t in info["topics"]}
+    assert topics.get("/diagnostics", 0) >= 1, topics
+    assert info["start_time_s"] == pytest.approx((stamps[0] - period_ns) * 1e-9, abs=1e-9), info
+    assert info["end_time_s"] == pytest.approx(stamps[-1] * 1e-9, abs=1e-9), info
+    for log_ns, _ in recorded(path, "/diagnostics"):
+        assert stamps[0] - period_ns <= log_ns <= stamps[-1], log_ns
+
+
 def replayed_states_bit_for_bit(tmp_path, path, states):
     again = tmp_path / "again.mcap"
     res = qc_peers.run_in_netns([str(qc_peers.qc_bin()), "run", "--replay", str(path), "--clock",
@@ -120,6 +154,8 @@ def replayed_states_bit_for_bit(tmp_path, path, states):
                                 env=qc_peers.peer_env())
     assert res.returncode == 0, res.describe()
     assert res.json["replay_late_inputs"] == 0, res.json
+    every_command_counted(res.json)
+    assert res.json["commands_replayed"] == len(recorded(path, "/quarter_car/actuator_command"))
     got = {m.step: tuple(getattr(m, f) for f in FIELDS)
            for _, m in recorded(again, "/quarter_car/state")}
     want = {s.step: tuple(getattr(s, f) for f in FIELDS) for s in states}
@@ -136,6 +172,7 @@ def test_lock_step_closed_loop_recording_is_understood_and_replays_bit_for_bit(t
     assert r["result"]["states"] == 3001, r["result"]
     states, cl = check_info(rec)
     rep = r["node_report"]
+    every_command_counted(rep)
     # The node's own statistics of the run say the same.
     assert cl["delay"]["max_steps"] == rep["command_delay_max_steps"] == 1, (cl, rep)
     assert cl["delay"]["one_step"] == rep["command_delay_one_step"], (cl, rep)
@@ -158,6 +195,9 @@ def test_lock_step_closed_loop_recording_is_understood_and_replays_bit_for_bit(t
     again = replayed_states_bit_for_bit(tmp_path, rec, states)
     # The replay recorded the same commands at the same steps: its info agrees.
     assert qc_json("info", again)["closed_loop"] == cl
+    # Lock-step, and its replay under --clock fast: the time line is the steps'.
+    log_time_span_is_the_steps(rec, states)
+    log_time_span_is_the_steps(again, states)
 
 
 @pytest.mark.parametrize("clock", ["lock-step", "wall"])
@@ -185,9 +225,93 @@ def test_run_time_switches_of_suspension_mode_are_recorded_understood_and_replay
         assert cl["stale_steps"] == rep["command_stale_steps"], (cl, rep)
         assert cl["delay"]["max_steps"] == rep["command_delay_max_steps"], (cl, rep)
     assert cl["damping_n_s_per_m"]["steps"] > 0 and cl["force_n"]["steps"] > 0, cl
+    every_command_counted(out["node_report"])
     batch = qc_json("replay", rec)
     assert batch["compared_states"] == len(states) == batch["bit_identical_states"], batch
-    replayed_states_bit_for_bit(tmp_path, rec, states)
+    again = replayed_states_bit_for_bit(tmp_path, rec, states)
+    # The replay announced each damper change on /parameter_events as the live node did (so
+    # its parameter store holds it: the same code commits and announces).
+    assert changed(again, "suspension_mode") == changed(rec, "suspension_mode") \
+        == ["semi_active", "damper_in_loop"]
+    assert changed(again, "max_damping") == changed(rec, "max_damping")
+
+
+def test_lock_step_closed_loop_with_a_reset_in_the_middle_replays_bit_for_bit(tmp_path):
+    """~/reset_simulation in the middle of a lock-step closed loop: the car at rest again, the
+    controller goes on; both replays (batch, and run --replay, which feeds the recorded reset
+    at its step, before the command taken at that step) make the recorded states."""
+    rec = tmp_path / "reset.mcap"
+    res = qc_peers.run_peer("peers/closed_loop_switch.py", str(rec), "reset", "lock-step",
+                            timeout_s=300)
+    print(res.describe())
+    assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    out = res.json
+    assert out["node_rc"] == 0, out["node_stderr"]
+    assert [ok for _, replies in out["switches"] for ok, _ in replies] == [True], out
+    every_command_counted(out["node_report"])
+    events = qc_json("info", rec)["simulation_control"]
+    resets = [e for e in events if e["event"] == "reset"]
+    assert len(resets) == 1 and resets[0]["state"], events
+    at = resets[0]["step"]
+    states = [m for _, m in recorded(rec, "/quarter_car/state")]
+    by_step = {s.step: s for s in states}
+    assert 1 < at < max(by_step) - 100, (at, max(by_step))
+    # The car moved before; the state after the reset is one step from rest (one step of a
+    # force of a few hundred N moves a body of hundreds of kg by about a micrometre).
+    assert max(abs(by_step[k].sprung_displacement) for k in range(1, at + 1)) > 1e-4
+    assert abs(by_step[at + 1].sprung_displacement) < 1e-5, by_step[at + 1]
+    batch = qc_json("replay", rec)
+    assert batch["compared_states"] == len(states) == batch["bit_identical_states"], batch
+    again = replayed_states_bit_for_bit(tmp_path, rec, states)
+    again_resets = [e for e in qc_json("info", again)["simulation_control"]
+                    if e["event"] == "reset"]
+    assert [e["step"] for e in again_resets] == [at], again_resets
+
+
+def test_a_run_time_change_of_command_timeout_is_recorded_and_replayed(tmp_path):
+    """On the wall clock, command_timeout set to 1 us in the middle of the run: from then on
+    every command is stale at the next step (the fallback). The recording says from which step
+    the timeout ran; info's stale steps are the node's; both replays make the recorded states,
+    which they would not with the start-up timeout (commands applied instead of the fallback),
+    and the live replay announces the change as the node did."""
+    rec = tmp_path / "timeout.mcap"
+    res = qc_peers.run_peer("peers/closed_loop_switch.py", str(rec), "timeout=0.000001",
+                            "wall", timeout_s=300)
+    print(res.describe())
+    assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    out, rep = res.json, res.json["node_report"]
+    assert out["node_rc"] == 0, out["node_stderr"]
+    assert [ok for _, replies in out["switches"] for ok, _ in replies] == [True], out
+    every_command_counted(rep)
+    with open(rec, "rb") as f:
+        records = [m.metadata for m in make_reader(f).iter_metadata()
+                   if m.name == "command_timeout"]
+    assert len(records) == 1 and records[0]["command_timeout_ns"] == "1000", records
+    from_step = int(records[0]["from_step"])
+    states = [m for _, m in recorded(rec, "/quarter_car/state")]
+    assert 1 < from_step < len(states) - 100, (from_step, len(states))
+    cl = qc_json("info", rec)["closed_loop"]
+    # Every step after the change stale (the controller still answers each state).
+    assert cl["stale_steps"] == rep["command_stale_steps"] >= len(states) - from_step - 5, \
+        (cl, rep, from_step)
+    batch = qc_json("replay", rec)
+    assert batch["compared_states"] == len(states) == batch["bit_identical_states"], batch
+    again = replayed_states_bit_for_bit(tmp_path, rec, states)
+    assert changed(rec, "command_timeout") == changed(again, "command_timeout") == [1e-6]
+    assert qc_json("info", again)["closed_loop"]["stale_steps"] == cl["stale_steps"]
+
+
+def test_fast_clock_recording_time_line_is_its_steps(tmp_path):
+    """Under --clock fast /diagnostics is logged at the loop's time (the stamp of its latest
+    state), so info's time span is the steps' (not 0 to the wall clock's 1.8e9 s)."""
+    rec = tmp_path / "fast.mcap"
+    res = qc_peers.run_in_netns([str(qc_peers.qc_bin()), "run", "--clock", "fast", "--steps",
+                                 "20000", "--diagnostics-period", "0.01", "--record", str(rec),
+                                 "--json"], timeout_s=120, env=qc_peers.peer_env())
+    assert res.returncode == 0, res.describe()
+    states = [m for _, m in recorded(rec, "/quarter_car/state")]
+    assert len(states) == 20000
+    log_time_span_is_the_steps(rec, states)
 
 
 def test_wall_clock_closed_loop_info_agrees_with_the_nodes_own_statistics(tmp_path):

@@ -41,14 +41,20 @@ def node_args(*extra, clock=None, ros=()):
 
 
 def never_applied(rep):
-    """Commands received that no step applied and no later command replaced. The node applies
-    each command from its next step, unless it is already older than `command_timeout` then
-    (INTERFACE.md: the fallback); a stale command stays the latest until the next one
-    supersedes it, so only the last command of a run can end up never applied."""
-    applied = rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
+    """Commands received that no step applied and no later command replaced, as the node counts
+    them, after checking that every command received is counted once: applied, superseded,
+    rejected, dropped (a flood) or never applied. The node applies each command from its next
+    step, unless it is already older than `command_timeout` then (INTERFACE.md: the fallback);
+    a stale command stays the latest until the next one supersedes it, so only the last command
+    of a run (or one a mode switch forgets) can end up never applied."""
+    assert rep["commands_received"] + rep["commands_replayed"] == rep["commands_applied"] \
+        + rep["commands_superseded"] + rep["commands_rejected"] \
+        + rep["commands_dropped_queue_full"] + rep["commands_never_applied"], rep
+    # Each applied command answering a known step has one delay (step 0: "not known").
+    delays = rep["command_delay_one_step"] + rep["command_delay_two_steps"] \
         + rep["command_delay_more_steps"]
-    return rep["commands_received"] - rep["commands_rejected"] \
-        - rep["commands_dropped_queue_full"] - applied - rep["commands_superseded"]
+    assert delays <= rep["commands_applied"] <= delays + 1, rep
+    return rep["commands_never_applied"]
 
 
 def zoh(damping):
@@ -106,6 +112,10 @@ def test_lock_step_skyhook_controller_reproduces_the_model_state_for_state_bit_i
     rep = a["node_report"]
     assert rep["commands_received"] >= n - 1 and rep["commands_rejected"] == 0, rep
     assert rep["command_delay_max_steps"] == 1 and rep["command_stale_steps"] == 0, rep
+    # Lock-step, exact: steps 1 to n - 1 each applied the answer to the state before, none was
+    # replaced; the answer to the last state, if it came before the node stopped, never applied.
+    assert (rep["commands_applied"], rep["commands_superseded"]) == (n - 1, 0), rep
+    assert never_applied(rep) == rep["commands_received"] - (n - 1), rep
     # The recording replays bit for bit (the commands re-applied at their steps).
     batch = subprocess.run([str(qc_peers.qc_bin()), "replay", str(tmp_path / "sky0.mcap"),
                             "--json"], capture_output=True, text=True, check=True)
@@ -242,6 +252,11 @@ def test_bad_commands_are_refused_counted_reported_once_and_the_rate_holds():
     sent = sum(p["sent"] for p in ph.values())
     assert ph["flood"]["sent"] >= 5 * 5000, ph["flood"]  # at least 5 kHz for 5 s
     assert rep["commands_received"] + rep["commands_dropped_queue_full"] <= sent
+    # Every command received is counted once: applied, superseded, refused, dropped in the
+    # flood, or never applied (a mode switch forgot it, or the run ended first).
+    assert rep["commands_received"] == rep["commands_applied"] + rep["commands_superseded"] \
+        + rep["commands_rejected"] + rep["commands_dropped_queue_full"] \
+        + rep["commands_never_applied"], rep
     # The runaway (negative damping of 1e8 N s/m until the force overflows a double): the car
     # is stable under any bounded force, so the state grows huge and stays finite.
     assert ph["runaway"]["max_abs_sprung_displacement_m"] > 1e100, ph["runaway"]

@@ -8,7 +8,9 @@ road), and an rclpy controller answering every state it receives (a repeat again
 1500 + 1000 sin(2 pi f k dt) N s/m. After SWITCH_1 states it sets suspension_mode:=semi_active
 through the standard SetParameters service, after SWITCH_2 damper_in_loop, and stops the node
 after STATES (MODES, comma-separated, replaces the two; after a switch to an open mode, which
-in lock-step waits for road samples, the node is stopped at once). Prints one JSON line: the states received, the switches' replies, the node's
+in lock-step waits for road samples, the node is stopped at once; the word `reset` calls
+~/reset_simulation with SCOPE_DEFAULT instead, the car at rest again, the mode kept; the word
+`timeout=T` sets command_timeout to T s instead). Prints one JSON line: the states received, the switches' replies, the node's
 report.
 """
 
@@ -72,14 +74,29 @@ def main() -> None:
                 with lock:
                     return len(seen)
 
+            from simulation_interfaces.srv import ResetSimulation
+            reset = n.create_client(ResetSimulation, "/quarter_car/reset_simulation")
+            if "reset" in modes and not reset.wait_for_service(timeout_sec=20.0):
+                raise SystemExit("no service reset_simulation")
             replies = []
             for at, mode in zip((SWITCH_1, SWITCH_2), modes):
                 qc_peers.wait_until(lambda: count() >= at, 120.0)
+                if mode == "reset":
+                    fut = reset.call_async(ResetSimulation.Request(scope=0))
+                    if qc_peers.wait_until(fut.done, 20.0) is None:
+                        raise SystemExit("no reply from reset_simulation")
+                    r = fut.result().result
+                    replies.append((count(), [(int(r.result) == 1, r.error_message)]))
+                    continue
+                if mode.startswith("timeout="):
+                    replies.append((count(), qc_peers.rclpy_set_parameters(
+                        n, "/quarter_car", {"command_timeout": float(mode[8:])})))
+                    continue
                 if mode == "damper_in_loop":
                     bench[0] = True
                 replies.append((count(), qc_peers.rclpy_set_parameters(
                     n, "/quarter_car", {"suspension_mode": mode})))
-            if modes[-1] in closed:
+            if modes[-1] in (*closed, "reset") or modes[-1].startswith("timeout="):
                 qc_peers.wait_until(lambda: count() >= STATES, 120.0)
             out["states"] = count()
             out["switches"] = replies

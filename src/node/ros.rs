@@ -367,6 +367,8 @@ impl Ros {
                 .into_iter()
                 .map(|(n, v)| (n.to_string(), ParameterValue::Double(v))),
         );
+        // Only what changed, as a live change announces it.
+        updates.retain(|(n, v)| self.store.get(n) != Some(v));
         match self.store.prepare(&updates, false, &|_, _| Ok(())) {
             Ok(change) => self.announce(&change),
             Err(e) => self.report_once("replay_damper", || {

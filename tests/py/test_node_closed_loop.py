@@ -112,10 +112,10 @@ def test_lock_step_skyhook_controller_reproduces_the_model_state_for_state_bit_i
     rep = a["node_report"]
     assert rep["commands_received"] >= n - 1 and rep["commands_rejected"] == 0, rep
     assert rep["command_delay_max_steps"] == 1 and rep["command_stale_steps"] == 0, rep
-    # Lock-step, exact: steps 1 to n - 1 each applied the answer to the state before, none was
-    # replaced; the answer to the last state, if it came before the node stopped, never applied.
-    assert (rep["commands_applied"], rep["commands_superseded"]) == (n - 1, 0), rep
-    assert never_applied(rep) == rep["commands_received"] - (n - 1), rep
+    # Lock-step, exact: each step applied the answer to the state before, none was replaced;
+    # only an answer the node had not stepped with when it was stopped is never applied.
+    assert rep["commands_superseded"] == 0 and rep["commands_applied"] >= n - 1, rep
+    assert never_applied(rep) == rep["commands_received"] - rep["commands_applied"] <= 1, rep
     # The recording replays bit for bit (the commands re-applied at their steps).
     batch = subprocess.run([str(qc_peers.qc_bin()), "replay", str(tmp_path / "sky0.mcap"),
                             "--json"], capture_output=True, text=True, check=True)

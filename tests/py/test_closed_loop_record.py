@@ -132,6 +132,17 @@ def changed(path, name):
     return out
 
 
+def replaying_node_parameters(path, *steps):
+    """What a node replaying `path` (paused, stepped to each of `steps` in turn through
+    ~/step_simulation) answers to get_parameters for suspension_mode and command_timeout, and
+    the changes of them it announced on /parameter_events (an rclpy peer asks)."""
+    res = qc_peers.run_peer("peers/closed_loop_replay_params.py", str(path),
+                            *map(str, steps), timeout_s=180)
+    print(res.describe())
+    assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    return res.json["answers"], res.json["events"]
+
+
 def log_time_span_is_the_steps(path, states, diagnostics=True):
     """info's time line runs from the loop's start (its first parameter set, at the stamp
     before state 1) to the last state: /diagnostics and /parameter_events are logged at the
@@ -235,6 +246,13 @@ def test_run_time_switches_of_suspension_mode_are_recorded_understood_and_replay
     assert changed(again, "suspension_mode") == changed(rec, "suspension_mode") \
         == ["semi_active", "damper_in_loop"]
     assert changed(again, "max_damping") == changed(rec, "max_damping")
+    # ... and answers get_parameters with the mode the replay runs at each step.
+    f1, f2 = int(records[1]["from_step"]), int(records[2]["from_step"])
+    answers, events = replaying_node_parameters(rec, f1 + 5, f2 + 5)
+    assert answers == [[0, ["active", 0.05]], [f1 + 5, ["semi_active", 0.05]],
+                       [f2 + 5, ["damper_in_loop", 0.05]]], answers
+    assert events == [["suspension_mode", "semi_active"],
+                      ["suspension_mode", "damper_in_loop"]], events
 
 
 def test_lock_step_closed_loop_with_a_reset_in_the_middle_replays_bit_for_bit(tmp_path):
@@ -301,6 +319,9 @@ def test_a_run_time_change_of_command_timeout_is_recorded_and_replayed(tmp_path)
     again = replayed_states_bit_for_bit(tmp_path, rec, states)
     assert changed(rec, "command_timeout") == changed(again, "command_timeout") == [1e-6]
     assert qc_json("info", again)["closed_loop"]["stale_steps"] == cl["stale_steps"]
+    answers, events = replaying_node_parameters(rec, from_step + 5)
+    assert answers == [[0, ["active", 0.05]], [from_step + 5, ["active", 1e-6]]], answers
+    assert events == [["command_timeout", 1e-6]], events
 
 
 def test_fast_clock_recording_time_line_is_its_steps(tmp_path):

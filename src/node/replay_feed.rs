@@ -696,8 +696,12 @@ mod tests {
                 ..
             }
         ));
-        let open = Plan::lock_step(run(crate::model::SuspensionMode::Passive), vec![], String::new())
-            .unwrap();
+        let open = Plan::lock_step(
+            run(crate::model::SuspensionMode::Passive),
+            vec![],
+            String::new(),
+        )
+        .unwrap();
         let items = &open.feeder.items;
         assert_eq!(items.len(), 5, "{items:?}"); // four samples, the reset before the third
         assert!(is_reset(&items[2]), "{:?}", items[2]);

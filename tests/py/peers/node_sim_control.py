@@ -361,13 +361,15 @@ def main() -> None:
         out["node_rc"] = node.returncode
         out["node_report"] = qc_peers.last_json_line(node.stdout)
         out["node_stderr_tail"] = node.stderr[-3000:]
-    # What the recording says simulation control did (its /diagnostics events).
+    # What the recording says simulation control did (its /diagnostics events), in the order
+    # written: under --clock fast they are logged at the loop's time, which a time reset sends
+    # back to 0 (as it does the states' stamps), so log-time order is not the order of events.
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     events = []
     with open(record, "rb") as f:
         for _s, _c, _m, msg in make_reader(f, decoder_factories=[DecoderFactory()]) \
-                .iter_decoded_messages(topics=["/diagnostics"]):
+                .iter_decoded_messages(topics=["/diagnostics"], log_time_order=False):
             for st in msg.status:
                 if st.name.endswith(": simulation control"):
                     v = {kv.key: kv.value for kv in st.values}

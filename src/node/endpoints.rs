@@ -104,29 +104,54 @@ pub(super) struct Polled {
     pub(super) participant: rustdds::DomainParticipant,
 }
 
+/// The node's name and namespace from its plan.
+fn node_name(plan: &RunPlan) -> anyhow::Result<NodeName> {
+    let (namespace, node_base) = (&plan.identity.namespace, &plan.identity.name);
+    NodeName::new(namespace, node_base)
+        .map_err(|e| anyhow!("node name {node_base:?} in namespace {namespace:?}: {e:?}"))
+}
+
+/// A DDS participant of its own, so that ROS_DOMAIN_ID and the loopback-only setting hold, and
+/// its ROS context; `security_name` is the node name DDS security chooses the enclave by.
+pub(super) fn participant(
+    security_name: &str,
+    plan: &RunPlan,
+) -> anyhow::Result<(rustdds::DomainParticipant, Context)> {
+    let domain = domain_id()?;
+    let mut builder = rustdds::DomainParticipantBuilder::new(domain);
+    if localhost_only() {
+        builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
+    }
+    let enclave = plan.ros_args.enclave.as_deref();
+    builder = super::security::configure(builder, security_name, enclave)?;
+    let participant = builder
+        .build()
+        .map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
+    let context = Context::from_domain_participant(participant.clone())
+        .map_err(|e| anyhow!("ROS context: {e:?}"))?;
+    Ok((participant, context))
+}
+
 impl Endpoints {
     pub(super) fn create(plan: &RunPlan) -> anyhow::Result<Self> {
+        let node_name = node_name(plan)?;
+        let (participant, context) = participant(&node_name.fully_qualified_name(), plan)?;
+        Self::on_context(&context, participant, plan)
+    }
+
+    /// The node of `plan` on a participant shared with other nodes (`run --cars`: one
+    /// participant for every car).
+    pub(super) fn on_context(
+        context: &Context,
+        participant: rustdds::DomainParticipant,
+        plan: &RunPlan,
+    ) -> anyhow::Result<Self> {
         let (ros_args, identity) = (&plan.ros_args, &plan.identity);
-        let (namespace, node_base) = (&identity.namespace, &identity.name);
-        // DDS: our own participant, so that ROS_DOMAIN_ID and the loopback-only setting hold.
-        let domain = domain_id()?;
-        let loopback = localhost_only();
-        let mut builder = rustdds::DomainParticipantBuilder::new(domain);
-        if loopback {
-            builder = builder.with_only_networks([Ipv4Addr::LOCALHOST]);
-        }
-        let node_name = NodeName::new(namespace, node_base)
-            .map_err(|e| anyhow!("node name {node_base:?} in namespace {namespace:?}: {e:?}"))?;
-        let enclave = ros_args.enclave.as_deref();
-        builder = super::security::configure(builder, &node_name.fully_qualified_name(), enclave)?;
-        let participant = builder
-            .build()
-            .map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
-        let context = Context::from_domain_participant(participant.clone())
-            .map_err(|e| anyhow!("ROS context: {e:?}"))?;
+        let node_base = &identity.name;
+        let (domain, loopback) = (domain_id()?, localhost_only());
         let mut node = context
             .new_node(
-                node_name,
+                node_name(plan)?,
                 NodeOptions::new()
                     .enable_rosout(true)
                     .start_parameter_services(false),

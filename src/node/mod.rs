@@ -70,6 +70,7 @@ pub mod sim_services;
 pub mod stats;
 
 mod endpoints;
+mod fleet;
 mod plan;
 mod report;
 mod ros;
@@ -201,6 +202,14 @@ pub struct RunArgs {
     /// `--ros-args --params-file FILE`. May be given more than once; later files win.
     #[arg(long = "params-file", value_name = "FILE")]
     pub params_file: Vec<std::path::PathBuf>,
+    /// Run this many cars in one process, each a full node named `/car1/quarter_car` ...
+    /// `/carN/quarter_car` (under the `__ns` given, if any) with its own topics, services,
+    /// /parameter_events and /diagnostics, all on one DDS participant. Per-car parameters come
+    /// from the parameter file's `/carK/quarter_car:` entries (`/**:` for all cars); `--record
+    /// run.mcap` writes one file per car, `run.car1.mcap` ... `run.carN.mcap`; `--json` prints
+    /// one JSON document per car, a line each. Not with --replay.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub cars: usize,
     /// ROS arguments: `--ros-args -r __ns:=/car1 -r __node:=qc -p sprung_mass:=300 ...`.
     #[arg(long = "ros-args", num_args = 0.., allow_hyphen_values = true, value_name = "ARGS")]
     pub ros_args: Vec<String>,
@@ -230,6 +239,7 @@ impl Default for RunArgs {
             replay_field: None,
             json: false,
             params_file: Vec::new(),
+            cars: 1,
             ros_args: Vec::new(),
         }
     }
@@ -273,12 +283,38 @@ const GARBAGE_QUEUE: usize = 16;
 /// Runs the node until SIGINT/SIGTERM/SIGHUP, `--duration` or `--steps`; prints the statistics at
 /// exit.
 pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    if args.cars != 1 {
+        return fleet::run(args);
+    }
     let plan = RunPlan::new(&args)?;
     os::install_signal_handlers().context("installing SIGINT/SIGTERM handlers")?;
     let endpoints = Endpoints::create(&plan)?;
-    let clock = plan.mode;
-    let mut node = start(&args, plan, endpoints)?;
+    let ended = run_started(&args, plan, endpoints, None)?;
+    report_end(ended, &args)
+}
 
+/// A node's run once its ROS thread has ended and its threads are stopped: what its report
+/// at exit needs.
+struct Ended {
+    ros: Ros,
+    clock: ClockMode,
+    started: std::time::Instant,
+    by_signal: bool,
+    dds_lost: bool,
+    /// The recording's figures for the report.
+    record_extra: Vec<(String, serde_json::Value)>,
+}
+
+/// Starts the node on its endpoints, runs its ROS thread on the calling thread until the end
+/// (a signal, `--duration`, `--steps`, QUITTING) and stops its other threads.
+fn run_started(
+    args: &RunArgs,
+    plan: RunPlan,
+    endpoints: Endpoints,
+    fleet: Option<&fleet::FleetLink>,
+) -> anyhow::Result<Ended> {
+    let clock = plan.mode;
+    let mut node = start(args, plan, endpoints, fleet)?;
     let diag_period = Duration::from_secs_f64(args.diagnostics_period_s); // checked by the plan
     let end = ros_thread(
         &mut node.ros,
@@ -290,23 +326,35 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         node.loopback,
     )?;
     let by_signal = os::stop_requested();
-
     let record_extra = node
         .threads
         .stop(&mut node.ros, &node.stop, args.record.as_deref());
-    let record_failed = record_extra
+    Ok(Ended {
+        ros: node.ros,
+        clock,
+        started: end.started,
+        by_signal,
+        dds_lost: end.dds_lost,
+        record_extra,
+    })
+}
+
+/// Prints the statistics at exit; an error when DDS was lost or the recording failed.
+fn report_end(ended: Ended, args: &RunArgs) -> anyhow::Result<()> {
+    let record_failed = ended
+        .record_extra
         .iter()
         .find(|(k, _)| k == "record_error")
         .map(|(_, v)| v.as_str().unwrap_or_default().to_string());
     print_exit_report(
-        &node.ros,
-        &args,
-        clock,
-        end.started,
-        by_signal,
-        record_extra,
+        &ended.ros,
+        args,
+        ended.clock,
+        ended.started,
+        ended.by_signal,
+        ended.record_extra,
     );
-    if end.dds_lost {
+    if ended.dds_lost {
         bail!("{DDS_LOST}");
     }
     if let Some(e) = record_failed {
@@ -334,7 +382,13 @@ struct Started {
 /// Starts the node in order: queues, recorder, the ROS side (logging from here on), the wait for
 /// a subscriber, the publisher, the loop (its first replayed inputs queued before it starts),
 /// the replay feeder; then lowers this thread's priority and logs what the loop thread got.
-fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started> {
+/// A car of a fleet (`fleet`) hands its loop and its publishing to the fleet's threads instead.
+fn start(
+    args: &RunArgs,
+    plan: RunPlan,
+    ep: Endpoints,
+    fleet: Option<&fleet::FleetLink>,
+) -> anyhow::Result<Started> {
     // Queues and threads.
     let stats = Arc::new(Stats::default());
     let (cmd_tx, cmd_rx) = ring::ring::<Command>(COMMAND_QUEUE);
@@ -379,6 +433,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         service_errors: 0,
         record: ros_record,
         state_name: ep.resolved.state_name.clone(),
+        fleet: fleet.is_some(),
     };
     log_start(
         &ros,
@@ -391,15 +446,37 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         wait_for_subscriber(&ros, &ep.resolved.state_name, wait_s);
     }
 
-    let publisher = spawn_publisher(
-        ep.state_pub,
-        sample_rx,
-        ep.resolved.node_base.clone(),
-        &stats,
-        &loop_done,
-        plan.mode == ClockMode::Fast,
-        &ep.polled.sim_sync,
-    )?;
+    let (publisher, publisher_thread) = match fleet {
+        None => {
+            let publisher = spawn_publisher(
+                ep.state_pub,
+                sample_rx,
+                ep.resolved.node_base.clone(),
+                &stats,
+                &loop_done,
+                plan.mode == ClockMode::Fast,
+                &ep.polled.sim_sync,
+            )?;
+            let thread = publisher.thread().clone();
+            (Some(publisher), thread)
+        }
+        Some(f) => {
+            let part = workers::PublisherPart {
+                publisher: ep.state_pub,
+                frame_id: ep.resolved.node_base.clone(),
+                stats: Arc::clone(&stats),
+                loop_done: Arc::clone(&loop_done),
+                retry_when_full: false,
+                sim: Arc::clone(&ep.polled.sim_sync),
+            };
+            f.publishers
+                .send((part, sample_rx))
+                .map_err(|_| anyhow!("the fleet's publisher thread has ended"))?;
+            // The fleet's loop wakes the publisher once a period for all cars; a car's own
+            // wake-up goes to the loop thread, which never parks (a no-op).
+            (None, f.loop_thread.clone())
+        }
+    };
     let cfg = LoopConfig {
         period_ns: plan.period_ns,
         mode: plan.mode,
@@ -422,7 +499,7 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         samples: sample_tx,
         garbage: garbage_tx,
         record: loop_record,
-        publisher: publisher.thread().clone(),
+        publisher: publisher_thread,
         stop: Arc::clone(&stop),
         road_stale: Arc::clone(&road_stale),
         stats: Arc::clone(&stats),
@@ -432,6 +509,33 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
     let mut replay = plan.replay;
     if let (Some(plan), Some(queue)) = (replay.as_mut(), feed_inputs.as_mut()) {
         plan.feeder.fill(queue); // the first steps' inputs are there before the loop starts
+    }
+    if let Some(f) = fleet {
+        ros.loop_thread = Some(f.loop_thread.clone());
+        let car = rt::FleetCar {
+            the_loop,
+            loop_done: Arc::clone(&loop_done),
+        };
+        f.loops
+            .send(car)
+            .map_err(|_| anyhow!("the fleet's loop thread has ended"))?;
+        os::nice_this_thread(5);
+        return Ok(Started {
+            ros,
+            polled: ep.polled,
+            threads: Threads {
+                the_loop: None,
+                feeder: None,
+                publisher: None,
+                car_done: Some(Arc::clone(&loop_done)),
+                recorder,
+            },
+            stop,
+            loop_done,
+            road_stale,
+            replay_params: Default::default(),
+            loopback: ep.resolved.loopback,
+        });
     }
     let loop_thread = spawn_loop(the_loop, args, &loop_done)?;
     ros.loop_thread = Some(loop_thread.handle.thread().clone());
@@ -458,9 +562,10 @@ fn start(args: &RunArgs, plan: RunPlan, ep: Endpoints) -> anyhow::Result<Started
         ros,
         polled: ep.polled,
         threads: Threads {
-            the_loop: loop_thread.handle,
+            the_loop: Some(loop_thread.handle),
             feeder,
             publisher,
+            car_done: None,
             recorder,
         },
         stop,

@@ -34,6 +34,11 @@ pub fn stop_requested() -> bool {
     STOP_SIGNAL.load(Ordering::SeqCst)
 }
 
+/// Stops the node as a signal would (`run --cars`: a car that fails stops the others).
+pub fn request_stop() {
+    STOP_SIGNAL.store(true, Ordering::SeqCst);
+}
+
 /// Lowers the calling thread's priority by `nice` steps (Linux: per thread; always allowed).
 /// The ROS and recorder threads do this so that, on a busy machine, the loop thread wins the
 /// CPU without any privilege.

@@ -57,6 +57,8 @@ pub(super) struct Ros {
     pub(super) record: Option<ring::Producer<crate::record::RecordItem>>,
     /// Full name of `~/state` (a lock-step loop starts once it has a subscriber).
     pub(super) state_name: String,
+    /// A car of a fleet (`run --cars`): its clock stays the wall clock.
+    pub(super) fleet: bool,
 }
 
 impl Ros {
@@ -265,6 +267,9 @@ impl Ros {
         } else {
             ClockMode::Wall
         };
+        if self.fleet && want != self.mode {
+            return Err(format!("parameter use_sim_time = {} is refused: the node is a car of a fleet (run --cars), stepped on the wall clock", params::show(value)));
+        }
         if self.replaying && want != self.mode {
             return Err(format!("parameter use_sim_time = {} is refused: the node replays a recording, whose steps follow it", params::show(value)));
         }

@@ -32,6 +32,9 @@ use super::sched::{OverrunPolicy, Schedule};
 use super::sim_control::Order;
 use super::stats::Stats;
 
+mod fleet;
+pub use fleet::{Fleet, FleetCar};
+
 /// How steps are timed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum ClockMode {
@@ -1560,5 +1563,84 @@ mod tests {
             end_m: 0.02,
         });
         assert_eq!((got[0].outputs, got[1].outputs), (want1, want2));
+    }
+
+    /// `run --cars`: one thread steps three cars on one schedule, each from its own queues:
+    /// a parameter set sent to car 2 changes car 2 only (the others are the model with the
+    /// base case, bit for bit), every car takes every step, and the fleet's loop allocates and
+    /// frees nothing once its room is reserved.
+    #[test]
+    fn one_fleet_thread_steps_every_car_with_its_own_parameters_and_never_allocates() {
+        const CARS: usize = 3;
+        const STEPS: u64 = 200;
+        let (tx, rx) = std::sync::mpsc::channel();
+        let mut outs = Vec::new();
+        let mut cmds = Vec::new();
+        let mut inputs_kept = Vec::new();
+        let mut all_stats = Vec::new();
+        let mut dones = Vec::new();
+        for _ in 0..CARS {
+            let stats = Arc::new(Stats::default());
+            let (cmd_tx, commands) = ring(16);
+            let (in_tx, inputs) = ring(16);
+            let (samples_tx, samples) = ring(10_000);
+            let io = test_io(commands, inputs, samples_tx, &stats);
+            let l = build(cfg(ClockMode::Wall, STEPS), io).unwrap();
+            let loop_done = Arc::new(AtomicBool::new(false));
+            tx.send(FleetCar {
+                the_loop: l,
+                loop_done: Arc::clone(&loop_done),
+            })
+            .unwrap();
+            outs.push(samples);
+            cmds.push(cmd_tx);
+            inputs_kept.push(in_tx);
+            all_stats.push(stats);
+            dones.push(loop_done);
+        }
+        let heavier = Params::paper_base_case()
+            .with("sprung_mass", 300.0)
+            .unwrap();
+        cmds[1].try_push(Command::Params(heavier)).unwrap();
+        drop(tx);
+        let h = std::thread::spawn(move || {
+            let mut fleet = Fleet::new(CARS);
+            let stop = AtomicBool::new(false);
+            counting::ON.with(|on| on.set(true));
+            let me = std::thread::current();
+            fleet.run(&rx, 1_000_000, OverrunPolicy::CatchUp, 0, &stop, &me);
+            counting::ON.with(|on| on.set(false));
+            drop(fleet);
+            counting::COUNT.with(|c| c.get())
+        });
+        let allocations = h.join().unwrap();
+        assert_eq!(allocations, 0, "the fleet's loop allocated or freed");
+        let dt_s = 1e-3;
+        let road = RoadSource::default();
+        let mut stamps = Vec::new();
+        for (k, samples) in outs.iter_mut().enumerate() {
+            assert!(dones[k].load(Ordering::Acquire), "car {k} not marked done");
+            let got = drain(samples);
+            let steps: Vec<u64> = got.iter().map(|s| s.step).collect();
+            assert_eq!(steps, (1..=STEPS).collect::<Vec<_>>(), "car {k}");
+            // One grid: a step's state carries one stamp in every car, a period apart.
+            stamps.push(got.iter().map(|s| s.stamp_ns).collect::<Vec<_>>());
+            assert!(
+                stamps[k].windows(2).all(|w| w[1] - w[0] == 1_000_000),
+                "car {k}"
+            );
+            assert_eq!(all_stats[k].steps.get(), STEPS);
+            let params = if k == 1 {
+                heavier
+            } else {
+                Params::paper_base_case()
+            };
+            let mut m = Model::new(params, dt_s, Integrator::Exact).unwrap();
+            for (i, s) in got.iter().enumerate() {
+                let want = m.step(crate::road::span(&road, i as u64, dt_s));
+                assert_eq!(s.outputs, want, "car {k} step {}", s.step);
+            }
+        }
+        assert!(stamps.iter().all(|s| *s == stamps[0]));
     }
 }

@@ -33,27 +33,59 @@ pub(super) fn publisher_loop(
     retry_when_full: bool,
     sim: Arc<rt::SimSync>,
 ) {
-    // How long a full send window is waited out in fast mode, where no sample may be lost and
-    // no deadline can be missed; past it the sample counts as a publish error.
-    const RETRY_FOR: Duration = Duration::from_secs(2);
+    let car = PublisherPart {
+        publisher,
+        frame_id,
+        stats,
+        loop_done,
+        retry_when_full,
+        sim,
+    };
     loop {
+        let any = car.publish_queued(&mut samples);
+        if car.loop_done.load(Ordering::Acquire) && samples.is_empty() {
+            break;
+        }
+        if !any {
+            std::thread::park_timeout(Duration::from_millis(50));
+        }
+    }
+}
+
+/// What publishing one car's `~/state` needs besides its sample queue.
+pub(super) struct PublisherPart {
+    pub(super) publisher: Publisher<QuarterCarState>,
+    pub(super) frame_id: String,
+    pub(super) stats: Arc<Stats>,
+    pub(super) loop_done: Arc<AtomicBool>,
+    pub(super) retry_when_full: bool,
+    pub(super) sim: Arc<rt::SimSync>,
+}
+
+impl PublisherPart {
+    /// Publishes every sample queued; whether there was any.
+    fn publish_queued(&self, samples: &mut ring::Consumer<Sample>) -> bool {
+        // How long a full send window is waited out in fast mode, where no sample may be lost
+        // and no deadline can be missed; past it the sample counts as a publish error.
+        const RETRY_FOR: Duration = Duration::from_secs(2);
+        let stats = &self.stats;
         let mut any = false;
         while let Some(s) = samples.try_pop() {
             any = true;
             let first_try = Instant::now();
             // The steps a harness asked for while paused are as precious as fast mode's.
-            let retry_when_full = retry_when_full || sim.paused.load(Ordering::Relaxed);
+            let retry_when_full = self.retry_when_full || self.sim.paused.load(Ordering::Relaxed);
             loop {
                 // Made for each try (publish takes it), not cloned for a retry that seldom comes.
                 let msg = QuarterCarState::from_outputs(
                     Header {
                         stamp: Time::from_nanos(s.stamp_ns),
-                        frame_id: frame_id.clone(),
+                        frame_id: self.frame_id.clone(),
                     },
                     s.step,
                     &s.outputs,
                 );
-                match publisher.publish(msg) {
+                match self.publisher.publish(msg) {
                     Ok(()) => {
                         stats.published.inc();
                         // For the round trip to the command that answers this state.
@@ -77,7 +109,33 @@ pub(super) fn publisher_loop(
                 .publish_latency
                 .record(Instant::now().saturating_duration_since(s.due).as_nanos() as u64);
         }
-        if loop_done.load(Ordering::Acquire) && samples.is_empty() {
+        any
+    }
+}
+
+/// The fleet's publisher (`run --cars N`): one thread writes every car's `~/state`, woken by
+/// the fleet's loop, until the channel of cars is closed and every car is done and drained.
+pub(super) fn fleet_publisher_loop(
+    cars: std::sync::mpsc::Receiver<(PublisherPart, ring::Consumer<Sample>)>,
+    n: usize,
+) {
+    let mut all = Vec::with_capacity(n);
+    let mut open = true;
+    loop {
+        while open {
+            match cars.try_recv() {
+                Ok(car) => all.push(car),
+                Err(std::sync::mpsc::TryRecvError::Empty) => break,
+                Err(std::sync::mpsc::TryRecvError::Disconnected) => open = false,
+            }
+        }
+        let mut any = false;
+        let mut running = false;
+        for (car, samples) in all.iter_mut() {
+            any |= car.publish_queued(samples);
+            running |= !(car.loop_done.load(Ordering::Acquire) && samples.is_empty());
+        }
+        if !open && !running {
             break;
         }
         if !any {
@@ -332,9 +390,12 @@ pub(super) fn log_realtime_outcome(
 
 /// The threads `run` starts besides its own.
 pub(super) struct Threads {
-    pub(super) the_loop: std::thread::JoinHandle<()>,
+    /// None for a car of a fleet, whose loop and publisher are the fleet's.
+    pub(super) the_loop: Option<std::thread::JoinHandle<()>>,
     pub(super) feeder: Option<std::thread::JoinHandle<()>>,
-    pub(super) publisher: std::thread::JoinHandle<()>,
+    pub(super) publisher: Option<std::thread::JoinHandle<()>>,
+    /// A car of a fleet: set by the fleet's loop once the car has taken its last step.
+    pub(super) car_done: Option<Arc<AtomicBool>>,
     pub(super) recorder: Option<Recorder>,
 }
 
@@ -349,13 +410,24 @@ impl Threads {
         record: Option<&std::path::Path>,
     ) -> Vec<(String, serde_json::Value)> {
         stop.store(true, Ordering::Release);
-        self.the_loop.thread().unpark();
-        let _ = self.the_loop.join();
+        if let Some(l) = self.the_loop {
+            l.thread().unpark();
+            let _ = l.join();
+        }
         if let Some(f) = self.feeder {
             let _ = f.join();
         }
-        self.publisher.thread().unpark();
-        let _ = self.publisher.join();
+        if let Some(p) = self.publisher {
+            p.thread().unpark();
+            let _ = p.join();
+        }
+        if let Some(done) = &self.car_done {
+            // The fleet's loop sees the stop within a period; the recorder may finish then.
+            let until = Instant::now() + Duration::from_secs(5);
+            while !done.load(Ordering::Acquire) && Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
         let mut extra = Vec::new();
         if let Some(recorder) = self.recorder {
             drop(ros.record.take());

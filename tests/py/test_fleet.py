@@ -75,3 +75,15 @@ def test_a_bad_value_on_one_car_is_refused_and_changes_no_car(fleet_run):
     reports = fleet_run["reports"]
     assert reports["/car7/quarter_car"]["params_rejected"] == 1
     assert all(r["params_rejected"] == 0 for n, r in reports.items() if n != "/car7/quarter_car")
+
+
+def test_each_car_records_its_own_file_beside_the_asked_one(fleet_run):
+    assert fleet_run["files"] == sorted(f"fleet.car{k}.mcap" for k in range(1, 21))
+    for k, rec in fleet_run["recorded"].items():
+        name = f"/car{k}/quarter_car"
+        report = fleet_run["reports"][name]
+        assert report["record_file"].endswith(f"fleet.car{k}.mcap")
+        assert rec["states"] == report["record_states_written"] == report["steps"], (k, rec, report)
+        assert rec["consecutive"] and rec["same_as_received"], (k, rec)
+        assert f"{name}/state" in rec["topics"] and not any(
+            t.startswith("/car") and not t.startswith(name) for t in rec["topics"]), rec["topics"]

@@ -131,7 +131,7 @@ def main() -> None:
         # The unwatched cars start after this wait too; the watched ones once subscribed.
         node = qc_peers.NodeProcess("run", "--cars", str(CARS), "--rate", str(RATE_HZ),
                                     "--params-file", str(pfile), "--wait-for-subscriber", "10",
-                                    "--json")
+                                    "--record", str(Path(tmp.name) / "fleet.mcap"), "--json")
         with node:
             want = {("quarter_car", f"/car{k}") for k in range(1, CARS + 1)}
             qc_peers.wait_until(lambda: want <= set(n.get_node_names_and_namespaces()), 30.0)
@@ -176,7 +176,23 @@ def main() -> None:
         reports = [json.loads(line) for line in node.stdout.splitlines() if line.startswith("{")]
         out["reports"] = {r.get("node"): {k: r.get(k) for k in
                                           ("steps", "published", "output_drops", "params_rejected",
-                                           "params_applied", "overruns")} for r in reports}
+                                           "params_applied", "overruns", "record_file",
+                                           "record_states_written")} for r in reports}
+    # One recording per car beside the asked file, each read by the PyPI MCAP reader.
+    from mcap_ros2.reader import read_ros2_messages
+
+    out["files"] = sorted(f.name for f in Path(tmp.name).glob("*.mcap"))
+    out["recorded"] = {}
+    for k in WATCHED:
+        topics, steps = set(), []
+        for m in read_ros2_messages(str(Path(tmp.name) / f"fleet.car{k}.mcap")):
+            topics.add(m.channel.topic)
+            if m.channel.topic == f"{fqn(k)}/state":
+                steps.append((m.ros_msg.step, [getattr(m.ros_msg, f) for f in node_ref.FIELDS]))
+        out["recorded"][k] = {"topics": sorted(topics), "states": len(steps),
+                              "consecutive": [s for s, _ in steps] == list(range(1, len(steps) + 1)),
+                              "same_as_received": dict(steps[:len(rows[k])]) == {
+                                  s: v for s, v in rows[k] if s <= len(steps)}}
 
     with lock:
         out["events"] = list(events)

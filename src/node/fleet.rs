@@ -31,6 +31,8 @@ use super::{os, report_end, run_started, RunArgs};
 /// end once every car is done and every clone is dropped).
 #[derive(Clone)]
 pub(super) struct FleetLink {
+    /// The car's number (1, 2, ...).
+    pub(super) car: usize,
     pub(super) loops: mpsc::Sender<FleetCar>,
     pub(super) loop_thread: std::thread::Thread,
     pub(super) publishers: mpsc::Sender<(PublisherPart, Consumer<Sample>)>,
@@ -95,6 +97,7 @@ fn spawn_shared(args: &RunArgs, plan: &RunPlan) -> anyhow::Result<(Shared, Fleet
         })
         .context("spawning the fleet's loop thread")?;
     let link = FleetLink {
+        car: 0,
         loops: loop_tx,
         loop_thread: the_loop.thread().clone(),
         publishers: pub_tx,
@@ -197,14 +200,21 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<()> {
     let (shared, link) = spawn_shared(&args, &base)?;
     let mut threads = Vec::with_capacity(n);
     for (k, (a, plan, ep)) in started.into_iter().enumerate() {
-        let car_link = link.clone();
+        let car_link = FleetLink {
+            car: k + 1,
+            ..link.clone()
+        };
         let spawned = std::thread::Builder::new()
             .name(format!("qc-car{}", k + 1))
             .spawn(move || {
                 let ended = run_started(&a, plan, ep, Some(&car_link));
                 drop(car_link);
-                if ended.is_err() {
-                    os::request_stop(); // one car failing stops the fleet
+                let failed = match &ended {
+                    Ok(e) => e.dds_lost,
+                    Err(_) => true,
+                };
+                if failed {
+                    os::request_stop(); // one car failing (or DDS lost) stops the fleet
                 }
                 (a, ended)
             });

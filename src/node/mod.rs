@@ -433,7 +433,7 @@ fn start(
         service_errors: 0,
         record: ros_record,
         state_name: ep.resolved.state_name.clone(),
-        fleet: fleet.is_some(),
+        fleet_car: fleet.map(|f| f.car),
     };
     log_start(
         &ros,

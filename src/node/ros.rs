@@ -57,8 +57,8 @@ pub(super) struct Ros {
     pub(super) record: Option<ring::Producer<crate::record::RecordItem>>,
     /// Full name of `~/state` (a lock-step loop starts once it has a subscriber).
     pub(super) state_name: String,
-    /// A car of a fleet (`run --cars`): its clock stays the wall clock.
-    pub(super) fleet: bool,
+    /// A car of a fleet (`run --cars`): its number (1, 2, ...); its clock stays the wall clock.
+    pub(super) fleet_car: Option<usize>,
 }
 
 impl Ros {
@@ -267,7 +267,7 @@ impl Ros {
         } else {
             ClockMode::Wall
         };
-        if self.fleet && want != self.mode {
+        if self.fleet_car.is_some() && want != self.mode {
             return Err(format!("parameter use_sim_time = {} is refused: the node is a car of a fleet (run --cars), stepped on the wall clock", params::show(value)));
         }
         if self.replaying && want != self.mode {
@@ -743,7 +743,10 @@ pub(super) fn ros_thread(
             if next_diag <= now {
                 next_diag = now + diag_period; // after a stall of this thread: no burst of short periods
             }
-            if loopback {
+            // The process's sockets and threads are watched by one ROS thread only: in a fleet,
+            // car 1's (scanned by every car, they were 85 % of a 30-car fleet's CPU).
+            let watches_process = ros.fleet_car.is_none_or(|k| k == 1);
+            if loopback && watches_process {
                 // rustdds may open sockets later (new peers): keep them on lo too.
                 let c = os::confine_udp_to_loopback();
                 for f in &c.failed {
@@ -753,7 +756,10 @@ pub(super) fn ros_thread(
                 }
             }
             // (A SIGINT taken by one of those threads ends it too: that is a stop, not a loss.)
-            if !os::stop_requested() && os::threads_named(DDS_THREAD_PREFIX) < dds_threads {
+            if watches_process
+                && !os::stop_requested()
+                && os::threads_named(DDS_THREAD_PREFIX) < dds_threads
+            {
                 dds_lost = true;
                 ros.log(LogLevel::Error, DDS_LOST);
                 break;

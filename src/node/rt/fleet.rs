@@ -176,7 +176,7 @@ impl Fleet {
             for r in self.running.iter_mut().filter(|r| !r.done) {
                 let l = &mut r.car.the_loop;
                 if l.done() {
-                    // Stopped by the car's ROS thread once it has stopped receiving.
+                    // Its last step is taken: the commands left will never apply.
                     l.finish_commands();
                     r.done = true;
                     r.car.loop_done.store(true, Ordering::Release);

@@ -13,6 +13,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
 #include <fastdds/dds/log/Log.hpp>
+#include <fastdds/dds/log/StdoutErrConsumer.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <atomic>
@@ -87,6 +88,10 @@ int main(int argc, char** argv) {
   uint64_t wanted = std::strtoull(argv[3], nullptr, 10);
   double seconds = std::atof(argv[4]);
   Log::SetVerbosity(Log::Kind::Warning);
+  // Fast DDS's own lines go to stderr: stdout holds only the JSON line the test reads (its log
+  // thread could print after it otherwise).
+  Log::ClearConsumers();
+  Log::RegisterConsumer(std::unique_ptr<LogConsumer>(new StdoutErrConsumer));
   DomainParticipantQos pq;
   pq.name("fastdds_secure_reader");
   if (dir != "none") {
@@ -142,6 +147,7 @@ int main(int argc, char** argv) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
+  Log::Flush();
   std::cout << "{\"authorized\":" << authorized << ",\"unauthorized\":" << unauthorized
             << ",\"states\":" << states << ",\"gaps\":" << gaps << ",\"first_step\":" << first
             << ",\"last_step\":" << last << "}" << std::endl;

@@ -526,7 +526,10 @@ fn fastdds_reader(dir: &Path) -> PathBuf {
 fn fastdds_result(child: Child) -> serde_json::Value {
     let out = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    let line = stdout.lines().last().unwrap_or_default();
+    let line = stdout
+        .lines()
+        .rfind(|l| l.starts_with('{'))
+        .unwrap_or_default();
     serde_json::from_str(line).unwrap_or_else(|e| {
         panic!(
             "Fast DDS reader output {stdout:?} ({e}); stderr:\n{}",
@@ -535,11 +538,12 @@ fn fastdds_result(child: Child) -> serde_json::Value {
     })
 }
 
-/// Not run by default: it failed in 3 of 6 runs here (the Fast DDS viewer authorized the node
-/// but received no state in 90 s), while six runs by hand (two with all three readers) all
-/// passed. The cause is not found yet (docs/ros2.md, Security).
+/// Not run by default: started with the node, the Fast DDS viewer is authorized but in some runs
+/// never gets the key of the node's state writer ("No key material yet") and reads no state.
+/// vendor/rustdds/PATCHED.md, change 3, made that rarer (by hand 4 of 10 runs passed before, 11
+/// of 12 after) but the test still failed its first run after it (docs/ros2.md, Security).
 #[test]
-#[ignore = "intermittent: the secure Fast DDS reader sometimes gets no state (issue 17)"]
+#[ignore = "intermittent: the secure Fast DDS reader sometimes gets no key for the state (issue 17)"]
 fn a_secure_fast_dds_peer_reads_the_state_and_fast_dds_peers_without_credentials_get_nothing() {
     private_network();
     let tmp = tempfile::tempdir().unwrap();

@@ -539,9 +539,8 @@ fn fastdds_result(child: Child) -> serde_json::Value {
 }
 
 /// Not run by default: started with the node, the Fast DDS viewer is authorized but in some runs
-/// never gets the key of the node's state writer ("No key material yet") and reads no state.
-/// vendor/rustdds/PATCHED.md, change 3, made that rarer (by hand 4 of 10 runs passed before, 11
-/// of 12 after) but the test still failed its first run after it (docs/ros2.md, Security).
+/// (about half) never gets the key of the node's state writer ("No key material yet") and reads
+/// no state. Not yet fixed (docs/ros2.md, Security).
 #[test]
 #[ignore = "intermittent: the secure Fast DDS reader sometimes gets no key for the state (issue 17)"]
 fn a_secure_fast_dds_peer_reads_the_state_and_fast_dds_peers_without_credentials_get_nothing() {

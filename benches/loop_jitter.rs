@@ -27,7 +27,8 @@ use quarter_car::node::os;
 use quarter_car::node::ring::ring;
 use quarter_car::node::rt::{self, ClockMode, LoopConfig, LoopIo};
 use quarter_car::node::sched::OverrunPolicy;
-use quarter_car::node::stats::{Histogram, Stats};
+use quarter_car::node::meters::Histogram;
+use quarter_car::node::stats::Stats;
 use quarter_car::road::RoadSource;
 
 const PERIOD_NS: u64 = 1_000_000;

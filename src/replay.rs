@@ -617,9 +617,9 @@ fn node_run(
             );
         }
     }
-    let command_timeout_ns = match map.get(crate::node::params::COMMAND_TIMEOUT) {
+    let command_timeout_ns = match map.get(crate::model::COMMAND_TIMEOUT) {
         Some(ParameterValue::Double(t)) => (t * 1e9) as i64,
-        _ => (crate::node::params::COMMAND_TIMEOUT_DEFAULT_S * 1e9) as i64,
+        _ => (crate::model::COMMAND_TIMEOUT_DEFAULT_S * 1e9) as i64,
     };
     let kind = road.kind();
     let mode =

@@ -28,6 +28,14 @@
 
 use nalgebra::{Matrix4, Matrix4x3, Vector3, Vector4};
 
+/// Age [s] (ROS time) beyond which the latest actuator command is stale and the closed loop
+/// falls back to the passive car. Here, beside the fallback it selects, so the node, the
+/// recorder and the replay read it without importing each other.
+pub const COMMAND_TIMEOUT: &str = "command_timeout";
+
+/// `command_timeout`'s default [s] (INTERFACE.md).
+pub const COMMAND_TIMEOUT_DEFAULT_S: f64 = 0.05;
+
 use super::stepper::{check_stability, exact_with_input};
 use super::{state_space, DamperBounds, Integrator, Model, ModelError, Outputs, Params, RoadSpan};
 use super::{State, SuspensionMode};

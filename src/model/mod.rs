@@ -22,7 +22,9 @@ mod response;
 mod semi_active;
 mod stepper;
 
-pub use actuated::{ActuatedModel, Actuation, ClosedLoop};
+pub use actuated::{
+    ActuatedModel, Actuation, ClosedLoop, COMMAND_TIMEOUT, COMMAND_TIMEOUT_DEFAULT_S,
+};
 pub use damper_parameters::{damper_mode, is_damper_parameter, DAMPER_PARAMETERS, SUSPENSION_MODE};
 pub use modes::{Mode, ModeKind, Modes, Poles};
 pub use params::{

@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use crate::model::Actuation;
 
-use super::stats::{Counter, Histogram, HistogramMark, PeriodQuantiles};
+use super::meters::{Counter, Histogram, HistogramMark, PeriodQuantiles};
 
 /// A command on its way to the loop (already checked finite for its mode).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -51,6 +51,7 @@
 //! Units: SI; rates in Hz, times in s on the command line, ns inside.
 
 pub mod actuator;
+pub mod meters;
 pub mod names;
 pub mod params_file;
 mod rcl_scalar;

@@ -23,14 +23,9 @@ pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
 /// The built-in clock switch.
 pub const USE_SIM_TIME: &str = "use_sim_time";
 
-/// Age [s] (ROS time) beyond which the latest actuator command is stale and the closed loop
-/// falls back to the passive car.
-pub const COMMAND_TIMEOUT: &str = "command_timeout";
-
-/// `command_timeout`'s default [s] (INTERFACE.md).
-pub const COMMAND_TIMEOUT_DEFAULT_S: f64 = 0.05;
-
-pub use crate::model::{is_damper_parameter, SUSPENSION_MODE};
+pub use crate::model::{
+    is_damper_parameter, COMMAND_TIMEOUT, COMMAND_TIMEOUT_DEFAULT_S, SUSPENSION_MODE,
+};
 
 /// A road parameter's default as a ROS parameter value.
 fn parameter_value(default: RoadParameterDefault) -> ParameterValue {

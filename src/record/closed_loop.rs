@@ -204,8 +204,8 @@ impl ClosedLoopRecording {
                 });
             }
         }
-        let command_timeout_ns = (start_value(crate::node::params::COMMAND_TIMEOUT)
-            .unwrap_or(crate::node::params::COMMAND_TIMEOUT_DEFAULT_S)
+        let command_timeout_ns = (start_value(crate::model::COMMAND_TIMEOUT)
+            .unwrap_or(crate::model::COMMAND_TIMEOUT_DEFAULT_S)
             * 1e9) as i64;
         Ok(Some(Self {
             commands,

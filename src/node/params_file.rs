@@ -631,7 +631,7 @@ fn collect_params(
 /// rcl's check of a parameter file's node name: `/**` as a whole, else the namespace (all but
 /// the last token, `/**` allowed) must be a valid namespace and the last token a valid node
 /// name or `*`.
-fn validate_node_pattern(name: &str) -> Result<(), String> {
+fn validate_node_pattern(name: &str) -> Result<(), super::names::NameError> {
     if name == ALL_NODES || name == "**" {
         return Ok(());
     }
@@ -641,11 +641,11 @@ fn validate_node_pattern(name: &str) -> Result<(), String> {
     };
     if let Some(ns) = namespace {
         if ns != ALL_NODES && ns != "/" {
-            super::names::validate_namespace(&ns).map_err(|e| e.to_string())?;
+            super::names::validate_namespace(&ns)?;
         }
     }
     if base != "*" {
-        super::names::validate_node_name(base).map_err(|e| e.to_string())?;
+        super::names::validate_node_name(base)?;
     }
     Ok(())
 }
@@ -721,49 +721,29 @@ fn typed_array(
             ),
         ));
     }
+    // Every element has the first's type (checked above): each keeps its value.
+    fn all<T>(
+        typed: Vec<(ParameterValue, usize)>,
+        f: impl Fn(ParameterValue) -> Option<T>,
+    ) -> Vec<T> {
+        typed.into_iter().filter_map(|(v, _)| f(v)).collect()
+    }
     Ok(match first {
-        ParameterValue::Boolean(_) => ParameterValue::BooleanArray(
-            typed
-                .into_iter()
-                .map(|(v, _)| matches!(v, ParameterValue::Boolean(true)))
-                .collect(),
-        ),
-        ParameterValue::Integer(_) => ParameterValue::IntegerArray(
-            typed
-                .into_iter()
-                .filter_map(|(v, _)| {
-                    if let ParameterValue::Integer(i) = v {
-                        Some(i)
-                    } else {
-                        None
-                    }
-                })
-                .collect(),
-        ),
-        ParameterValue::Double(_) => ParameterValue::DoubleArray(
-            typed
-                .into_iter()
-                .filter_map(|(v, _)| {
-                    if let ParameterValue::Double(d) = v {
-                        Some(d)
-                    } else {
-                        None
-                    }
-                })
-                .collect(),
-        ),
-        _ => ParameterValue::StringArray(
-            typed
-                .into_iter()
-                .filter_map(|(v, _)| {
-                    if let ParameterValue::String(s) = v {
-                        Some(s)
-                    } else {
-                        None
-                    }
-                })
-                .collect(),
-        ),
+        ParameterValue::Boolean(_) => ParameterValue::BooleanArray(all(typed, |v| {
+            Some(matches!(v, ParameterValue::Boolean(true)))
+        })),
+        ParameterValue::Integer(_) => ParameterValue::IntegerArray(all(typed, |v| match v {
+            ParameterValue::Integer(i) => Some(i),
+            _ => None,
+        })),
+        ParameterValue::Double(_) => ParameterValue::DoubleArray(all(typed, |v| match v {
+            ParameterValue::Double(d) => Some(d),
+            _ => None,
+        })),
+        _ => ParameterValue::StringArray(all(typed, |v| match v {
+            ParameterValue::String(s) => Some(s),
+            _ => None,
+        })),
     })
 }
 

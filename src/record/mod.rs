@@ -10,6 +10,7 @@
 //! - [`sim_events`]: what simulation control did (pauses, steps, resets), typed.
 
 pub mod closed_loop;
+mod corruption;
 pub mod dynamic;
 mod live;
 pub mod metadata;

@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::de::DeserializeOwned;
 
+use super::corruption::Corruption;
 use super::scan;
 use super::schema;
 use super::RecordError;
@@ -34,10 +35,9 @@ fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), s
         if chunks.get(&at) != Some(&index.chunk_length) {
             return Err(scan::Bad {
                 offset: at,
-                reason: format!(
-                    "a chunk index names a chunk of {} bytes here, and there is none",
-                    index.chunk_length
-                ),
+                reason: Corruption::NoChunkAtIndex {
+                    bytes: index.chunk_length,
+                },
             });
         }
         if let Some(offset) = index
@@ -47,9 +47,7 @@ fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), s
         {
             return Err(scan::Bad {
                 offset: *offset,
-                reason: format!(
-                    "the chunk at byte {at} has a message index here, and there is none"
-                ),
+                reason: Corruption::NoMessageIndex { chunk_at: at },
             });
         }
     }
@@ -57,10 +55,9 @@ fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), s
         if layout.metadata.get(&index.offset) != Some(&index.length) {
             return Err(scan::Bad {
                 offset: index.offset,
-                reason: format!(
-                    "a metadata index names a record of {} bytes here, and there is none",
-                    index.length
-                ),
+                reason: Corruption::NoMetadataAtIndex {
+                    bytes: index.length,
+                },
             });
         }
     }
@@ -206,7 +203,7 @@ impl Recording {
         let layout = scan::scan(&data);
         if let Some(bad) = &layout.stopped {
             if bad.offset == 0 {
-                return Err(invalid(bad.reason.clone()));
+                return Err(invalid(bad.reason.to_string()));
             }
             return Err(invalid(format!(
                 "the file is truncated or corrupt {bad}: there is no complete summary; `quarter-car recover IN OUT` rewrites every complete chunk into a valid file"
@@ -299,22 +296,30 @@ impl Recording {
             .map(|s| (s.message_start_time, s.message_end_time))
     }
 
+    /// The metadata record an index points at (the scan checked it is there, of its length).
+    fn metadata_record(
+        &self,
+        index: &mcap::records::MetadataIndex,
+    ) -> Result<mcap::records::Metadata, RecordError> {
+        let invalid = |e: &dyn std::fmt::Display| RecordError::Invalid {
+            path: self.path.clone(),
+            reason: format!(
+                "the metadata record at byte {} is corrupt ({e})",
+                index.offset
+            ),
+        };
+        scan::contain("a metadata record", || {
+            mcap::read::metadata(&self.data, index)
+        })
+        .map_err(|e| invalid(&e))?
+        .map_err(|e| invalid(&e))
+    }
+
     /// Every metadata record, by name (a later record of the same name wins).
     pub fn metadata(&self) -> Result<BTreeMap<String, BTreeMap<String, String>>, RecordError> {
         let mut out = BTreeMap::new();
         for index in &self.summary.metadata_indexes {
-            let invalid = |e: String| RecordError::Invalid {
-                path: self.path.clone(),
-                reason: format!(
-                    "the metadata record at byte {} is corrupt ({e})",
-                    index.offset
-                ),
-            };
-            let record = scan::contain("a metadata record", || {
-                mcap::read::metadata(&self.data, index)
-            })
-            .map_err(invalid)?
-            .map_err(|e| invalid(e.to_string()))?;
+            let record = self.metadata_record(index)?;
             out.insert(record.name, record.metadata);
         }
         Ok(out)
@@ -334,19 +339,7 @@ impl Recording {
         indexes.sort_by_key(|i| i.offset);
         let mut out = Vec::with_capacity(indexes.len());
         for index in indexes {
-            let invalid = |e: String| RecordError::Invalid {
-                path: self.path.clone(),
-                reason: format!(
-                    "the metadata record at byte {} is corrupt ({e})",
-                    index.offset
-                ),
-            };
-            let record = scan::contain("a metadata record", || {
-                mcap::read::metadata(&self.data, index)
-            })
-            .map_err(invalid)?
-            .map_err(|e| invalid(e.to_string()))?;
-            out.push(record.metadata);
+            out.push(self.metadata_record(index)?.metadata);
         }
         Ok(out)
     }
@@ -450,15 +443,21 @@ impl Recording {
             )
             .collect();
         units.sort_by_key(|u| u.0);
-        let message = |offset: u64, body: &[u8], out: &mut Vec<R>| -> Result<(), String> {
-            let (id, sequence, log_time, publish_time, data) = scan::message(body)
-                .ok_or_else(|| format!("a message record at byte {offset} is cut short"))?;
+        let message = |offset: u64, body: &[u8], out: &mut Vec<R>| -> Result<(), Corruption> {
+            let (id, sequence, log_time, publish_time, data) =
+                scan::message(body).ok_or(Corruption::MessageCut { at: offset })?;
             if !wanted(id) {
                 return Ok(());
             }
-            let channel = self.summary.channels.get(&id).ok_or_else(|| {
-                format!("message {sequence} at byte {offset} is on channel {id}, which the file does not declare")
-            })?;
+            let channel =
+                self.summary
+                    .channels
+                    .get(&id)
+                    .ok_or(Corruption::UndeclaredChannel {
+                        sequence,
+                        at: offset,
+                        channel: id,
+                    })?;
             let m = mcap::Message {
                 channel: channel.clone(),
                 sequence,
@@ -466,23 +465,25 @@ impl Recording {
                 publish_time,
                 data: std::borrow::Cow::Borrowed(data),
             };
-            out.push(f(&m).map_err(|reason| {
-                format!("message {} on {}: {reason}", m.sequence, m.channel.topic)
+            out.push(f(&m).map_err(|source| Corruption::Undecodable {
+                sequence: m.sequence,
+                topic: m.channel.topic.clone(),
+                source,
             })?);
             Ok(())
         };
-        let decoded: Vec<Result<Vec<R>, String>> = units
+        let decoded: Vec<Result<Vec<R>, Corruption>> = units
             .par_iter()
             .map(|(_, unit)| {
                 let mut out = Vec::new();
                 match unit {
                     Unit::Loose(at) => message(*at, scan::record_body(&self.data, *at), &mut out)?,
                     Unit::Chunk(chunk) => {
-                        let records =
-                            scan::decompress(&self.data, chunk).map_err(|bad| bad.to_string())?;
+                        let records = scan::decompress(&self.data, chunk)?;
                         for record in scan::inner_records(&records) {
-                            let (opcode, body) = record.map_err(|e| {
-                                format!("the chunk at byte {} is corrupt ({e})", chunk.offset)
+                            let (opcode, body) = record.map_err(|e| Corruption::InChunk {
+                                chunk_at: chunk.offset,
+                                source: Box::new(e),
                             })?;
                             if scan::is_message(opcode) {
                                 message(chunk.offset, body, &mut out)?;
@@ -495,10 +496,10 @@ impl Recording {
             .collect();
         decoded
             .into_iter()
-            .collect::<Result<Vec<_>, String>>()
+            .collect::<Result<Vec<_>, Corruption>>()
             .map_err(|reason| RecordError::Invalid {
                 path: self.path.clone(),
-                reason,
+                reason: reason.to_string(),
             })
     }
 
@@ -552,7 +553,7 @@ impl Recording {
                 .iter()
                 .filter(|c| !c.message_index_offsets.is_empty())
             {
-                let corrupt = |e: String| {
+                let corrupt = |e: &dyn std::fmt::Display| {
                     invalid(format!(
                         "the message indexes of the chunk at byte {} are corrupt ({e})",
                         chunk.chunk_start_offset
@@ -561,8 +562,8 @@ impl Recording {
                 let indexes = scan::contain("a message index", || {
                     self.summary.read_message_indexes(&self.data, chunk)
                 })
-                .map_err(corrupt)?
-                .map_err(|e| corrupt(e.to_string()))?;
+                .map_err(|e| corrupt(&e))?
+                .map_err(|e| corrupt(&e))?;
                 for (channel, entries) in indexes {
                     for entry in entries {
                         widen(channel.id, entry.log_time);

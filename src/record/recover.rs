@@ -8,6 +8,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use super::corruption::Corruption;
 use super::scan;
 use super::{ChannelId, Overwrite, RecordError, Recorder};
 
@@ -55,21 +56,22 @@ struct Found<'a> {
 /// Parses records (opcode, body) into what they declare and hold; the first that does not
 /// parse, or a message on a channel not declared, fails the lot.
 fn parse_records<'a>(
-    records: impl Iterator<Item = Result<(u8, &'a [u8]), String>>,
+    records: impl Iterator<Item = Result<(u8, &'a [u8]), Corruption>>,
     declared: &Declared,
-) -> Result<Found<'a>, String> {
+) -> Result<Found<'a>, Corruption> {
     let mut found = Found::default();
     for record in records {
         let (opcode, body) = record?;
         if scan::is_message(opcode) {
             let (id, sequence, log_time, publish_time, data) =
-                scan::message(body).ok_or("a message record cut short")?;
+                scan::message(body).ok_or(Corruption::MessageCutInChunk)?;
             let known =
                 declared.channels.contains_key(&id) || found.channels.iter().any(|c| c.id == id);
             if !known {
-                return Err(format!(
-                    "message {sequence} is on channel {id}, which is not declared before it"
-                ));
+                return Err(Corruption::ChannelNotYetDeclared {
+                    sequence,
+                    channel: id,
+                });
             }
             found
                 .messages
@@ -79,7 +81,10 @@ fn parse_records<'a>(
         let parsed = scan::contain("a record", || {
             mcap::read::parse_record(opcode, body).map(|r| r.into_owned())
         })?
-        .map_err(|e| format!("a record of opcode 0x{opcode:02x} does not parse ({e})"))?;
+        .map_err(|e| Corruption::Unparsable {
+            opcode,
+            reason: e.to_string(),
+        })?;
         match parsed {
             mcap::records::Record::Schema { header, data } => {
                 found
@@ -91,10 +96,11 @@ fn parse_records<'a>(
                     || declared.schemas.contains_key(&c.schema_id)
                     || found.schemas.iter().any(|s| s.0 == c.schema_id);
                 if !known {
-                    return Err(format!(
-                        "channel {} ({}) names schema {}, which is not declared before it",
-                        c.id, c.topic, c.schema_id
-                    ));
+                    return Err(Corruption::SchemaNotYetDeclared {
+                        channel: c.id,
+                        topic: c.topic,
+                        schema: c.schema_id,
+                    });
                 }
                 found.channels.push(c)
             }
@@ -143,7 +149,7 @@ fn recover_to(
     let data = super::map_regular(input)?;
     let layout = scan::scan(&data);
     if let Some(bad) = layout.stopped.as_ref().filter(|b| b.offset == 0) {
-        return Err(invalid(bad.reason.clone()));
+        return Err(invalid(bad.reason.to_string()));
     }
     let stopped_at = layout.stopped.as_ref().map(|b| b.to_string());
 
@@ -199,16 +205,25 @@ fn recover_to(
                     Ok(records) => {
                         buffer = records;
                         parse_records(scan::inner_records(&buffer), &declared).map_err(|reason| {
-                            format!("at byte {at}: the chunk's records do not check ({reason})")
+                            Corruption::ChunkRecords {
+                                chunk_at: at,
+                                source: Box::new(reason),
+                            }
                         })
                     }
-                    Err(bad) => Err(bad.to_string()),
+                    Err(bad) => Err(bad.into()),
                 },
                 None => parse_records(
                     std::iter::once(Ok((data[at as usize], scan::record_body(&data, at)))),
                     &declared,
                 )
-                .map_err(|reason| format!("at byte {at}: {reason}")),
+                .map_err(|reason| {
+                    scan::Bad {
+                        offset: at,
+                        reason,
+                    }
+                    .into()
+                }),
             };
             match parsed {
                 Ok(found) => {
@@ -216,7 +231,7 @@ fn recover_to(
                     write(&found, &declared)?;
                     kept += chunk_at.contains_key(&at) as u64;
                 }
-                Err(reason) => dropped.push(reason),
+                Err(reason) => dropped.push(reason.to_string()),
             }
         }
         Ok::<_, RecordError>((kept, dropped))

@@ -11,6 +11,8 @@
 use std::collections::BTreeSet;
 use std::io::Read;
 
+use super::corruption::{Checked, Corruption};
+
 /// The largest chunk (uncompressed) this reader accepts [bytes]. Writers cut chunks of a few
 /// MiB (ours 1 MiB, rosbag2's default 768 KiB); a larger claim is a corrupt size field.
 pub(crate) const MAX_CHUNK_BYTES: u64 = 1 << 30;
@@ -29,7 +31,7 @@ mod op {
 /// opcode (1) + record length (8).
 const RECORD_HEAD_BYTES: u64 = 9;
 /// The footer record's body: summary start, summary offset start, summary CRC.
-const FOOTER_BODY_BYTES: u64 = 20;
+pub(crate) const FOOTER_BODY_BYTES: u64 = 20;
 
 /// What is wrong, and where: the byte offset of the record that fails.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -37,7 +39,7 @@ pub(crate) struct Bad {
     /// Offset of the record (or field) at fault [bytes from the start of the file].
     pub offset: u64,
     /// What is wrong with it.
-    pub reason: String,
+    pub reason: Corruption,
 }
 
 impl std::fmt::Display for Bad {
@@ -118,33 +120,28 @@ pub(crate) fn scan(data: &[u8]) -> Layout {
     if !data.starts_with(mcap::MAGIC) {
         layout.stopped = Some(Bad {
             offset: 0,
-            reason: "not an MCAP file (it does not start with the MCAP magic)".into(),
+            reason: Corruption::NotMcap,
         });
         return layout;
     }
     let file_bytes = data.len() as u64;
     let mut at = magic as u64;
     layout.complete_to = at;
-    let stop = |layout: &mut Layout, offset: u64, reason: String| {
+    let stop = |layout: &mut Layout, offset: u64, reason: Corruption| {
         layout.stopped = Some(Bad { offset, reason });
     };
     loop {
         if at == file_bytes {
-            stop(
-                &mut layout,
-                at,
-                "the file ends before its footer (truncated: was its writer killed?)".into(),
-            );
+            stop(&mut layout, at, Corruption::EndsBeforeFooter);
             return layout;
         }
         if file_bytes - at < RECORD_HEAD_BYTES {
             stop(
                 &mut layout,
                 at,
-                format!(
-                    "the file ends inside a record's opcode and length ({} of 9 bytes; truncated?)",
-                    file_bytes - at
-                ),
+                Corruption::EndsInRecordHead {
+                    have_bytes: file_bytes - at,
+                },
             );
             return layout;
         }
@@ -155,9 +152,11 @@ pub(crate) fn scan(data: &[u8]) -> Layout {
             stop(
                 &mut layout,
                 at,
-                format!(
-                    "record (opcode 0x{opcode:02x}) claims {len} bytes but only {room} follow (truncated or a corrupt length)"
-                ),
+                Corruption::RecordPastEnd {
+                    opcode,
+                    claimed_bytes: len,
+                    room_bytes: room,
+                },
             );
             return layout;
         }
@@ -167,7 +166,7 @@ pub(crate) fn scan(data: &[u8]) -> Layout {
             stop(
                 &mut layout,
                 at,
-                format!("the first record is opcode 0x{opcode:02x}, not a header"),
+                Corruption::FirstNotHeader { opcode },
             );
             return layout;
         }
@@ -182,10 +181,9 @@ pub(crate) fn scan(data: &[u8]) -> Layout {
                 stop(
                     &mut layout,
                     next,
-                    format!(
-                        "the footer is not followed by the end magic and the end of the file ({} bytes follow it)",
-                        file_bytes - next
-                    ),
+                    Corruption::FooterNotAtEnd {
+                        trailing_bytes: file_bytes - next,
+                    },
                 );
                 return layout;
             }
@@ -205,25 +203,24 @@ fn check_record(
     at: u64,
     body_start: usize,
     len: u64,
-) -> Result<(), String> {
+) -> Result<(), Corruption> {
     let body = &data[body_start..body_start + len as usize];
     match opcode {
-        0x00 => return Err("opcode 0x00 is reserved (a zeroed or corrupt range?)".into()),
+        0x00 => return Err(Corruption::ReservedOpcode),
         op::HEADER => {
             if !layout.records.is_empty() {
-                return Err("a second header record".into());
+                return Err(Corruption::SecondHeader);
             }
             let (profile, end) =
-                string_at(body, 0).ok_or("the header's profile runs past the record")?;
-            string_at(body, end).ok_or("the header's library runs past the record")?;
+                string_at(body, 0).ok_or(Corruption::HeaderProfileCut)?;
+            string_at(body, end).ok_or(Corruption::HeaderLibraryCut)?;
             layout.profile = profile.to_string();
         }
         op::FOOTER => {
             if body.len() as u64 != FOOTER_BODY_BYTES {
-                return Err(format!(
-                    "the footer holds {} bytes, not {FOOTER_BODY_BYTES}",
-                    body.len()
-                ));
+                return Err(Corruption::FooterSize {
+                    bytes: body.len() as u64,
+                });
             }
             let summary_start = u64_at(body, 0).unwrap_or(0);
             let summary_offset_start = u64_at(body, 8).unwrap_or(0);
@@ -232,9 +229,10 @@ fn check_record(
                 ("summary offset start", summary_offset_start),
             ] {
                 if offset != 0 && !layout.records.contains(&offset) {
-                    return Err(format!(
-                        "the footer's {name} {offset} is not the start of a record"
-                    ));
+                    return Err(Corruption::FooterOffset {
+                        field: name,
+                        offset,
+                    });
                 }
             }
             let crc = u32_at(body, 16).unwrap_or(0);
@@ -243,9 +241,11 @@ fn check_record(
                 let end = body_start + 16;
                 let computed = crc32fast::hash(&data[summary_start as usize..end]);
                 if computed != crc {
-                    return Err(format!(
-                        "the summary's CRC does not match (stored 0x{crc:08x}, computed 0x{computed:08x})"
-                    ));
+                    return Err(Corruption::CrcMismatch {
+                        checked: Checked::Summary,
+                        stored: crc,
+                        computed,
+                    });
                 }
             }
             layout.footer = Some((summary_start, summary_offset_start));
@@ -256,10 +256,7 @@ fn check_record(
         }
         op::MESSAGE => {
             if body.len() < MESSAGE_HEAD_BYTES {
-                return Err(format!(
-                    "a message record of {} bytes (at least {MESSAGE_HEAD_BYTES})",
-                    body.len()
-                ));
+                return Err(Corruption::ShortMessage { bytes: body.len() });
             }
             layout.loose_messages.push(at);
         }
@@ -267,16 +264,18 @@ fn check_record(
             layout.message_indexes.insert(at);
         }
         op::DATA_END => {
-            let crc = u32_at(body, 0).ok_or("a data end record without its CRC")?;
+            let crc = u32_at(body, 0).ok_or(Corruption::DataEndCut)?;
             if crc != 0 {
                 // Everything before this record, the leading magic included.
                 let computed = crc32fast::hash(&data[..at as usize]);
                 if computed != crc {
                     layout.data_crc_mismatch = Some(Bad {
                         offset: at,
-                        reason: format!(
-                            "the data section's CRC does not match (stored 0x{crc:08x}, computed 0x{computed:08x}): a record outside the chunks is damaged"
-                        ),
+                        reason: Corruption::CrcMismatch {
+                            checked: Checked::DataSection,
+                            stored: crc,
+                            computed,
+                        },
                     });
                 }
             }
@@ -294,36 +293,36 @@ fn check_record(
 /// A message record's fixed part: channel id, sequence, log time, publish time.
 pub(crate) const MESSAGE_HEAD_BYTES: usize = 2 + 4 + 8 + 8;
 
-fn check_chunk(at: u64, body: &[u8], body_start: usize) -> Result<ChunkAt, String> {
-    let uncompressed_bytes = u64_at(body, 16).ok_or("a chunk record too short for its header")?;
-    let uncompressed_crc = u32_at(body, 24).ok_or("a chunk record too short for its header")?;
-    let (compression, end) =
-        string_at(body, 28).ok_or("the chunk's compression name runs past the record")?;
-    let records_len = u64_at(body, end).ok_or("the chunk's records length runs past the record")?;
+fn check_chunk(at: u64, body: &[u8], body_start: usize) -> Result<ChunkAt, Corruption> {
+    let uncompressed_bytes = u64_at(body, 16).ok_or(Corruption::ChunkHeaderCut)?;
+    let uncompressed_crc = u32_at(body, 24).ok_or(Corruption::ChunkHeaderCut)?;
+    let (compression, end) = string_at(body, 28).ok_or(Corruption::ChunkCompressionCut)?;
+    let records_len = u64_at(body, end).ok_or(Corruption::ChunkRecordsLengthCut)?;
     let records_start = end + 8;
     let room = (body.len() - records_start) as u64;
     if records_len != room {
-        return Err(format!(
-            "the chunk says its records are {records_len} bytes but its record holds {room}"
-        ));
+        return Err(Corruption::ChunkRecordsLength {
+            said_bytes: records_len,
+            room_bytes: room,
+        });
     }
     if uncompressed_bytes > MAX_CHUNK_BYTES {
-        return Err(format!(
-            "the chunk says it decompresses to {uncompressed_bytes} bytes (more than the {MAX_CHUNK_BYTES} this reader accepts: a corrupt size)"
-        ));
+        return Err(Corruption::ChunkTooLarge {
+            said_bytes: uncompressed_bytes,
+        });
     }
     match compression {
         "" if uncompressed_bytes != records_len => {
-            return Err(format!(
-                "an uncompressed chunk of {records_len} bytes says it holds {uncompressed_bytes}"
-            ))
+            return Err(Corruption::UncompressedSize {
+                records_bytes: records_len,
+                said_bytes: uncompressed_bytes,
+            })
         }
         "" | "zstd" | "lz4" => {}
         other => {
-            return Err(format!(
-                "the chunk's compression {:?} is not one this reader knows (zstd, lz4, none)",
-                other.chars().take(40).collect::<String>()
-            ))
+            return Err(Corruption::UnknownCompression {
+                name: other.chars().take(40).collect(),
+            })
         }
     }
     Ok(ChunkAt {
@@ -339,7 +338,7 @@ fn check_chunk(at: u64, body: &[u8], body_start: usize) -> Result<ChunkAt, Strin
 /// Decompresses a chunk and checks it: exactly the size its header says, and the CRC when one
 /// is written. The buffer grows with the output, so a lying header costs nothing.
 pub(crate) fn decompress(data: &[u8], chunk: &ChunkAt) -> Result<Vec<u8>, Bad> {
-    let bad = |reason: String| Bad {
+    let bad = |reason: Corruption| Bad {
         offset: chunk.offset,
         reason,
     };
@@ -355,25 +354,26 @@ pub(crate) fn decompress(data: &[u8], chunk: &ChunkAt) -> Result<Vec<u8>, Bad> {
             .and_then(|d| d.take(want + 1).read_to_end(&mut out)),
         _ => lz4::Decoder::new(src).and_then(|d| d.take(want + 1).read_to_end(&mut out)),
     };
-    read.map_err(|e| bad(format!("the chunk does not decompress ({})", e)))?;
+    read.map_err(|e| {
+        bad(Corruption::Decompress {
+            reason: e.to_string(),
+        })
+    })?;
     if out.len() as u64 != want {
-        return Err(bad(format!(
-            "the chunk decompresses to {}{} bytes, its header says {want}",
-            out.len(),
-            if out.len() as u64 > want {
-                " or more"
-            } else {
-                ""
-            }
-        )));
+        return Err(bad(Corruption::DecompressedSize {
+            got_bytes: out.len() as u64,
+            more: out.len() as u64 > want,
+            said_bytes: want,
+        }));
     }
     if chunk.uncompressed_crc != 0 {
         let crc = crc32fast::hash(&out);
         if crc != chunk.uncompressed_crc {
-            return Err(bad(format!(
-                "the chunk's CRC does not match (stored 0x{:08x}, computed 0x{crc:08x})",
-                chunk.uncompressed_crc
-            )));
+            return Err(bad(Corruption::CrcMismatch {
+                checked: Checked::Chunk,
+                stored: chunk.uncompressed_crc,
+                computed: crc,
+            }));
         }
     }
     Ok(out)
@@ -382,7 +382,7 @@ pub(crate) fn decompress(data: &[u8], chunk: &ChunkAt) -> Result<Vec<u8>, Bad> {
 /// One record inside decompressed chunk data: (opcode, body).
 pub(crate) fn inner_records(
     records: &[u8],
-) -> impl Iterator<Item = Result<(u8, &[u8]), String>> + '_ {
+) -> impl Iterator<Item = Result<(u8, &[u8]), Corruption>> + '_ {
     let mut at = 0usize;
     let mut failed = false;
     std::iter::from_fn(move || {
@@ -392,13 +392,15 @@ pub(crate) fn inner_records(
         let item = (|| {
             let opcode = records[at];
             let len = u64_at(records, at + 1)
-                .ok_or_else(|| format!("a record at byte {at} of the chunk's data is cut short"))?;
+                .ok_or(Corruption::InnerCut { at })?;
             let start = at + RECORD_HEAD_BYTES as usize;
             let room = (records.len() - start) as u64;
             if len > room {
-                return Err(format!(
-                    "a record at byte {at} of the chunk's data claims {len} bytes, {room} follow"
-                ));
+                return Err(Corruption::InnerPastEnd {
+                    at,
+                    claimed_bytes: len,
+                    room_bytes: room,
+                });
             }
             at = start + len as usize;
             Ok((opcode, &records[start..at]))
@@ -436,14 +438,14 @@ pub(crate) fn record_body(data: &[u8], offset: u64) -> &[u8] {
 
 /// Runs `f`, turning a panic into an error: the last line of defence around the mcap crate's
 /// parsers, which the checks above keep to records whose lengths are sound.
-pub(crate) fn contain<T>(what: &str, f: impl FnOnce() -> T) -> Result<T, String> {
+pub(crate) fn contain<T>(what: &'static str, f: impl FnOnce() -> T) -> Result<T, Corruption> {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|panic| {
         let text = panic
             .downcast_ref::<&str>()
             .map(|s| s.to_string())
             .or_else(|| panic.downcast_ref::<String>().cloned())
             .unwrap_or_default();
-        format!("the mcap crate failed on {what} ({text})")
+        Corruption::CratePanic { what, text }
     })
 }
 
@@ -468,6 +470,7 @@ mod tests {
         });
         let panic = crate_result.expect_err("the mcap crate no longer panics here");
         // (A build with overflow checks panics one step earlier, at the addition.)
+        let panic = panic.to_string();
         assert!(
             panic.contains("out of range for slice") || panic.contains("overflow"),
             "{panic}"
@@ -477,7 +480,7 @@ mod tests {
         let bad = layout.stopped.expect("refused");
         assert_eq!(bad.offset, 8, "{bad}");
         assert!(
-            bad.reason.contains("claims 18446744073709551615 bytes"),
+            bad.reason.to_string().contains("claims 18446744073709551615 bytes"),
             "{bad}"
         );
     }
@@ -496,7 +499,12 @@ mod tests {
             .expect("a chunk fails");
         assert_eq!(bad.offset, 46, "{bad}");
         assert!(
-            bad.reason.contains("CRC") || bad.reason.contains("decompress"),
+            matches!(
+                bad.reason,
+                Corruption::CrcMismatch { .. }
+                    | Corruption::Decompress { .. }
+                    | Corruption::DecompressedSize { .. }
+            ),
             "{bad}"
         );
     }

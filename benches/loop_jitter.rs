@@ -23,11 +23,11 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use quarter_car::model::{Params, SuspensionMode};
+use quarter_car::node::meters::Histogram;
 use quarter_car::node::os;
 use quarter_car::node::ring::ring;
 use quarter_car::node::rt::{self, ClockMode, LoopConfig, LoopIo};
 use quarter_car::node::sched::OverrunPolicy;
-use quarter_car::node::meters::Histogram;
 use quarter_car::node::stats::Stats;
 use quarter_car::road::RoadSource;
 

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use serde_json::{json, Value};
+use serde::Serialize;
+use serde_json::Value;
 
 use quarter_car::record::{self, Recording};
 
@@ -42,31 +43,38 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let steps = state.as_ref().map(|(channel, series)| {
         let gaps = series.gaps();
         let missing: u64 = gaps.iter().map(|g| g.1).sum();
-        json!({
-            "topic": channel.topic,
-            "count": series.len(),
-            "first_step": series.step.first(),
-            "last_step": series.step.last(),
-            "gap_count": gaps.len(),
-            "missing_steps": missing,
-            "gaps": gaps.iter().take(100).map(|(after, n)| json!({"after_step": after, "missing": n})).collect::<Vec<_>>(),
-        })
+        StepsDocument {
+            topic: channel.topic.clone(),
+            count: series.len(),
+            first_step: series.step.first().copied(),
+            last_step: series.step.last().copied(),
+            gap_count: gaps.len(),
+            missing_steps: missing,
+            gaps: gaps
+                .iter()
+                .take(100)
+                .map(|&(after_step, missing)| Gap {
+                    after_step,
+                    missing,
+                })
+                .collect(),
+        }
     });
     let sets = record::optional(rec.parameter_sets(None))?
         .map(|(_, sets)| sets)
         .unwrap_or_default();
-    let sets_json: Vec<Value> = sets
+    let sets_json: Vec<ParameterSet> = sets
         .iter()
         .map(|t| {
             let p = &t.message;
-            json!({
-                "log_time_s": t.log_time_ns as f64 * 1e-9,
-                "sprung_mass_kg": p.sprung_mass,
-                "unsprung_mass_kg": p.unsprung_mass,
-                "suspension_stiffness_n_per_m": p.suspension_stiffness,
-                "suspension_damping_n_s_per_m": p.suspension_damping,
-                "tire_stiffness_n_per_m": p.tire_stiffness,
-            })
+            ParameterSet {
+                log_time_s: t.log_time_ns as f64 * 1e-9,
+                sprung_mass_kg: p.sprung_mass,
+                unsprung_mass_kg: p.unsprung_mass,
+                suspension_stiffness_n_per_m: p.suspension_stiffness,
+                suspension_damping_n_s_per_m: p.suspension_damping,
+                tire_stiffness_n_per_m: p.tire_stiffness,
+            }
         })
         .collect();
     let quarter_car_meta = metadata.get("quarter_car").cloned().unwrap_or_default();
@@ -74,32 +82,30 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     let closed_loop = record::closed_loop::summarize(&rec)?.map(|(_, _, summary)| summary);
 
     if args.json {
-        let topics: Vec<Value> = channels
+        let topics: Vec<Topic> = channels
             .iter()
-            .map(|c| {
-                json!({
-                    "topic": c.topic,
-                    "type": c.schema_name,
-                    "message_encoding": c.message_encoding,
-                    "message_count": c.message_count,
-                    "rate_hz": rate(c),
-                })
+            .map(|c| Topic {
+                topic: &c.topic,
+                schema_name: &c.schema_name,
+                message_encoding: &c.message_encoding,
+                message_count: c.message_count,
+                rate_hz: rate(c),
             })
             .collect();
-        return print_json(&json!({
-            "path": args.file,
-            "size_bytes": rec.size_bytes(),
-            "profile": rec.profile(),
-            "start_time_s": start_s,
-            "end_time_s": end_s,
-            "duration_s": duration_s,
-            "topics": topics,
-            "parameter_sets": sets_json,
-            "steps": steps,
-            "simulation_control": sim_events,
-            "closed_loop": closed_loop.as_ref().map(|c| c.to_json()),
-            "metadata": metadata,
-        }));
+        return print_json(&InfoDocument {
+            path: &args.file,
+            size_bytes: rec.size_bytes(),
+            profile: rec.profile(),
+            start_time_s: start_s,
+            end_time_s: end_s,
+            duration_s,
+            topics,
+            parameter_sets: sets_json,
+            steps,
+            simulation_control: &sim_events,
+            closed_loop: closed_loop.as_ref().map(|c| c.to_json()),
+            metadata: &metadata,
+        });
     }
     println!(
         "file       {} ({} bytes, profile {})",
@@ -185,4 +191,63 @@ pub fn run(args: &InfoArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `info --json` (INTERFACE.md).
+#[derive(Serialize)]
+struct InfoDocument<'a> {
+    path: &'a std::path::Path,
+    size_bytes: u64,
+    profile: Option<String>,
+    start_time_s: f64,
+    end_time_s: f64,
+    duration_s: f64,
+    topics: Vec<Topic<'a>>,
+    parameter_sets: Vec<ParameterSet>,
+    steps: Option<StepsDocument>,
+    simulation_control: &'a [record::sim_events::SimEvent],
+    closed_loop: Option<Value>,
+    metadata: &'a std::collections::BTreeMap<String, std::collections::BTreeMap<String, String>>,
+}
+
+/// One channel.
+#[derive(Serialize)]
+struct Topic<'a> {
+    topic: &'a str,
+    #[serde(rename = "type")]
+    schema_name: &'a str,
+    message_encoding: &'a str,
+    message_count: u64,
+    /// Over the topic's own first to last message; none with fewer than two.
+    rate_hz: Option<f64>,
+}
+
+/// A `~/parameters` message: the first, then every change.
+#[derive(Serialize)]
+struct ParameterSet {
+    log_time_s: f64,
+    sprung_mass_kg: f64,
+    unsprung_mass_kg: f64,
+    suspension_stiffness_n_per_m: f64,
+    suspension_damping_n_s_per_m: f64,
+    tire_stiffness_n_per_m: f64,
+}
+
+/// The states' steps and the gaps in them (the first 100 listed).
+#[derive(Serialize)]
+struct StepsDocument {
+    topic: String,
+    count: usize,
+    first_step: Option<u64>,
+    last_step: Option<u64>,
+    gap_count: usize,
+    missing_steps: u64,
+    gaps: Vec<Gap>,
+}
+
+/// Steps missing after a step.
+#[derive(Serialize)]
+struct Gap {
+    after_step: u64,
+    missing: u64,
 }

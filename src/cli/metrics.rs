@@ -4,12 +4,12 @@
 use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 
-use serde_json::json;
+use serde_json::Value;
 
 use quarter_car::analysis::comfort::analytic_metrics;
 
 use super::args::{comfort_error, explain, simulated_road};
-use super::args::{ParamArgs, RoadArgs, SemiActiveArgs, SimArgs};
+use super::args::{ParamArgs, RoadArgs, SemiActiveArgs, SimArgs, SimulationReport};
 use super::output::{
     metrics_json, modes_json, params_json, print_json, print_metrics, print_modes,
 };
@@ -90,18 +90,18 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
     let closed_loop =
         quarter_car::record::closed_loop::summarize(&recording)?.map(|(_, _, summary)| summary);
     if args.json {
-        return print_json(&json!({
-            "recording": path.display().to_string(),
-            "topic": channel.topic,
-            "states": s.len(),
-            "sample_step_s": dt_s,
-            "duration_s": duration_s,
-            "settle_s": args.sim.settle,
-            "step_gaps": gaps.len(),
-            "parameters": params_json(&params),
-            "metrics": metrics_json(&m),
-            "closed_loop": closed_loop.as_ref().map(|c| c.to_json()),
-        }));
+        return print_json(&RecordingMetricsDocument {
+            recording: path.display().to_string(),
+            topic: &channel.topic,
+            states: s.len(),
+            sample_step_s: dt_s,
+            duration_s,
+            settle_s: args.sim.settle,
+            step_gaps: gaps.len(),
+            parameters: params_json(&params),
+            metrics: metrics_json(&m),
+            closed_loop: closed_loop.as_ref().map(|c| c.to_json()),
+        });
     }
     println!(
         "Recording: {} ({}: {} states, {:.3} s at {:.6} s steps, {} gaps; first {} s skipped)",
@@ -151,13 +151,13 @@ pub fn run(args: &MetricsArgs) -> Result<()> {
         None => None,
     };
     if args.json {
-        return print_json(&json!({
-            "road": road.json,
-            "parameters": params_json(&params),
-            "analytic": metrics_json(&analytic),
-            "simulation": simulated.as_ref().map(|_| args.sim.report()),
-            "simulated": simulated.as_ref().map(|m| modes_json(m, None)),
-        }));
+        return print_json(&RoadMetricsDocument {
+            road: &road.json,
+            parameters: params_json(&params),
+            analytic: metrics_json(&analytic),
+            simulation: simulated.as_ref().map(|_| args.sim.report()),
+            simulated: simulated.as_ref().map(|m| modes_json(m, None)),
+        });
     }
     println!("Road: {}", road.label);
     println!(
@@ -209,4 +209,29 @@ pub fn run(args: &MetricsArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// `metrics --recording --json` (INTERFACE.md).
+#[derive(serde::Serialize)]
+struct RecordingMetricsDocument<'a> {
+    recording: String,
+    topic: &'a str,
+    states: usize,
+    sample_step_s: f64,
+    duration_s: f64,
+    settle_s: f64,
+    step_gaps: usize,
+    parameters: Value,
+    metrics: Value,
+    closed_loop: Option<Value>,
+}
+
+/// `metrics --json` on a road: analytic, and simulated when asked.
+#[derive(serde::Serialize)]
+struct RoadMetricsDocument<'a> {
+    road: &'a Value,
+    parameters: Value,
+    analytic: Value,
+    simulation: Option<SimulationReport>,
+    simulated: Option<Value>,
 }

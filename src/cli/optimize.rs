@@ -5,10 +5,12 @@
 use std::io::Write;
 use std::time::Instant;
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use clap::{Args, ValueEnum};
-use serde_json::{json, Value};
+use serde::Serialize;
+use serde_json::Value;
 
+use quarter_car::analysis::plot::{Curve, Marker, Plot, Scale};
 use quarter_car::model::Params;
 use quarter_car::optimize::{
     evaluate, grid_search, judge, optimize, pareto_front, refine_front, thin_front, Design,
@@ -16,7 +18,7 @@ use quarter_car::optimize::{
 };
 
 use super::args::{explain, simulated_road};
-use super::args::{FormatArgs, ParamArgs, RoadArgs, SemiActiveArgs, SimArgs};
+use super::args::{FormatArgs, ParamArgs, RoadArgs, SemiActiveArgs, SimArgs, SimulationReport};
 use super::output::{metrics_json, modes_json, print_json, print_modes};
 
 /// How the objective is evaluated.
@@ -26,6 +28,84 @@ pub enum Method {
     Analytic,
     /// By simulating every design over one realisation of the road (ISO 8608 only).
     Simulation,
+}
+
+impl Method {
+    /// As `--method` and the `--json` document spell it.
+    fn name(self) -> &'static str {
+        match self {
+            Method::Analytic => "analytic",
+            Method::Simulation => "simulation",
+        }
+    }
+}
+
+/// `optimize --json` (INTERFACE.md). Field names are the document's keys.
+#[derive(Serialize)]
+struct OptimizeDocument<'a> {
+    road: &'a Value,
+    method: &'static str,
+    simulation: Option<SimulationReport>,
+    car: Car,
+    limits: Limits,
+    search_range: SearchRangeDocument,
+    optimum: DesignDocument,
+    grid_optimum: DesignDocument,
+    evaluations: usize,
+    refined: bool,
+    threads: usize,
+    wall_time_s: f64,
+    pareto_front: Vec<DesignDocument>,
+    pareto_front_size: usize,
+    pareto_front_exact: bool,
+    paper_recommendation: JudgementDocument<'a>,
+    optimum_on_front: JudgementDocument<'a>,
+    reference_design: JudgementDocument<'a>,
+    semi_active: Option<Value>,
+    plot: Option<String>,
+}
+
+/// The fixed masses and tyre.
+#[derive(Serialize)]
+struct Car {
+    sprung_mass_kg: f64,
+    unsprung_mass_kg: f64,
+    tire_stiffness_n_per_m: f64,
+    static_tire_load_n: f64,
+}
+
+/// Where Ks and C were searched.
+#[derive(Serialize)]
+struct SearchRangeDocument {
+    min_suspension_stiffness_n_per_m: f64,
+    max_suspension_stiffness_n_per_m: f64,
+    min_suspension_damping_n_s_per_m: f64,
+    max_suspension_damping_n_s_per_m: f64,
+    grid_points_per_axis: usize,
+}
+
+/// One design: Ks and C, as frequency and damping ratio too, and its metrics.
+#[derive(Serialize)]
+struct DesignDocument {
+    suspension_stiffness_n_per_m: f64,
+    suspension_damping_n_s_per_m: f64,
+    natural_frequency_hz: f64,
+    damping_ratio: f64,
+    metrics: Value,
+}
+
+/// A design judged against the front and the optimum.
+#[derive(Serialize)]
+struct JudgementDocument<'a> {
+    wk_rms_vs_optimum_percent: f64,
+    tire_load_vs_optimum_percent: f64,
+    working_space_vs_optimum_percent: f64,
+    design: DesignDocument,
+    meets_limits: bool,
+    dominated: bool,
+    front_comfort_at_same_road_holding_m_per_s2: Option<f64>,
+    front_road_holding_at_same_comfort: Option<f64>,
+    verdict: &'a str,
 }
 
 /// `quarter-car optimize`.
@@ -93,7 +173,7 @@ pub struct OptimizeArgs {
     /// Pareto front points listed (evenly thinned; analytically at least 30 are traced).
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub front_points: usize,
-    /// Write the Pareto plot (SVG) here.
+    /// Write the Pareto plot here (.svg or .png).
     #[arg(long, value_name = "PATH")]
     pub plot: Option<std::path::PathBuf>,
     /// Skip the semi-active comparison (simulated; ISO 8608 roads only).
@@ -119,14 +199,16 @@ fn limit(text: &str, option: &str) -> Result<Option<f64>> {
     Ok(Some(v))
 }
 
-fn design_json(d: &Design) -> Value {
-    json!({
-        "suspension_stiffness_n_per_m": d.ks_n_per_m(),
-        "suspension_damping_n_s_per_m": d.c_n_s_per_m(),
-        "natural_frequency_hz": d.params.natural_frequency_hz(),
-        "damping_ratio": d.params.damping_ratio(),
-        "metrics": metrics_json(&d.metrics),
-    })
+impl DesignDocument {
+    fn of(d: &Design) -> Self {
+        Self {
+            suspension_stiffness_n_per_m: d.ks_n_per_m(),
+            suspension_damping_n_s_per_m: d.c_n_s_per_m(),
+            natural_frequency_hz: d.params.natural_frequency_hz(),
+            damping_ratio: d.params.damping_ratio(),
+            metrics: metrics_json(&d.metrics),
+        }
+    }
 }
 
 /// How `d` compares with the optimum, in percent: (Wk RMS, tyre load, working space) changes.
@@ -145,19 +227,22 @@ fn versus_text(d: &Design, optimum: &Design) -> String {
     format!("against the optimum: Wk RMS {c:+.1} %, dynamic tyre load {t:+.1} %, working space {w:+.1} %")
 }
 
-fn judgement_json(j: &Judgement, optimum: &Design) -> Value {
-    let (c, t, w) = versus(&j.design, optimum);
-    json!({
-        "wk_rms_vs_optimum_percent": c,
-        "tire_load_vs_optimum_percent": t,
-        "working_space_vs_optimum_percent": w,
-        "design": design_json(&j.design),
-        "meets_limits": j.meets_limits,
-        "dominated": j.dominated,
-        "front_comfort_at_same_road_holding_m_per_s2": j.front_comfort_at_same_road_holding_m_per_s2,
-        "front_road_holding_at_same_comfort": j.front_road_holding_at_same_comfort,
-        "verdict": j.verdict,
-    })
+impl JudgementDocument<'_> {
+    fn of<'j>(j: &'j Judgement, optimum: &Design) -> JudgementDocument<'j> {
+        let (c, t, w) = versus(&j.design, optimum);
+        JudgementDocument {
+            wk_rms_vs_optimum_percent: c,
+            tire_load_vs_optimum_percent: t,
+            working_space_vs_optimum_percent: w,
+            design: DesignDocument::of(&j.design),
+            meets_limits: j.meets_limits,
+            dominated: j.dominated,
+            front_comfort_at_same_road_holding_m_per_s2: j
+                .front_comfort_at_same_road_holding_m_per_s2,
+            front_road_holding_at_same_comfort: j.front_road_holding_at_same_comfort,
+            verdict: &j.verdict,
+        }
+    }
 }
 
 /// The paper's recommendation: 1 Hz by its design rule and 40 % damping.
@@ -285,51 +370,51 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     };
     spinner.finish_and_clear();
     if let Some(path) = &args.plot {
-        let verdict = format!(
-            "{}; {}",
-            paper_judgement.verdict,
-            versus_text(&paper_design, &optimum.best)
-        );
-        let svg = pareto_svg(
+        pareto_plot(
             &optimum.grid,
             &front,
             &optimum.best,
             &paper_judgement,
-            &verdict,
             &reference_design,
             &limits,
             &road.label,
-        );
-        std::fs::write(path, svg)
-            .with_context(|| format!("writing the plot {}", path.display()))?;
+        )
+        .write(path)?;
     }
     if args.format.json {
-        return print_json(&json!({
-            "road": road.json,
-            "method": match args.method { Method::Analytic => "analytic", Method::Simulation => "simulation" },
-            "simulation": sim.as_ref().map(|_| args.sim.report()),
-            "car": { "sprung_mass_kg": reference.sprung_mass_kg(), "unsprung_mass_kg": reference.unsprung_mass_kg(), "tire_stiffness_n_per_m": reference.tire_stiffness_n_per_m(), "static_tire_load_n": reference.static_tire_load_n() },
-            "limits": { "max_rms_working_space_m": limits.max_rms_working_space_m, "max_rms_dynamic_tire_load_ratio": limits.max_rms_dynamic_tire_load_ratio },
-            "search_range": {
-                "min_suspension_stiffness_n_per_m": range.min_ks_n_per_m, "max_suspension_stiffness_n_per_m": range.max_ks_n_per_m,
-                "min_suspension_damping_n_s_per_m": range.min_c_n_s_per_m, "max_suspension_damping_n_s_per_m": range.max_c_n_s_per_m,
-                "grid_points_per_axis": range.points_per_axis,
+        return print_json(&OptimizeDocument {
+            road: &road.json,
+            method: args.method.name(),
+            simulation: sim.as_ref().map(|_| args.sim.report()),
+            car: Car {
+                sprung_mass_kg: reference.sprung_mass_kg(),
+                unsprung_mass_kg: reference.unsprung_mass_kg(),
+                tire_stiffness_n_per_m: reference.tire_stiffness_n_per_m(),
+                static_tire_load_n: reference.static_tire_load_n(),
             },
-            "optimum": design_json(&optimum.best),
-            "grid_optimum": design_json(&optimum.grid_best),
-            "evaluations": optimum.evaluations,
-            "refined": !args.no_refine,
-            "threads": rayon::current_num_threads(),
-            "wall_time_s": wall_s,
-            "pareto_front": listed.iter().map(design_json).collect::<Vec<_>>(),
-            "pareto_front_size": front.len(),
-            "pareto_front_exact": args.method == Method::Analytic,
-            "paper_recommendation": judgement_json(&paper_judgement, &optimum.best),
-            "optimum_on_front": judgement_json(&optimum_judgement, &optimum.best),
-            "reference_design": judgement_json(&reference_judgement, &optimum.best),
-            "semi_active": modes.as_ref().map(|m| modes_json(m, Some(&limits))),
-            "plot": args.plot.as_ref().map(|p| p.display().to_string()),
-        }));
+            limits,
+            search_range: SearchRangeDocument {
+                min_suspension_stiffness_n_per_m: range.min_ks_n_per_m,
+                max_suspension_stiffness_n_per_m: range.max_ks_n_per_m,
+                min_suspension_damping_n_s_per_m: range.min_c_n_s_per_m,
+                max_suspension_damping_n_s_per_m: range.max_c_n_s_per_m,
+                grid_points_per_axis: range.points_per_axis,
+            },
+            optimum: DesignDocument::of(&optimum.best),
+            grid_optimum: DesignDocument::of(&optimum.grid_best),
+            evaluations: optimum.evaluations,
+            refined: !args.no_refine,
+            threads: rayon::current_num_threads(),
+            wall_time_s: wall_s,
+            pareto_front: listed.iter().map(DesignDocument::of).collect(),
+            pareto_front_size: front.len(),
+            pareto_front_exact: args.method == Method::Analytic,
+            paper_recommendation: JudgementDocument::of(&paper_judgement, &optimum.best),
+            optimum_on_front: JudgementDocument::of(&optimum_judgement, &optimum.best),
+            reference_design: JudgementDocument::of(&reference_judgement, &optimum.best),
+            semi_active: modes.as_ref().map(|m| modes_json(m, Some(&limits))),
+            plot: args.plot.as_ref().map(|p| p.display().to_string()),
+        });
     }
     if args.format.csv {
         let mut out = std::io::stdout().lock();
@@ -366,14 +451,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     };
     let fmt_limit =
         |l: Option<f64>, unit: &str| l.map_or("none".to_string(), |v| format!("{v}{unit}"));
-    println!(
-        "Road: {}; method: {}",
-        road.label,
-        match args.method {
-            Method::Analytic => "analytic",
-            Method::Simulation => "simulation",
-        }
-    );
+    println!("Road: {}; method: {}", road.label, args.method.name());
     println!(
         "Limits: RMS working space <= {}, RMS dynamic tyre load / static <= {}; search Ks {}..{} N/m, C {}..{} N s/m, {}x{} grid",
         fmt_limit(limits.max_rms_working_space_m, " m"),
@@ -447,187 +525,99 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     Ok(())
 }
 
-/// Escapes text for SVG.
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// The Pareto plot: road-holding ratio (x) against Wk-weighted RMS acceleration (y), the grid's
-/// designs that meet the working-space limit as grey dots, the front as a line, the optimum,
-/// the paper's recommendation and the reference design marked, the tyre-load limit dashed.
-#[allow(clippy::too_many_arguments)]
-fn pareto_svg(
+/// The Pareto plot (analysis/plot, as the other figures): road-holding ratio (x) against
+/// Wk-weighted RMS acceleration (y), a sample of the grid's designs that meet the
+/// working-space limit as dots, the front as a line, the tyre-load limit as a thin vertical
+/// line, the optimum, the paper's recommendation and the reference design called out.
+fn pareto_plot(
     grid: &[Design],
     front: &[Design],
     optimum: &Design,
     paper: &Judgement,
-    verdict: &str,
     reference: &Design,
     limits: &Limits,
     road: &str,
-) -> String {
-    let (w, h) = (900.0, 620.0);
-    let (left, right, top, bottom) = (80.0, 220.0, 50.0, 60.0);
-    let admissible: Vec<&Design> = grid
+) -> Plot {
+    let at = |d: &Design| (d.road_holding_ratio(), d.comfort_m_per_s2());
+    let marks = [optimum, &paper.design, reference];
+    // The view: the front and the called-out designs; grid designs far off it are left out.
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (x, y) in front.iter().chain(marks).map(at) {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if let Some(l) = limits.max_rms_dynamic_tire_load_ratio {
+        (x0, x1) = (x0.min(l), x1.max(l));
+    }
+    let (dx, dy) = ((x1 - x0).max(1e-9), (y1 - y0).max(1e-9));
+    let inside = |(x, y): (f64, f64)| {
+        x >= x0 - 0.05 * dx && x <= x1 + 0.3 * dx && y >= y0 - 0.05 * dy && y <= y1 + 0.3 * dy
+    };
+    let admissible: Vec<(f64, f64)> = grid
         .iter()
         .filter(|d| {
             limits
                 .max_rms_working_space_m
                 .is_none_or(|l| d.metrics.rms_working_space_m <= l)
         })
+        .map(at)
+        .filter(|&p| inside(p))
         .collect();
-    let marks = [optimum, &paper.design, reference];
-    let xs = front.iter().chain(marks).map(|d| d.road_holding_ratio());
-    let ys = front.iter().chain(marks).map(|d| d.comfort_m_per_s2());
-    let (mut x0, mut x1) = xs
-        .clone()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
-    let (mut y0, mut y1) = ys
-        .clone()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
-            (a.min(y), b.max(y))
-        });
-    if let Some(l) = limits.max_rms_dynamic_tire_load_ratio {
-        x0 = x0.min(l);
-        x1 = x1.max(l);
-    }
-    let (dx, dy) = ((x1 - x0).max(1e-9), (y1 - y0).max(1e-9));
-    x0 -= 0.05 * dx;
-    x1 += 0.3 * dx;
-    y0 -= 0.05 * dy;
-    y1 += 0.3 * dy;
-    let px = |x: f64| left + (x - x0) / (x1 - x0) * (w - left - right);
-    let py = |y: f64| h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom);
-    let inside = |d: &Design| {
-        let (x, y) = (d.road_holding_ratio(), d.comfort_m_per_s2());
-        x >= x0 && x <= x1 && y >= y0 && y <= y1
-    };
-    let mut s = String::new();
-    s.push_str(&format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"13\">\n"));
-    s.push_str(&format!(
-        "<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n"
-    ));
-    s.push_str(&format!(
-        "<text x=\"{}\" y=\"28\" font-size=\"16\">Comfort against road holding: {}</text>\n",
-        left,
-        esc(road)
-    ));
-    // Axes and ticks.
-    let (ax0, ax1, ay0, ay1) = (px(x0), px(x1), py(y0), py(y1));
-    s.push_str(&format!("<rect x=\"{ax0}\" y=\"{ay1}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n", ax1 - ax0, ay0 - ay1));
-    for i in 0..=5 {
-        let x = x0 + (x1 - x0) * i as f64 / 5.0;
-        let y = y0 + (y1 - y0) * i as f64 / 5.0;
-        s.push_str(&format!("<line x1=\"{0}\" y1=\"{ay0}\" x2=\"{0}\" y2=\"{1}\" stroke=\"black\"/><text x=\"{0}\" y=\"{2}\" text-anchor=\"middle\">{x:.3}</text>\n", px(x), ay0 + 5.0, ay0 + 20.0));
-        s.push_str(&format!("<line x1=\"{ax0}\" y1=\"{0}\" x2=\"{1}\" y2=\"{0}\" stroke=\"black\"/><text x=\"{2}\" y=\"{3}\" text-anchor=\"end\">{y:.3}</text>\n", py(y), ax0 - 5.0, ax0 - 8.0, py(y) + 4.0));
-    }
-    s.push_str(&format!("<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">RMS dynamic tyre load / static load</text>\n", (ax0 + ax1) / 2.0, h - 15.0));
-    s.push_str(&format!("<text transform=\"translate(20 {}) rotate(-90)\" text-anchor=\"middle\">Wk-weighted RMS sprung acceleration [m/s²]</text>\n", (ay0 + ay1) / 2.0));
-    // Admissible grid designs, at most ~3000 dots.
-    let stride = (admissible.len() / 3000).max(1);
-    for d in admissible.iter().step_by(stride).filter(|d| inside(d)) {
-        s.push_str(&format!(
-            "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"1.5\" fill=\"#bbbbbb\"/>\n",
-            px(d.road_holding_ratio()),
-            py(d.comfort_m_per_s2())
-        ));
-    }
-    // The tyre-load limit.
-    if let Some(l) = limits.max_rms_dynamic_tire_load_ratio {
-        s.push_str(&format!("<line x1=\"{0}\" y1=\"{ay0}\" x2=\"{0}\" y2=\"{ay1}\" stroke=\"#aa0000\" stroke-dasharray=\"6 4\"/><text x=\"{1}\" y=\"{2}\" fill=\"#aa0000\">tyre-load limit {l}</text>\n", px(l), px(l) + 4.0, ay1 + 16.0));
-    }
-    // The front.
-    let points: Vec<String> = front
-        .iter()
-        .filter(|d| inside(d))
-        .map(|d| {
-            format!(
-                "{:.1},{:.1}",
-                px(d.road_holding_ratio()),
-                py(d.comfort_m_per_s2())
-            )
-        })
-        .collect();
-    s.push_str(&format!(
-        "<polyline points=\"{}\" fill=\"none\" stroke=\"#1f5fbf\" stroke-width=\"2\"/>\n",
-        points.join(" ")
-    ));
-    let mark = |s: &mut String, d: &Design, color: &str, label: &str, dy: f64| {
-        let (x, y) = (px(d.road_holding_ratio()), py(d.comfort_m_per_s2()));
-        s.push_str(&format!(
-            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"6\" fill=\"{color}\" stroke=\"black\"/>\n"
-        ));
-        s.push_str(&format!(
-            "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"{color}\">{}</text>\n",
-            x + 9.0,
-            y + dy,
-            esc(label)
-        ));
-    };
-    mark(&mut s, &paper.design, "#cc0000", "paper: 1 Hz, 40 %", 14.0);
-    mark(
-        &mut s,
-        reference,
-        "#aa6600",
-        &format!(
-            "reference ({:.2} Hz, {:.0} %)",
-            reference.params.natural_frequency_hz(),
-            reference.params.damping_ratio() * 100.0
+    // At most ~600 dots: enough to show the region, few enough to leave room for the labels.
+    let stride = (admissible.len() / 600).max(1);
+    let mut curves = vec![
+        Curve::markers(
+            "designs meeting the working-space limit",
+            admissible.into_iter().step_by(stride).collect(),
+            7,
         ),
-        20.0,
-    );
-    mark(
-        &mut s,
-        optimum,
-        "#008800",
-        &format!(
-            "optimum ({:.2} Hz, {:.0} %)",
-            optimum.params.natural_frequency_hz(),
-            optimum.params.damping_ratio() * 100.0
+        Curve::line(
+            "Pareto front",
+            front.iter().map(at).filter(|&p| inside(p)).collect(),
+            0,
         ),
-        -8.0,
-    );
-    // Legend and verdict.
-    let lx = w - right + 10.0;
-    s.push_str(&format!(
-        "<text x=\"{lx}\" y=\"{}\" fill=\"#1f5fbf\">— Pareto front</text>\n",
-        top + 20.0
-    ));
-    s.push_str(&format!(
-        "<text x=\"{lx}\" y=\"{}\" fill=\"#888888\">• designs in range</text>\n",
-        top + 40.0
-    ));
-    s.push_str(&format!("<text x=\"{lx}\" y=\"{}\">(working space</text><text x=\"{lx}\" y=\"{}\">limit met)</text>\n", top + 56.0, top + 72.0));
-    let mut line_y = top + 110.0;
-    s.push_str(&format!(
-        "<text x=\"{lx}\" y=\"{line_y}\" fill=\"#cc0000\">Paper's design:</text>\n"
-    ));
-    let mut current = String::new();
-    for word in verdict.split_whitespace() {
-        if current.len() + word.len() > 26 {
-            line_y += 16.0;
-            s.push_str(&format!(
-                "<text x=\"{lx}\" y=\"{line_y}\" font-size=\"12\">{}</text>\n",
-                esc(&current)
-            ));
-            current.clear();
-        }
-        if !current.is_empty() {
-            current.push(' ');
-        }
-        current.push_str(word);
-    }
-    if !current.is_empty() {
-        line_y += 16.0;
-        s.push_str(&format!(
-            "<text x=\"{lx}\" y=\"{line_y}\" font-size=\"12\">{}</text>\n",
-            esc(&current)
+    ];
+    if let Some(l) = limits.max_rms_dynamic_tire_load_ratio {
+        curves.push(Curve::thin(
+            &format!("tyre-load limit {l}"),
+            vec![(l, y0), (l, y1)],
+            1,
         ));
     }
-    s.push_str("</svg>\n");
-    s
+    let hz_percent = |d: &Design| {
+        format!(
+            "{:.2} Hz, {:.0} %",
+            d.params.natural_frequency_hz(),
+            d.params.damping_ratio() * 100.0
+        )
+    };
+    Plot {
+        title: format!("Comfort against road holding: {road}"),
+        x_label: "RMS dynamic tyre load / static load [-]".into(),
+        y_label: "Wk-weighted RMS sprung acceleration [m/s²]".into(),
+        x_scale: Scale::Linear,
+        y_scale: Scale::Linear,
+        curves,
+        markers: vec![
+            Marker {
+                at: at(&paper.design),
+                label: "paper: 1 Hz, 40 %".into(),
+                color: 1,
+            },
+            Marker {
+                at: at(reference),
+                label: format!("reference ({})", hz_percent(reference)),
+                color: 3,
+            },
+            Marker {
+                at: at(optimum),
+                label: format!("optimum ({})", hz_percent(optimum)),
+                color: 2,
+            },
+        ],
+    }
 }

@@ -20,9 +20,12 @@ pub fn params_json(p: &Params) -> Value {
 }
 
 /// Prints one JSON document on stdout (INTERFACE.md's `--json`), pretty, newline-terminated.
-pub fn print_json(value: &Value) -> Result<()> {
+pub fn print_json(document: &impl serde::Serialize) -> Result<()> {
+    // Through a Value: its map sorts the keys, so a struct's document has the same key order
+    // as the json! documents (INTERFACE.md's `--json` outputs) whatever its field order.
+    let value = serde_json::to_value(document)?;
     let mut out = std::io::stdout().lock();
-    serde_json::to_writer_pretty(&mut out, value)?;
+    serde_json::to_writer_pretty(&mut out, &value)?;
     writeln!(out)?;
     Ok(())
 }

@@ -4,7 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use serde_json::json;
 
 use quarter_car::record;
 
@@ -36,19 +35,19 @@ pub fn run(args: &RecoverArgs) -> Result<()> {
         .log_time_bounds_ns
         .map_or((0.0, 0.0), |(a, b)| (a as f64 * 1e-9, b as f64 * 1e-9));
     if args.json {
-        return print_json(&json!({
-            "input": args.input,
-            "output": args.output,
-            "messages": report.messages,
-            "messages_per_topic": report.messages_per_topic,
-            "metadata_records": report.metadata_records,
-            "chunks_kept": report.chunks_kept,
-            "chunks_dropped": report.chunks_dropped.len(),
-            "dropped": report.chunks_dropped,
-            "start_time_s": lo,
-            "end_time_s": hi,
-            "stopped_at": report.stopped_at,
-        }));
+        return print_json(&RecoverDocument {
+            input: &args.input,
+            output: &args.output,
+            messages: report.messages,
+            messages_per_topic: &report.messages_per_topic,
+            metadata_records: report.metadata_records,
+            chunks_kept: report.chunks_kept,
+            chunks_dropped: report.chunks_dropped.len(),
+            dropped: &report.chunks_dropped,
+            start_time_s: lo,
+            end_time_s: hi,
+            stopped_at: report.stopped_at.as_deref(),
+        });
     }
     println!(
         "recovered {} messages ({lo:.6} s to {hi:.6} s log time) and {} metadata records into {}",
@@ -72,4 +71,23 @@ pub fn run(args: &RecoverArgs) -> Result<()> {
         None => println!("the input's records were readable to its footer"),
     }
     Ok(())
+}
+
+/// `recover --json` (INTERFACE.md): what was kept, what was left out and why.
+#[derive(serde::Serialize)]
+struct RecoverDocument<'a> {
+    input: &'a std::path::Path,
+    output: &'a std::path::Path,
+    messages: u64,
+    messages_per_topic: &'a std::collections::BTreeMap<String, u64>,
+    metadata_records: u64,
+    chunks_kept: u64,
+    /// How many chunks were left out.
+    chunks_dropped: usize,
+    /// Each left out: "at byte N: reason".
+    dropped: &'a [String],
+    start_time_s: f64,
+    end_time_s: f64,
+    /// Where and why reading stopped before the footer, if it did.
+    stopped_at: Option<&'a str>,
 }

@@ -5,13 +5,29 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
-use serde_json::json;
 
 use quarter_car::record::metadata::RunMetadata;
 use quarter_car::record::{self, Recording};
 
 use super::args::IntegratorArg;
 use super::output::{params_json, print_json};
+
+/// `replay --json` (INTERFACE.md).
+#[derive(serde::Serialize)]
+struct ReplayDocument<'a> {
+    input: &'a std::path::Path,
+    /// Which road was replayed, from where.
+    road: &'a str,
+    steps: u64,
+    rejected_samples: u64,
+    first_rejection: Option<&'a str>,
+    parameters_overridden: bool,
+    parameters: serde_json::Value,
+    compared_states: u64,
+    bit_identical_states: u64,
+    max_abs_difference: f64,
+    wall_s: f64,
+}
 
 /// `quarter-car replay`.
 #[derive(Debug, Args)]
@@ -194,19 +210,19 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
         w.finish()?;
     }
     if args.json {
-        return print_json(&json!({
-            "input": args.input,
-            "road": road_description,
-            "steps": report.steps,
-            "rejected_samples": report.rejected_samples,
-            "first_rejection": report.first_rejection,
-            "parameters_overridden": overridden,
-            "parameters": params_json(&params),
-            "compared_states": comparison.compared,
-            "bit_identical_states": comparison.bit_identical,
-            "max_abs_difference": comparison.max_abs_diff,
-            "wall_s": wall_s,
-        }));
+        return print_json(&ReplayDocument {
+            input: &args.input,
+            road: &road_description,
+            steps: report.steps,
+            rejected_samples: report.rejected_samples,
+            first_rejection: report.first_rejection.as_deref(),
+            parameters_overridden: overridden,
+            parameters: params_json(&params),
+            compared_states: comparison.compared,
+            bit_identical_states: comparison.bit_identical,
+            max_abs_difference: comparison.max_abs_diff,
+            wall_s,
+        });
     }
     println!(
         "replayed {} steps of the road from {road_description} in {wall_s:.3} s",

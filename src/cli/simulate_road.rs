@@ -5,7 +5,6 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 use clap::{Args, ValueEnum};
-use serde_json::json;
 
 use quarter_car::model::Integrator;
 use quarter_car::record::metadata::{ChirpRoad, Iso8608Road, RoadReport, RunMetadata};
@@ -218,9 +217,15 @@ pub fn run(args: &SimulateRoadArgs) -> Result<()> {
     writer.finish()?;
     let wall_s = started.elapsed().as_secs_f64();
     if args.json {
-        return print_json(
-            &json!({"file": args.out.display().to_string(), "road": road_report, "steps": steps, "dt_s": args.dt, "simulated_s": steps as f64 * args.dt, "wall_s": wall_s, "parameters": params_json(&p)}),
-        );
+        return print_json(&SimulateRoadDocument {
+            file: args.out.display().to_string(),
+            road: &road_report,
+            steps,
+            dt_s: args.dt,
+            simulated_s: steps as f64 * args.dt,
+            wall_s,
+            parameters: params_json(&p),
+        });
     }
     println!(
         "recorded {} s of {} road ({steps} steps) to {} in {wall_s:.2} s",
@@ -229,4 +234,17 @@ pub fn run(args: &SimulateRoadArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// `simulate-road --json` (INTERFACE.md).
+#[derive(serde::Serialize)]
+struct SimulateRoadDocument<'a> {
+    /// The recording written.
+    file: String,
+    road: &'a RoadReport,
+    steps: u64,
+    dt_s: f64,
+    simulated_s: f64,
+    wall_s: f64,
+    parameters: serde_json::Value,
 }

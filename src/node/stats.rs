@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use super::meters::{Counter, HighWater, Histogram, HistogramMark, PeriodQuantiles};
+use super::meters::{Counter, HighWater, Histogram, HistogramMark};
 
 /// Everything the node counts.
 #[derive(Default)]

@@ -177,7 +177,7 @@ pub enum OptimizeError {
 }
 
 /// Limits a design must meet; `None` is no limit.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
 pub struct Limits {
     /// Largest RMS suspension working space [m].
     pub max_rms_working_space_m: Option<f64>,

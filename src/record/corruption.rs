@@ -23,7 +23,9 @@ pub(crate) enum Corruption {
     NotMcap,
     #[error("the file ends before its footer (truncated: was its writer killed?)")]
     EndsBeforeFooter,
-    #[error("the file ends inside a record's opcode and length ({have_bytes} of 9 bytes; truncated?)")]
+    #[error(
+        "the file ends inside a record's opcode and length ({have_bytes} of 9 bytes; truncated?)"
+    )]
     EndsInRecordHead { have_bytes: u64 },
     #[error("record (opcode 0x{opcode:02x}) claims {claimed_bytes} bytes but only {room_bytes} follow (truncated or a corrupt length)")]
     RecordPastEnd {
@@ -99,7 +101,9 @@ pub(crate) enum Corruption {
     MessageCut { at: u64 },
     #[error("a message record cut short")]
     MessageCutInChunk,
-    #[error("message {sequence} at byte {at} is on channel {channel}, which the file does not declare")]
+    #[error(
+        "message {sequence} at byte {at} is on channel {channel}, which the file does not declare"
+    )]
     UndeclaredChannel {
         sequence: u32,
         at: u64,

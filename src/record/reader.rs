@@ -449,15 +449,15 @@ impl Recording {
             if !wanted(id) {
                 return Ok(());
             }
-            let channel =
-                self.summary
-                    .channels
-                    .get(&id)
-                    .ok_or(Corruption::UndeclaredChannel {
-                        sequence,
-                        at: offset,
-                        channel: id,
-                    })?;
+            let channel = self
+                .summary
+                .channels
+                .get(&id)
+                .ok_or(Corruption::UndeclaredChannel {
+                    sequence,
+                    at: offset,
+                    channel: id,
+                })?;
             let m = mcap::Message {
                 channel: channel.clone(),
                 sequence,

@@ -217,13 +217,7 @@ fn recover_to(
                     std::iter::once(Ok((data[at as usize], scan::record_body(&data, at)))),
                     &declared,
                 )
-                .map_err(|reason| {
-                    scan::Bad {
-                        offset: at,
-                        reason,
-                    }
-                    .into()
-                }),
+                .map_err(|reason| scan::Bad { offset: at, reason }.into()),
             };
             match parsed {
                 Ok(found) => {

@@ -163,11 +163,7 @@ pub(crate) fn scan(data: &[u8]) -> Layout {
         let body_start = (at + RECORD_HEAD_BYTES) as usize;
         let first = layout.records.is_empty();
         if first && opcode != op::HEADER {
-            stop(
-                &mut layout,
-                at,
-                Corruption::FirstNotHeader { opcode },
-            );
+            stop(&mut layout, at, Corruption::FirstNotHeader { opcode });
             return layout;
         }
         if let Err(reason) = check_record(&mut layout, data, opcode, at, body_start, len) {
@@ -211,8 +207,7 @@ fn check_record(
             if !layout.records.is_empty() {
                 return Err(Corruption::SecondHeader);
             }
-            let (profile, end) =
-                string_at(body, 0).ok_or(Corruption::HeaderProfileCut)?;
+            let (profile, end) = string_at(body, 0).ok_or(Corruption::HeaderProfileCut)?;
             string_at(body, end).ok_or(Corruption::HeaderLibraryCut)?;
             layout.profile = profile.to_string();
         }
@@ -391,8 +386,7 @@ pub(crate) fn inner_records(
         }
         let item = (|| {
             let opcode = records[at];
-            let len = u64_at(records, at + 1)
-                .ok_or(Corruption::InnerCut { at })?;
+            let len = u64_at(records, at + 1).ok_or(Corruption::InnerCut { at })?;
             let start = at + RECORD_HEAD_BYTES as usize;
             let room = (records.len() - start) as u64;
             if len > room {
@@ -480,7 +474,9 @@ mod tests {
         let bad = layout.stopped.expect("refused");
         assert_eq!(bad.offset, 8, "{bad}");
         assert!(
-            bad.reason.to_string().contains("claims 18446744073709551615 bytes"),
+            bad.reason
+                .to_string()
+                .contains("claims 18446744073709551615 bytes"),
             "{bad}"
         );
     }

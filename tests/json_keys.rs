@@ -1,0 +1,358 @@
+//! The `--json` documents of `info` and `recover` keep their keys, nesting and order (sorted, as
+//! every `--json` document prints them): scripts read them by name (INTERFACE.md). The lists
+//! are those main printed before the documents became structs.
+
+mod common;
+
+use common::ok;
+
+const RECORDING: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/tests/data/node_150_steps.mcap"
+);
+
+/// The keys of the objects at `indent` spaces in pretty-printed JSON, in the order printed,
+/// one list per object opened at `indent - 2` (the text, not a parsed map, so order counts).
+fn keys_at(text: &str, indent: usize) -> Vec<Vec<String>> {
+    let mut objects: Vec<Vec<String>> = Vec::new();
+    let mut open = false;
+    for line in text.lines() {
+        let lead = line.len() - line.trim_start().len();
+        let body = line.trim_start();
+        if lead == indent - 2 && body.ends_with('{') {
+            objects.push(Vec::new());
+            open = true;
+        } else if lead == indent - 2 && body.starts_with('}') {
+            open = false;
+        } else if open && lead == indent && body.starts_with('"') {
+            let key = body[1..].split('"').next().unwrap().to_string();
+            objects.last_mut().unwrap().push(key);
+        }
+    }
+    objects
+}
+
+fn names(list: &[&str]) -> Vec<String> {
+    list.iter().map(|s| s.to_string()).collect()
+}
+
+#[test]
+fn info_json_keeps_its_keys_in_order() {
+    let out = ok(&["info", "--json", RECORDING]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        keys_at(&text, 2),
+        vec![names(&[
+            "closed_loop",
+            "duration_s",
+            "end_time_s",
+            "metadata",
+            "parameter_sets",
+            "path",
+            "profile",
+            "simulation_control",
+            "size_bytes",
+            "start_time_s",
+            "steps",
+            "topics",
+        ])]
+    );
+    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let keys =
+        |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
+    assert_eq!(
+        keys(&d["steps"]),
+        names(&[
+            "count",
+            "first_step",
+            "gap_count",
+            "gaps",
+            "last_step",
+            "missing_steps",
+            "topic"
+        ])
+    );
+    for topic in d["topics"].as_array().unwrap() {
+        assert_eq!(
+            keys(topic),
+            names(&[
+                "message_count",
+                "message_encoding",
+                "rate_hz",
+                "topic",
+                "type"
+            ])
+        );
+    }
+    let sets = d["parameter_sets"].as_array().unwrap();
+    assert!(!sets.is_empty());
+    for set in sets {
+        assert_eq!(
+            keys(set),
+            names(&[
+                "log_time_s",
+                "sprung_mass_kg",
+                "suspension_damping_n_s_per_m",
+                "suspension_stiffness_n_per_m",
+                "tire_stiffness_n_per_m",
+                "unsprung_mass_kg",
+            ])
+        );
+    }
+    // The recording's 150 steps, none missing.
+    assert_eq!(
+        (&d["steps"]["count"], &d["steps"]["missing_steps"]),
+        (&serde_json::json!(150), &serde_json::json!(0))
+    );
+}
+
+#[test]
+fn recover_json_keeps_its_keys_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let out_path = dir.path().join("r.mcap");
+    let out = ok(&["recover", RECORDING, out_path.to_str().unwrap(), "--json"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        keys_at(&text, 2),
+        vec![names(&[
+            "chunks_dropped",
+            "chunks_kept",
+            "dropped",
+            "end_time_s",
+            "input",
+            "messages",
+            "messages_per_topic",
+            "metadata_records",
+            "output",
+            "start_time_s",
+            "stopped_at",
+        ])]
+    );
+    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        (&d["chunks_dropped"], &d["dropped"], &d["stopped_at"]),
+        (
+            &serde_json::json!(0),
+            &serde_json::json!([]),
+            &serde_json::Value::Null
+        )
+    );
+}
+
+#[test]
+fn optimize_json_keeps_its_keys_in_order() {
+    let out = ok(&["optimize", "--no-semi-active", "--json"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        keys_at(&text, 2),
+        vec![names(&[
+            "car",
+            "evaluations",
+            "grid_optimum",
+            "limits",
+            "method",
+            "optimum",
+            "optimum_on_front",
+            "paper_recommendation",
+            "pareto_front",
+            "pareto_front_exact",
+            "pareto_front_size",
+            "plot",
+            "reference_design",
+            "refined",
+            "road",
+            "search_range",
+            "semi_active",
+            "simulation",
+            "threads",
+            "wall_time_s",
+        ])]
+    );
+    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let keys =
+        |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
+    let design = names(&[
+        "damping_ratio",
+        "metrics",
+        "natural_frequency_hz",
+        "suspension_damping_n_s_per_m",
+        "suspension_stiffness_n_per_m",
+    ]);
+    assert_eq!(
+        keys(&d["car"]),
+        names(&[
+            "sprung_mass_kg",
+            "static_tire_load_n",
+            "tire_stiffness_n_per_m",
+            "unsprung_mass_kg"
+        ])
+    );
+    assert_eq!(
+        keys(&d["limits"]),
+        names(&["max_rms_dynamic_tire_load_ratio", "max_rms_working_space_m"])
+    );
+    assert_eq!(
+        keys(&d["search_range"]),
+        names(&[
+            "grid_points_per_axis",
+            "max_suspension_damping_n_s_per_m",
+            "max_suspension_stiffness_n_per_m",
+            "min_suspension_damping_n_s_per_m",
+            "min_suspension_stiffness_n_per_m",
+        ])
+    );
+    for v in [&d["optimum"], &d["grid_optimum"]]
+        .into_iter()
+        .chain(d["pareto_front"].as_array().unwrap())
+    {
+        assert_eq!(keys(v), design);
+    }
+    for j in [
+        "paper_recommendation",
+        "optimum_on_front",
+        "reference_design",
+    ] {
+        assert_eq!(
+            keys(&d[j]),
+            names(&[
+                "design",
+                "dominated",
+                "front_comfort_at_same_road_holding_m_per_s2",
+                "front_road_holding_at_same_comfort",
+                "meets_limits",
+                "tire_load_vs_optimum_percent",
+                "verdict",
+                "wk_rms_vs_optimum_percent",
+                "working_space_vs_optimum_percent",
+            ]),
+            "{j}"
+        );
+        assert_eq!(keys(&d[j]["design"]), design, "{j}");
+    }
+    assert_eq!(
+        (
+            &d["method"],
+            &d["simulation"],
+            &d["semi_active"],
+            &d["plot"]
+        ),
+        (
+            &serde_json::json!("analytic"),
+            &serde_json::Value::Null,
+            &serde_json::Value::Null,
+            &serde_json::Value::Null
+        )
+    );
+}
+
+#[test]
+fn replay_and_simulate_road_json_keep_their_keys_in_order() {
+    let out = ok(&["replay", RECORDING, "--json"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        keys_at(&text, 2),
+        vec![names(&[
+            "bit_identical_states",
+            "compared_states",
+            "first_rejection",
+            "input",
+            "max_abs_difference",
+            "parameters",
+            "parameters_overridden",
+            "rejected_samples",
+            "road",
+            "steps",
+            "wall_s",
+        ])]
+    );
+    // The node's run replays bit for bit.
+    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(d["bit_identical_states"], d["compared_states"]);
+    assert_eq!(d["steps"], serde_json::json!(150));
+
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("road.mcap");
+    let out = ok(&[
+        "simulate-road",
+        "--road",
+        "chirp",
+        "--duration",
+        "1",
+        "--out",
+        mcap.to_str().unwrap(),
+        "--json",
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        keys_at(&text, 2),
+        vec![names(&[
+            "dt_s",
+            "file",
+            "parameters",
+            "road",
+            "simulated_s",
+            "steps",
+            "wall_s",
+        ])]
+    );
+    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        (&d["steps"], &d["road"]["source"]),
+        (&serde_json::json!(1000), &serde_json::json!("chirp"))
+    );
+}
+
+#[test]
+fn metrics_json_keeps_its_keys_in_order() {
+    let out = ok(&[
+        "metrics",
+        "--recording",
+        RECORDING,
+        "--settle",
+        "0",
+        "--json",
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        keys_at(&text, 2),
+        vec![names(&[
+            "closed_loop",
+            "duration_s",
+            "metrics",
+            "parameters",
+            "recording",
+            "sample_step_s",
+            "settle_s",
+            "states",
+            "step_gaps",
+            "topic",
+        ])]
+    );
+    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(
+        (&d["states"], &d["step_gaps"]),
+        (&serde_json::json!(150), &serde_json::json!(0))
+    );
+
+    let out = ok(&[
+        "metrics",
+        "--road-class",
+        "B",
+        "--speed",
+        "25",
+        "--duration",
+        "20",
+        "--json",
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        keys_at(&text, 2),
+        vec![names(&[
+            "analytic",
+            "parameters",
+            "road",
+            "simulated",
+            "simulation"
+        ])]
+    );
+}

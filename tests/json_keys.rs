@@ -36,13 +36,25 @@ fn names(list: &[&str]) -> Vec<String> {
     list.iter().map(|s| s.to_string()).collect()
 }
 
+/// Runs the command; its document's top-level keys in the order printed, and the document.
+fn document(args: &[&str]) -> (Vec<String>, serde_json::Value) {
+    let text = String::from_utf8(ok(args).stdout).unwrap();
+    let mut objects = keys_at(&text, 2);
+    assert_eq!(objects.len(), 1, "one document: {text}");
+    (objects.remove(0), serde_json::from_str(&text).unwrap())
+}
+
+/// An object's keys (sorted: a parsed map).
+fn keys(v: &serde_json::Value) -> Vec<String> {
+    v.as_object().unwrap().keys().cloned().collect()
+}
+
 #[test]
 fn info_json_keeps_its_keys_in_order() {
-    let out = ok(&["info", "--json", RECORDING]);
-    let text = String::from_utf8(out.stdout).unwrap();
+    let (top, d) = document(&["info", "--json", RECORDING]);
     assert_eq!(
-        keys_at(&text, 2),
-        vec![names(&[
+        top,
+        names(&[
             "closed_loop",
             "duration_s",
             "end_time_s",
@@ -55,9 +67,8 @@ fn info_json_keeps_its_keys_in_order() {
             "start_time_s",
             "steps",
             "topics",
-        ])]
+        ])
     );
-    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
     let keys =
         |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
     assert_eq!(
@@ -110,11 +121,10 @@ fn info_json_keeps_its_keys_in_order() {
 fn recover_json_keeps_its_keys_in_order() {
     let dir = tempfile::tempdir().unwrap();
     let out_path = dir.path().join("r.mcap");
-    let out = ok(&["recover", RECORDING, out_path.to_str().unwrap(), "--json"]);
-    let text = String::from_utf8(out.stdout).unwrap();
+    let (top, d) = document(&["recover", RECORDING, out_path.to_str().unwrap(), "--json"]);
     assert_eq!(
-        keys_at(&text, 2),
-        vec![names(&[
+        top,
+        names(&[
             "chunks_dropped",
             "chunks_kept",
             "dropped",
@@ -126,9 +136,8 @@ fn recover_json_keeps_its_keys_in_order() {
             "output",
             "start_time_s",
             "stopped_at",
-        ])]
+        ])
     );
-    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(
         (&d["chunks_dropped"], &d["dropped"], &d["stopped_at"]),
         (
@@ -141,11 +150,10 @@ fn recover_json_keeps_its_keys_in_order() {
 
 #[test]
 fn optimize_json_keeps_its_keys_in_order() {
-    let out = ok(&["optimize", "--no-semi-active", "--json"]);
-    let text = String::from_utf8(out.stdout).unwrap();
+    let (top, d) = document(&["optimize", "--no-semi-active", "--json"]);
     assert_eq!(
-        keys_at(&text, 2),
-        vec![names(&[
+        top,
+        names(&[
             "car",
             "evaluations",
             "grid_optimum",
@@ -166,9 +174,8 @@ fn optimize_json_keeps_its_keys_in_order() {
             "simulation",
             "threads",
             "wall_time_s",
-        ])]
+        ])
     );
-    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
     let keys =
         |v: &serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
     let design = names(&[
@@ -247,11 +254,10 @@ fn optimize_json_keeps_its_keys_in_order() {
 
 #[test]
 fn replay_and_simulate_road_json_keep_their_keys_in_order() {
-    let out = ok(&["replay", RECORDING, "--json"]);
-    let text = String::from_utf8(out.stdout).unwrap();
+    let (top, d) = document(&["replay", RECORDING, "--json"]);
     assert_eq!(
-        keys_at(&text, 2),
-        vec![names(&[
+        top,
+        names(&[
             "bit_identical_states",
             "compared_states",
             "first_rejection",
@@ -263,16 +269,15 @@ fn replay_and_simulate_road_json_keep_their_keys_in_order() {
             "road",
             "steps",
             "wall_s",
-        ])]
+        ])
     );
     // The node's run replays bit for bit.
-    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(d["bit_identical_states"], d["compared_states"]);
     assert_eq!(d["steps"], serde_json::json!(150));
 
     let dir = tempfile::tempdir().unwrap();
     let mcap = dir.path().join("road.mcap");
-    let out = ok(&[
+    let (top, d) = document(&[
         "simulate-road",
         "--road",
         "chirp",
@@ -282,10 +287,9 @@ fn replay_and_simulate_road_json_keep_their_keys_in_order() {
         mcap.to_str().unwrap(),
         "--json",
     ]);
-    let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(
-        keys_at(&text, 2),
-        vec![names(&[
+        top,
+        names(&[
             "dt_s",
             "file",
             "parameters",
@@ -293,9 +297,8 @@ fn replay_and_simulate_road_json_keep_their_keys_in_order() {
             "simulated_s",
             "steps",
             "wall_s",
-        ])]
+        ])
     );
-    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(
         (&d["steps"], &d["road"]["source"]),
         (&serde_json::json!(1000), &serde_json::json!("chirp"))
@@ -304,7 +307,7 @@ fn replay_and_simulate_road_json_keep_their_keys_in_order() {
 
 #[test]
 fn metrics_json_keeps_its_keys_in_order() {
-    let out = ok(&[
+    let (top, d) = document(&[
         "metrics",
         "--recording",
         RECORDING,
@@ -312,10 +315,9 @@ fn metrics_json_keeps_its_keys_in_order() {
         "0",
         "--json",
     ]);
-    let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(
-        keys_at(&text, 2),
-        vec![names(&[
+        top,
+        names(&[
             "closed_loop",
             "duration_s",
             "metrics",
@@ -326,15 +328,14 @@ fn metrics_json_keeps_its_keys_in_order() {
             "states",
             "step_gaps",
             "topic",
-        ])]
+        ])
     );
-    let d: serde_json::Value = serde_json::from_str(&text).unwrap();
     assert_eq!(
         (&d["states"], &d["step_gaps"]),
         (&serde_json::json!(150), &serde_json::json!(0))
     );
 
-    let out = ok(&[
+    let (top, d) = document(&[
         "metrics",
         "--road-class",
         "B",
@@ -344,15 +345,26 @@ fn metrics_json_keeps_its_keys_in_order() {
         "20",
         "--json",
     ]);
-    let text = String::from_utf8(out.stdout).unwrap();
     assert_eq!(
-        keys_at(&text, 2),
-        vec![names(&[
-            "analytic",
-            "parameters",
-            "road",
-            "simulated",
-            "simulation"
-        ])]
+        top,
+        names(&["analytic", "parameters", "road", "simulated", "simulation"])
     );
+    // The analytic metrics and each simulated mode's have the same keys.
+    let rows = d["simulated"].as_array().unwrap();
+    assert!(!rows.is_empty());
+    for row in rows {
+        assert_eq!(
+            keys(row),
+            names(&[
+                "damping",
+                "meets_limits",
+                "metrics",
+                "mode",
+                "tire_load_change_vs_passive_percent",
+                "wk_rms_change_vs_passive_percent",
+                "working_space_change_vs_passive_percent",
+            ])
+        );
+        assert_eq!(keys(&row["metrics"]), keys(&d["analytic"]));
+    }
 }

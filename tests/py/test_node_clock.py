@@ -5,8 +5,6 @@ statistics on /diagnostics; road sources switched at run time."""
 import sys
 from pathlib import Path
 
-import pytest
-
 sys.path.insert(0, str(Path(__file__).resolve().parent / "peers"))
 import node_support  # noqa: E402
 
@@ -29,14 +27,9 @@ def test_sim_time_steps_follow_clock():
     assert r["stamp_is_clock_plus_step"]
     assert r["states_after_clock_stopped"] == 0, "steps went on without /clock"
     assert r["node_report"]["clock"] == "sim" and r["node_rc"] == 0
-    # Known bug (found 2026-12-17, cause not found): in 5 of 8 runs on a quiet machine the
-    # Cyclone reader lost 1 to 5 states of the first 10-state burst (the first /clock tick
-    # after start, e.g. steps 5-8), never repaired, though the writer is reliable and the node
-    # counts them published; every later state arrived. Anything lost after that burst fails.
-    lost_later = [s for s in r["missing"] if s > 10]
-    assert not lost_later, f"states lost after the first /clock burst: {lost_later}"
-    if r["missing"]:
-        pytest.xfail(f"known loss in the first /clock burst: steps {r['missing']} never arrived")
+    # Every state arrived, the first /clock tick's burst of 10 too (a Cyclone reader took the
+    # first HEARTBEAT it saw, piggybacked on that burst, as its start: vendor/rustdds/PATCHED.md).
+    assert not r["missing"], f"states never arrived: steps {r['missing']}"
     assert r["received"] == 2000 and r["steps"] == [1, 2000] and r["gaps"] == 0
 
 

@@ -1083,9 +1083,8 @@ car2:
         assert_eq!(o.for_node("/n")["a"].value, ParameterValue::Integer(3));
     }
 
-    #[test]
-    fn a_file_of_200k_keys_is_read_in_linear_time() {
-        let keys = 200_000;
+    /// A params file of `keys` keys, read and resolved for one node; the time it took.
+    fn read_keys(keys: usize) -> std::time::Duration {
         let mut text = String::from("/**:\n  ros__parameters:\n");
         for i in 0..keys {
             text.push_str(&format!("    key_{i}: {i}\n"));
@@ -1096,10 +1095,27 @@ car2:
         let p = o.for_node("/n");
         let took = started.elapsed();
         assert_eq!(p.len(), keys);
-        assert_eq!(p["key_199999"].value, ParameterValue::Integer(199_999));
-        // Linear: about 0.3 s here; a search per key (quadratic) took over 8 s. The bound leaves
-        // room for a loaded machine.
-        assert!(took.as_secs_f64() < 5.0, "200 k keys took {took:?}");
+        let last = format!("key_{}", keys - 1);
+        assert_eq!(p[&last].value, ParameterValue::Integer(keys as i64 - 1));
+        took
+    }
+
+    #[test]
+    fn a_file_of_200k_keys_is_read_in_linear_time() {
+        // Ten times the keys: linear takes about ten times as long, a search per key (quadratic)
+        // a hundred times. Measured in the same run, as a ratio, so a loaded machine slows both
+        // alike; the best of three of each takes out a stall that hits only one of them.
+        let (mut small_s, mut big_s) = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..3 {
+            small_s = small_s.min(read_keys(20_000).as_secs_f64());
+            big_s = big_s.min(read_keys(200_000).as_secs_f64());
+        }
+        let ratio = big_s / small_s;
+        // Between linear (10) and quadratic (100), about their geometric mean.
+        assert!(
+            ratio < 32.0,
+            "200 k keys took {ratio:.1} times as long as 20 k ({big_s:.3} s, {small_s:.3} s)"
+        );
     }
 
     #[test]

@@ -98,8 +98,10 @@ def test_the_switch_to_passive_keeps_the_state(run, batch):
     road = lambda t: 0.02 * math.sin(2 * math.pi * t)  # noqa: E731
     f = {name: i for i, name in enumerate(node_ref.FIELDS)}
 
+    # One model (its matrix exponential is the slow part), its state set for each step.
+    m = node_ref.RefModel(params, DT_S)
+
     def passive_step_reproduces(k):
-        m = node_ref.RefModel(params, DT_S)
         prev = rows[k - 1]
         m.x = np.array([prev[f["sprung_displacement"]], prev[f["unsprung_displacement"]],
                         prev[f["sprung_velocity"]], prev[f["unsprung_velocity"]]])
@@ -108,9 +110,10 @@ def test_the_switch_to_passive_keeps_the_state(run, batch):
 
     # The first step stepped passively: every step before it is the skyhook run's, every
     # one from it on is one passive step from the node's previous state.
-    first = next(k for k in steps[1:] if passive_step_reproduces(k))
-    assert all(passive_step_reproduces(k) for k in steps if k > first)
-    assert all(not passive_step_reproduces(k) for k in steps[1:] if k < first)
+    passive = {k: passive_step_reproduces(k) for k in steps[1:]}
+    first = next(k for k in steps[1:] if passive[k])
+    assert all(passive[k] for k in steps if k > first)
+    assert all(not passive[k] for k in steps[1:] if k < first)
     skyhook = np.array([rows[k] for k in steps if k < first])
     ref = np.array([batch[k] for k in steps if k < first])
     assert (np.abs(skyhook - ref).max(axis=0) / np.abs(ref).max(axis=0)).max() < TOLERANCE

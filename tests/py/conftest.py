@@ -15,9 +15,16 @@ Fixtures:
 - `cyclone_types`: the Cyclone IDL module (qc_idl).
 """
 
+import os
 import subprocess
 import sys
 from pathlib import Path
+
+# One OpenBLAS thread, for the tests and every peer they start (set before NumPy loads): the
+# reference models multiply 7x7 matrices, and OpenBLAS's thread pool on this 2-core machine,
+# shared with a build or a CPU hog, made one RefModel 12 to 48 times slower (11.6-22 ms
+# instead of 0.5-1.0 ms at load 15). A value set by the caller is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import pytest
 

@@ -1102,19 +1102,22 @@ car2:
 
     #[test]
     fn a_file_of_200k_keys_is_read_in_linear_time() {
-        // Ten times the keys: linear takes about ten times as long, a search per key (quadratic)
-        // a hundred times. Measured in the same run, as a ratio, so a loaded machine slows both
-        // alike; the best of three of each takes out a stall that hits only one of them.
+        // Twenty times the keys: linear takes about twenty times as long, a search per key
+        // (quadratic) four hundred times. Measured in the same run, as a ratio, so a loaded
+        // machine slows both alike; the best of three of each takes out a stall that hits only
+        // one of them.
         let (mut small_s, mut big_s) = (f64::INFINITY, f64::INFINITY);
         for _ in 0..3 {
-            small_s = small_s.min(read_keys(20_000).as_secs_f64());
+            small_s = small_s.min(read_keys(10_000).as_secs_f64());
             big_s = big_s.min(read_keys(200_000).as_secs_f64());
         }
         let ratio = big_s / small_s;
-        // Between linear (10) and quadratic (100), about their geometric mean.
+        println!("200 k keys: {big_s:.3} s, 10 k: {small_s:.3} s, ratio {ratio:.1}");
+        // Linear measured 31-43 at load 8-11 (allocation and cache effects grow with size); the
+        // quadratic search took about 27 times as long as linear at 200 k keys.
         assert!(
-            ratio < 32.0,
-            "200 k keys took {ratio:.1} times as long as 20 k ({big_s:.3} s, {small_s:.3} s)"
+            ratio < 100.0,
+            "200 k keys took {ratio:.1} times as long as 10 k ({big_s:.3} s, {small_s:.3} s)"
         );
     }
 

@@ -127,6 +127,81 @@ pub struct OutFile<'a> {
     pub overwrite: Overwrite,
 }
 
+/// Which states a batch recording keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kept {
+    /// Every state the run makes.
+    All,
+    /// Only each segment's fit window `[fit_first_step - 1, last_step + 1]` (the states either
+    /// side of the fit make the road's zero crossings it starts and ends at, so a reader finds
+    /// the same window as in the full file), and with `startup` also the start-up from rest up to the last step at which
+    /// |sprung-mass acceleration| or |suspension travel| reached a new largest value, so the
+    /// file holds the run's largest values. The metadata lists the windows
+    /// ([`RunMetadata::recorded_windows`]).
+    FitWindows {
+        /// Keep the start-up transient's largest values too.
+        startup: bool,
+    },
+}
+
+/// The last step (counted from 1) of `run` from rest at which |y2''| or |y2 - y1| reaches a
+/// new largest value: the states after it change neither largest value.
+fn last_new_largest_step(
+    params: &Params,
+    mode: &SuspensionMode,
+    run: &SineRun,
+) -> Result<u64, SimError> {
+    let (mut acceleration, mut travel, mut last) = (0.0f64, 0.0f64, 1u64);
+    sim::run_sine(params, mode, run, |n, _t_s, out: &Outputs| {
+        let (a, x) = (
+            out.sprung_acceleration_m_per_s2.abs(),
+            out.suspension_travel_m.abs(),
+        );
+        if a > acceleration || x > travel {
+            acceleration = acceleration.max(a);
+            travel = travel.max(x);
+            last = n;
+        }
+    })?;
+    Ok(last)
+}
+
+/// The windows of steps `kept` keeps of `segments`, merged where they touch.
+fn kept_windows(
+    params: &Params,
+    mode: &SuspensionMode,
+    template: &SineRun,
+    segments: &[Segment],
+    kept: Kept,
+) -> Result<Vec<[u64; 2]>, SimError> {
+    let Kept::FitWindows { startup } = kept else {
+        return Ok(Vec::new());
+    };
+    let mut windows: Vec<[u64; 2]> = Vec::new();
+    for seg in segments {
+        let mut push = |w: [u64; 2]| match windows.last_mut() {
+            Some(last) if w[0] <= last[1] + 1 => last[1] = last[1].max(w[1]),
+            _ => windows.push(w),
+        };
+        if startup {
+            let run = SineRun {
+                frequency_hz: seg.frequency_hz,
+                ..*template
+            };
+            let n = last_new_largest_step(params, mode, &run)?;
+            push([seg.first_step, seg.first_step + n - 1]);
+        }
+        // Through the next segment's first state: with the window's last one it makes the road's
+        // last zero crossing, as in the full file.
+        let run_last_step = segments.last().map_or(seg.last_step, |s| s.last_step);
+        push([
+            seg.fit_first_step.saturating_sub(1).max(seg.first_step),
+            (seg.last_step + 1).min(run_last_step),
+        ]);
+    }
+    Ok(windows)
+}
+
 /// Runs the sweep one frequency after another, each from rest, recording every state with steps
 /// counted on, and returns the results as [`sim::run_sweep`] does. `command` names the run in the
 /// metadata; `settle_option` is the settle time as the user gave it (seconds or `auto`).
@@ -138,6 +213,30 @@ pub fn record_sweep(
     template: &SineRun,
     frequencies_hz: &[f64],
     settle_option: &str,
+) -> Result<Vec<SineRunResult>, BatchError> {
+    record_sweep_kept(
+        out,
+        command,
+        params,
+        mode,
+        template,
+        frequencies_hz,
+        settle_option,
+        Kept::All,
+    )
+}
+
+/// [`record_sweep`], keeping the states `kept` says.
+#[allow(clippy::too_many_arguments)]
+pub fn record_sweep_kept(
+    out: OutFile,
+    command: &str,
+    params: &Params,
+    mode: &SuspensionMode,
+    template: &SineRun,
+    frequencies_hz: &[f64],
+    settle_option: &str,
+    kept: Kept,
 ) -> Result<Vec<SineRunResult>, BatchError> {
     let template = &sim::effective_run(params, mode, template)?;
     // Plan every run first, so the metadata (written before any state) names every segment.
@@ -164,6 +263,7 @@ pub fn record_sweep(
         settle: settle_option.to_string(),
         cycles: template.cycles,
     };
+    let windows = kept_windows(params, mode, template, &segments, kept)?;
     let metadata = RunMetadata {
         command: Some(command.into()),
         road: Some(if frequencies_hz.len() == 1 {
@@ -175,11 +275,14 @@ pub fn record_sweep(
         dt_s: Some(template.dt_s),
         segments,
         suspension: Some(*mode),
+        recorded_windows: windows.clone(),
         ..RunMetadata::default()
     };
     let mut writer = BatchWriter::create(out.path, params, metadata, out.overwrite)?;
     let mut results = Vec::with_capacity(frequencies_hz.len());
     let mut offset = 0u64;
+    // The window the next kept state falls in (windows in step order).
+    let mut window = 0usize;
     for &frequency_hz in frequencies_hz {
         let run = SineRun {
             frequency_hz,
@@ -187,6 +290,14 @@ pub fn record_sweep(
         };
         let result = sim::run_sine(params, mode, &run, |n, _t_s, out: &Outputs| {
             let step = offset + n;
+            if !windows.is_empty() {
+                while window < windows.len() && windows[window][1] < step {
+                    window += 1;
+                }
+                if window == windows.len() || step < windows[window][0] {
+                    return;
+                }
+            }
             writer.state(step, step as f64 * run.dt_s, out);
         })?;
         writer.check()?;

@@ -20,8 +20,10 @@
 //! Grid (kept small so the study runs in CI in seconds): 24 log-spaced frequencies from 0.2 to
 //! 25 Hz written to 3 significant digits, 1 Hz, and each case's exact extrema; each frequency
 //! from rest, settled until the slowest mode decayed by 1e-8, then 4 whole cycles; step 1 ms,
-//! exact integrator. The recordings are analysed and then removed unless asked to be kept
-//! (together about 650 MB).
+//! exact integrator. Each recording keeps only what the report uses (metadata `recorded:
+//! fit_windows`): every frequency's fit window, and for 4.4 also the start-up from rest up to
+//! its largest values; [`StudyOptions::full_recordings`] keeps every state instead (about
+//! 650 MB in all).
 
 mod exact;
 mod report;
@@ -107,9 +109,20 @@ pub enum StudyError {
 /// How the study runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct StudyOptions {
-    /// Keep every case's MCAP recording (about 650 MB in all); by default each is removed once
-    /// analysed.
-    pub keep_recordings: bool,
+    /// Record every state of every case (about 650 MB in all); by default each recording keeps
+    /// only the windows the report uses.
+    pub full_recordings: bool,
+}
+
+impl StudyOptions {
+    /// What each recording keeps; `startup` for the runs whose start-up the report states.
+    fn kept(&self, startup: bool) -> crate::batch::Kept {
+        if self.full_recordings {
+            crate::batch::Kept::All
+        } else {
+            crate::batch::Kept::FitWindows { startup }
+        }
+    }
 }
 
 /// One frequency-response case.
@@ -141,14 +154,15 @@ fn params_json(p: &Params) -> Value {
 }
 
 /// Records a stepped sine, each frequency from rest, in the batch layout (the same as
-/// `quarter-car simulate --out`): states, the parameter set, and a `quarter_car` metadata
-/// record with the road and the segment list.
+/// `quarter-car simulate --out`): states (those `kept` says), the parameter set, and a
+/// `quarter_car` metadata record with the road, the segment list and any windows kept.
 pub fn record_stepped_sine(
     path: &Path,
     params: &Params,
     frequencies_hz: &[f64],
     cycles: u32,
     dt_s: f64,
+    kept: crate::batch::Kept,
 ) -> Result<u64, StudyError> {
     let template = SineRun {
         amplitude_m: ROAD_AMPLITUDE_M,
@@ -159,7 +173,7 @@ pub fn record_stepped_sine(
         cycles,
     };
     // The study's folder is its own output: a rerun replaces what the last one wrote.
-    let results = crate::batch::record_sweep(
+    let results = crate::batch::record_sweep_kept(
         crate::batch::OutFile {
             path,
             overwrite: crate::record::Overwrite::Replace,
@@ -170,6 +184,7 @@ pub fn record_stepped_sine(
         &template,
         frequencies_hz,
         "auto",
+        kept,
     )?;
     Ok(results.iter().map(|r| r.steps).sum())
 }
@@ -265,25 +280,25 @@ pub fn run(out: &Path, options: &StudyOptions, progress: Progress) -> Result<Val
     };
     progress(0, total);
     let recorded_bytes = std::sync::atomic::AtomicU64::new(0);
-    let finish_file = |file: &Path| -> Result<(), StudyError> {
+    let finish_file = |file: &Path| {
         let size = std::fs::metadata(file).map(|m| m.len()).unwrap_or(0);
         recorded_bytes.fetch_add(size, std::sync::atomic::Ordering::Relaxed);
-        if !options.keep_recordings {
-            std::fs::remove_file(file).map_err(|source| StudyError::Io {
-                path: file.to_path_buf(),
-                source,
-            })?;
-        }
-        Ok(())
     };
     let results: Vec<CaseResult> = cases
         .par_iter()
         .zip(&grids)
         .map(|(case, freqs)| {
             let file = out.join(format!("{}.mcap", case.name));
-            let steps = record_stepped_sine(&file, &case.params, freqs, cycles, dt_s)?;
+            let steps = record_stepped_sine(
+                &file,
+                &case.params,
+                freqs,
+                cycles,
+                dt_s,
+                options.kept(false),
+            )?;
             let analysis = analyse_file(&file)?;
-            finish_file(&file)?;
+            finish_file(&file);
             tick(steps);
             Ok(CaseResult {
                 case: case.clone(),
@@ -300,12 +315,19 @@ pub fn run(out: &Path, options: &StudyOptions, progress: Progress) -> Result<Val
                 "4_4_ratio_{ratio:.0}_damping_{:03.0}pct.mcap",
                 z * 100.0
             ));
-            let steps = record_stepped_sine(&file, &p, &[SECTION_4_4_FREQUENCY_HZ], cycles, dt_s)?;
+            let steps = record_stepped_sine(
+                &file,
+                &p,
+                &[SECTION_4_4_FREQUENCY_HZ],
+                cycles,
+                dt_s,
+                options.kept(true),
+            )?;
             let analysis = analyse_file(&file)?;
             let recording = Recording::open(&file)?;
             let (_, s) = recording.states(None)?;
             drop(recording);
-            finish_file(&file)?;
+            finish_file(&file);
             tick(steps);
             let seg = &analysis.segments[0];
             let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -334,7 +356,7 @@ pub fn run(out: &Path, options: &StudyOptions, progress: Progress) -> Result<Val
             wall_s,
             total_steps: total,
             recorded_bytes: recorded,
-            kept: options.keep_recordings,
+            full: options.full_recordings,
             dt_s,
             cycles,
         },
@@ -361,7 +383,94 @@ struct Run {
     wall_s: f64,
     total_steps: u64,
     recorded_bytes: u64,
-    kept: bool,
+    full: bool,
     dt_s: f64,
     cycles: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::Kept;
+
+    fn record_and_analyse(dir: &Path, name: &str, p: &Params, f: &[f64], kept: Kept) -> Analysis {
+        let file = dir.join(name);
+        record_stepped_sine(&file, p, f, 4, 1e-3, kept).unwrap();
+        analyse_file(&file).unwrap()
+    }
+
+    /// The study's small recordings give the gains of full ones bit for bit: the same fit
+    /// windows, the same samples, the same sums.
+    #[test]
+    fn a_file_of_fit_windows_gives_the_full_files_gains_bit_for_bit() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = Params::paper_base_case();
+        // Slow and fast, and frequencies whose fit starts just before or after a road sample.
+        let f = [0.2, 0.999, 1.0, 1.37, 9.87, 25.0];
+        let full = record_and_analyse(dir.path(), "full.mcap", &p, &f, Kept::All);
+        for startup in [false, true] {
+            let small = record_and_analyse(
+                dir.path(),
+                "small.mcap",
+                &p,
+                &f,
+                Kept::FitWindows { startup },
+            );
+            assert_eq!(small.segments.len(), f.len(), "{:?}", small.excluded);
+            assert_eq!(small.dt_s.to_bits(), full.dt_s.to_bits());
+            for (a, b) in small.segments.iter().zip(&full.segments) {
+                assert_eq!(
+                    (a.steps, a.fit_steps, a.cycles),
+                    (b.steps, b.fit_steps, b.cycles)
+                );
+                // The settle time is a difference of stamps taken from other first states.
+                assert!((a.settle_s - b.settle_s).abs() < 1e-12, "{a:?} vs {b:?}");
+                for (x, y) in a.estimates.iter().zip(&b.estimates) {
+                    assert_eq!(x.gain.to_bits(), y.gain.to_bits(), "{x:?} vs {y:?}");
+                    assert_eq!(x.phase_deg.to_bits(), y.phase_deg.to_bits());
+                }
+            }
+            assert!(small.warnings.is_empty(), "{:?}", small.warnings);
+        }
+    }
+
+    /// 4.4's small file holds the start-up's largest values and the steady fit: the maxima and
+    /// the amplitudes the report states come out the same as from the full file.
+    #[test]
+    fn a_file_of_fit_windows_keeps_the_start_ups_largest_values() {
+        let dir = tempfile::tempdir().unwrap();
+        for (ratio, z) in [(20.0, 0.05), (5.0, 3.0)] {
+            let p = params_4_4(ratio, z).unwrap();
+            let f = [SECTION_4_4_FREQUENCY_HZ];
+            let mut maxima = Vec::new();
+            for (name, kept) in [
+                ("full.mcap", Kept::All),
+                ("small.mcap", Kept::FitWindows { startup: true }),
+            ] {
+                let file = dir.path().join(name);
+                record_stepped_sine(&file, &p, &f, 4, 1e-3, kept).unwrap();
+                let (_, s) = Recording::open(&file).unwrap().states(None).unwrap();
+                let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let a = analyse_file(&file).unwrap();
+                maxima.push((
+                    max_abs(&s.sprung_acceleration_m_per_s2).to_bits(),
+                    max_abs(&s.suspension_travel_m).to_bits(),
+                    a.segments[0].estimates[4].gain.to_bits(),
+                    a.segments[0].estimates[2].gain.to_bits(),
+                    s.len(),
+                    std::fs::metadata(&file).unwrap().len(),
+                ));
+            }
+            let (full, small) = (maxima[0], maxima[1]);
+            assert_eq!(
+                (full.0, full.1, full.2, full.3),
+                (small.0, small.1, small.2, small.3),
+                "ratio {ratio}, damping {z}"
+            );
+            assert!(
+                small.4 < full.4,
+                "ratio {ratio}, damping {z}: {small:?} vs {full:?}"
+            );
+        }
+    }
 }

@@ -378,13 +378,50 @@ fn study_reports_the_papers_numbers_checked_against_theory() {
     }
     assert!(report.contains("12182.83659"), "{report}");
     assert!(!report.contains("Plot layout problems"), "{report}");
-    // Recordings are removed once analysed unless asked to be kept.
-    assert_eq!(s["recordings_kept"], false);
-    assert!(std::fs::read_dir(&out).unwrap().all(|e| e
+    // The recordings stay, each keeping only what the report uses (a few MB in all, where every
+    // state is about 650 MB), and `analyze` of a kept file gives the report's numbers bit for
+    // bit: the 4.4 steady amplitudes (gain times the road amplitude) and 4.3's gain at 1 Hz.
+    assert_eq!(s["recordings_kept"], true);
+    assert_eq!(s["full_recordings"], false);
+    let bytes: u64 = std::fs::read_dir(&out)
         .unwrap()
-        .path()
-        .extension()
-        .is_none_or(|x| x != "mcap")));
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .map(|p| std::fs::metadata(p).unwrap().len())
+        .sum();
+    assert_eq!(bytes, s["recorded_bytes"].as_u64().unwrap());
+    assert!(bytes < 100_000_000, "{bytes} bytes of recordings");
+    for row in s["section_4_4"]["runs"].as_array().unwrap() {
+        let file = out.join(row["file"].as_str().unwrap());
+        let a = json(&["analyze", file.to_str().unwrap(), "--json"]);
+        let seg = &a["segments"][0]["outputs"];
+        assert!(a["warnings"].as_array().unwrap().is_empty(), "{a}");
+        assert_eq!(
+            f(&seg["sprung_acceleration"]["gain_per_s2"]) * 0.02,
+            f(&row["steady_acceleration_amplitude_m_per_s2"]),
+            "{row}"
+        );
+        assert_eq!(
+            f(&seg["suspension_travel"]["gain_m_per_m"]) * 0.02,
+            f(&row["steady_travel_amplitude_m"]),
+            "{row}"
+        );
+    }
+    for (d, zeta) in damping.iter().zip([10, 20, 40, 100, 200]) {
+        let file = out.join(format!("4_3_damping_{zeta:03}pct.mcap"));
+        let a = json(&["analyze", file.to_str().unwrap(), "--json"]);
+        let at_1_hz = a["segments"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|seg| seg["frequency_hz"] == 1.0)
+            .unwrap_or_else(|| panic!("{zeta} %: no 1 Hz segment"));
+        assert_eq!(
+            f(&at_1_hz["outputs"]["sprung_displacement"]["gain_m_per_m"]),
+            f(&d["at_resonance"]["measured_gain_m_per_m"]),
+            "{zeta} %"
+        );
+    }
 }
 
 /// Writes states (and parameter sets at given steps) in the node's layout.

@@ -39,10 +39,21 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     };
 
     let state = record::optional(rec.states(None))?;
+    // A file that keeps only windows of steps (a study's): the gaps between them are by design.
+    // Info reads broken metadata too, so a bad value only loses this.
+    let windows = record::metadata::RunMetadata::of(&rec)
+        .map(|m| m.recorded_windows)
+        .unwrap_or_default();
+    let by_design = |after: u64, n: u64| {
+        windows
+            .windows(2)
+            .any(|w| w[0][1] == after && w[1][0] == after + n + 1)
+    };
     let steps = state.as_ref().map(|(channel, series)| {
         let gaps = series.gaps();
         let missing: u64 = gaps.iter().map(|g| g.1).sum();
-        json!({
+        let unexpected = gaps.iter().filter(|g| !by_design(g.0, g.1)).count();
+        let mut steps = json!({
             "topic": channel.topic,
             "count": series.len(),
             "first_step": series.step.first(),
@@ -50,7 +61,13 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             "gap_count": gaps.len(),
             "missing_steps": missing,
             "gaps": gaps.iter().take(100).map(|(after, n)| json!({"after_step": after, "missing": n})).collect::<Vec<_>>(),
-        })
+        });
+        if !windows.is_empty() {
+            steps["recorded"] = json!(record::metadata::RECORDED_FIT_WINDOWS);
+            steps["recorded_windows"] = json!(windows);
+            steps["gaps_not_between_windows"] = json!(unexpected);
+        }
+        steps
     });
     let sets = record::optional(rec.parameter_sets(None))?
         .map(|(_, sets)| sets)
@@ -123,7 +140,27 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             (Some(a), Some(b)) => format!("steps {a} to {b}"),
             _ => "no states".to_string(),
         };
-        if gaps.is_empty() {
+        if !windows.is_empty() {
+            let kept: u64 = windows.iter().map(|w| w[1] - w[0] + 1).sum();
+            let others: Vec<&(u64, u64)> = gaps.iter().filter(|g| !by_design(g.0, g.1)).collect();
+            println!(
+                "steps      {} on {}: the file keeps only {} windows of steps, {kept} steps (metadata recorded: fit_windows), the gaps between them by design; {}",
+                range,
+                channel.topic,
+                windows.len(),
+                if others.is_empty() {
+                    "no other gap".to_string()
+                } else {
+                    format!("{} other gaps", others.len())
+                }
+            );
+            for w in windows.iter().take(10) {
+                println!("             kept steps {} to {}", w[0], w[1]);
+            }
+            for (after, n) in others.iter().take(10) {
+                println!("             after step {after}: {n} missing");
+            }
+        } else if gaps.is_empty() {
             println!("steps      {} on {}: no gap", range, channel.topic);
         } else {
             println!(

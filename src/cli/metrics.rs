@@ -62,12 +62,43 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             .map_err(|e| anyhow!("the recording's parameter set is invalid: {e}"))?,
         _ => args.params.params()?,
     };
-    let mut steps: Vec<f64> = s.stamp_s.windows(2).map(|w| w[1] - w[0]).collect();
+    // A file that keeps only windows of steps (a study's): metrics across windows would join
+    // unrelated runs, so they are of the last window alone (a settled fit window).
+    let windows = quarter_car::record::metadata::RunMetadata::of(&recording)
+        .map(|m| m.recorded_windows)
+        .unwrap_or_default();
+    let (lo, hi) = match windows.last() {
+        Some(w) => (
+            s.step.partition_point(|&x| x < w[0]),
+            s.step.partition_point(|&x| x <= w[1]),
+        ),
+        None => (0, s.len()),
+    };
+    if hi - lo < 3 {
+        bail!(
+            "{} has {} states in its last kept window on {}: too few to measure",
+            path.display(),
+            hi - lo,
+            channel.topic
+        );
+    }
+    let window_note = windows.last().map(|w| {
+        format!(
+            "the file keeps only {} windows of steps (metadata recorded: fit_windows); these are the metrics of the last, steps {} to {}",
+            windows.len(),
+            w[0],
+            w[1]
+        )
+    });
+    let mut steps: Vec<f64> = s.stamp_s[lo..hi].windows(2).map(|w| w[1] - w[0]).collect();
     steps.sort_by(f64::total_cmp);
     let dt_s = steps[steps.len() / 2];
-    let gaps = s.gaps();
-    let t0 = s.stamp_s[0];
-    let samples = (0..s.len()).map(|i| {
+    let gaps: Vec<&[u64]> = s.step[lo..hi]
+        .windows(2)
+        .filter(|w| w[1] != w[0] + 1)
+        .collect();
+    let t0 = s.stamp_s[lo];
+    let samples = (lo..hi).map(|i| {
         (
             s.stamp_s[i] - t0,
             Outputs {
@@ -85,7 +116,7 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
     });
     let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples)
         .map_err(|e| comfort_error(e, "the recording's sample step"))?;
-    let duration_s = s.stamp_s[s.len() - 1] - t0;
+    let duration_s = s.stamp_s[hi - 1] - t0;
     // A closed loop: the actuator's figures beside the car's (summed over the same states).
     let closed_loop =
         quarter_car::record::closed_loop::summarize(&recording)?.map(|(_, _, summary)| summary);
@@ -93,7 +124,9 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
         return print_json(&json!({
             "recording": path.display().to_string(),
             "topic": channel.topic,
-            "states": s.len(),
+            "states": hi - lo,
+            "recorded_windows": windows,
+            "window": windows.last(),
             "sample_step_s": dt_s,
             "duration_s": duration_s,
             "settle_s": args.sim.settle,
@@ -107,12 +140,15 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
         "Recording: {} ({}: {} states, {:.3} s at {:.6} s steps, {} gaps; first {} s skipped)",
         path.display(),
         channel.topic,
-        s.len(),
+        hi - lo,
         duration_s,
         dt_s,
         gaps.len(),
         args.sim.settle
     );
+    if let Some(note) = &window_note {
+        println!("  note: {note}");
+    }
     print_metrics(&m);
     if let Some(c) = &closed_loop {
         println!("Closed loop (over the whole recording):");

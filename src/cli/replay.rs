@@ -110,6 +110,11 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
 
     // The recorded states to compare with, by step.
     let recorded = record::optional(rec.states(None))?.map(|(_, s)| s);
+    // A file that keeps only windows of steps (a study's): the replay makes every step from the
+    // run's settings and compares those kept.
+    let windows = RunMetadata::of(&rec)
+        .map(|m| m.recorded_windows)
+        .unwrap_or_default();
     let mut comparison = Comparison::default();
     let mut writer = match &args.out {
         Some(path) => Some(quarter_car::batch::BatchWriter::create(
@@ -203,6 +208,7 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             "parameters_overridden": overridden,
             "parameters": params_json(&params),
             "compared_states": comparison.compared,
+            "recorded_windows": windows,
             "bit_identical_states": comparison.bit_identical,
             "max_abs_difference": comparison.max_abs_diff,
             "wall_s": wall_s,
@@ -217,6 +223,14 @@ pub fn run(args: &ReplayArgs) -> Result<()> {
             "{} road samples refused; the first: {}",
             report.rejected_samples,
             report.first_rejection.unwrap_or_default()
+        );
+    }
+    if !windows.is_empty() {
+        let kept: u64 = windows.iter().map(|w| w[1] - w[0] + 1).sum();
+        println!(
+            "the recording keeps only {} windows of steps, {kept} of its {} (metadata recorded: fit_windows): every step was re-simulated from the run's settings, the states between the windows have nothing recorded to compare with",
+            windows.len(),
+            report.steps
         );
     }
     if comparison.compared > 0 {

@@ -16,10 +16,11 @@ pub struct StudyArgs {
     /// Print the study's numbers as one JSON document on stdout.
     #[arg(long)]
     pub json: bool,
-    /// Keep every case's MCAP recording in DIR (about 650 MB in all); by default each is removed
-    /// once analysed.
-    #[arg(long)]
-    pub keep_recordings: bool,
+    /// Record every state of every case (about 650 MB in all); by default each case's
+    /// recording keeps only what the report uses: each frequency's fit window, and 4.4's
+    /// start-up from rest up to its largest values (a few MB in all).
+    #[arg(long, visible_alias = "keep-recordings")]
+    pub full_recordings: bool,
 }
 
 /// `quarter-car study`.
@@ -31,7 +32,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
     };
     let started = std::time::Instant::now();
     let options = quarter_car::study::StudyOptions {
-        keep_recordings: args.keep_recordings,
+        full_recordings: args.full_recordings,
     };
     let summary = quarter_car::study::run(&args.out, &options, &progress)
         .with_context(|| format!("study into {}", args.out.display()))?;

@@ -437,7 +437,14 @@ pub struct RunMetadata {
     pub replayed_road: Option<String>,
     /// The node's run.
     pub node: Option<NodeRun>,
+    /// The steps whose states the file keeps, as inclusive [first, last] windows in order, when
+    /// it keeps only some (written as `recorded: fit_windows` and `recorded_windows`); empty
+    /// when it keeps every state the run made.
+    pub recorded_windows: Vec<[u64; 2]>,
 }
+
+/// The `recorded` value of a file that keeps only the windows a study's report uses.
+pub const RECORDED_FIT_WINDOWS: &str = "fit_windows";
 
 fn json_string<T: Serialize>(value: &T) -> String {
     // Through a Value, so the keys come out sorted, as in every file written so far.
@@ -491,6 +498,10 @@ impl RunMetadata {
             put("period_ns", n.period_ns.to_string());
             put("node_parameters", json_string(&n.parameters));
         }
+        if !self.recorded_windows.is_empty() {
+            put("recorded", RECORDED_FIT_WINDOWS.to_string());
+            put("recorded_windows", json_string(&self.recorded_windows));
+        }
         m
     }
 
@@ -538,6 +549,31 @@ impl RunMetadata {
         }
         if let Some(v) = get("segments") {
             out.segments = json("segments", v)?;
+        }
+        match (get("recorded"), get("recorded_windows")) {
+            (None, None) => {}
+            (Some(RECORDED_FIT_WINDOWS), Some(v)) => {
+                let windows: Vec<[u64; 2]> = json("recorded_windows", v)?;
+                let ordered = windows.iter().all(|w| w[0] <= w[1])
+                    && windows.windows(2).all(|p| p[0][1] < p[1][0]);
+                if windows.is_empty() || !ordered {
+                    return Err(invalid(
+                        "recorded_windows",
+                        v,
+                        "expected [first, last] step windows, in order, not overlapping",
+                    ));
+                }
+                out.recorded_windows = windows;
+            }
+            (Some(r), Some(_)) => {
+                return Err(invalid(
+                    "recorded",
+                    r,
+                    format!("expected {RECORDED_FIT_WINDOWS}"),
+                ))
+            }
+            (Some(r), None) => return Err(invalid("recorded", r, "no recorded_windows beside it")),
+            (None, Some(v)) => return Err(invalid("recorded_windows", v, "no recorded beside it")),
         }
         if let Some(v) = get("suspension") {
             let report: DamperReport = json("suspension", v)?;

@@ -51,10 +51,10 @@ pub(super) fn report(
         run.dt_s * 1e3, run.cycles, run.total_steps, run.wall_s
     ));
     c.md.push_str("How the numbers are found: every extremum stated (a peak of the gain, of the mean square or RMS acceleration, an optimum damping) is located on the closed-form response (a dense logarithmic scan brackets it, golden-section search refines it to the limit of f64), and that exact frequency is one of the frequencies recorded, so the value measured from the recording stands beside the exact one with its relative error. Verdicts are taken on the exact values, and each says whether the measured values are fine enough to bear it out; where they are not, the verdict is **cannot judge**, with the closed form's answer beside it. A claim whose premise is empty (an optimum at the end of the range, with nothing beyond it) is **not applicable**, with the reason. The response grid: 24 frequencies from 0.2 to 25 Hz, log-spaced and written to 3 digits, plus 1 Hz and each case's exact extrema.\n\n");
-    c.md.push_str(&if run.kept {
-        format!("Recordings: kept in this folder ({:.0} MB).\n\n", run.recorded_bytes as f64 / 1e6)
+    c.md.push_str(&if run.full {
+        format!("Recordings: every state of every case, in this folder ({:.0} MB).\n\n", run.recorded_bytes as f64 / 1e6)
     } else {
-        format!("Recordings: each case's MCAP recording ({:.0} MB in all) was removed once analysed; `quarter-car study --keep-recordings` keeps them.\n\n", run.recorded_bytes as f64 / 1e6)
+        format!("Recordings: in this folder, each case's MCAP file keeping only what this report uses ({:.1} MB in all): every frequency's fit window (from the state before the fit's first step to the segment's last), and for 4.4 also the start-up from rest up to its largest values; the metadata says so (`recorded: fit_windows`, with the windows), and `quarter-car analyze` of a file gives this report's gains. `quarter-car study --full-recordings` records every state (about 650 MB).\n\n", run.recorded_bytes as f64 / 1e6)
     });
     let mut worst = 0.0f64;
     for r in results {
@@ -610,7 +610,8 @@ pub(super) fn report(
         "wall_s": run.wall_s,
         "simulated_steps": run.total_steps,
         "recorded_bytes": run.recorded_bytes,
-        "recordings_kept": run.kept,
+        "full_recordings": run.full,
+        "recordings_kept": true,
         "worst_relative_gain_error": worst,
         "section_4_1": {"parameters": params_json(&p), "gain_peaks": base_peaks.iter().map(|x| x.json("gain_m_per_m")).collect::<Vec<_>>(), "exact_gain_at_0_hz_m_per_m": g0, "lowest_frequency_hz": first.0, "measured_gain_at_lowest_frequency_m_per_m": first.1, "highest_frequency_hz": last.0, "measured_gain_at_highest_frequency_m_per_m": last.1},
         "section_4_2": family_json,

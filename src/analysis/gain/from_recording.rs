@@ -105,6 +105,7 @@ pub fn load(
             }
         }
     }
+    hints.recorded_windows = meta.recorded_windows.clone();
     hints.segments = meta
         .segments
         .iter()

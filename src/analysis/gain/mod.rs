@@ -113,6 +113,10 @@ pub struct Hints {
     pub band_hz: Option<(f64, f64)>,
     /// What simulation control did: resets of the state start new segments.
     pub sim: super::sim_segments::SimCuts,
+    /// The step windows the file keeps, when it keeps only some (metadata `recorded_windows`):
+    /// the gaps between them are the recorder's, and a segment's settling counts from its
+    /// `first_step` in the metadata, not from its first state present.
+    pub recorded_windows: Vec<[u64; 2]>,
 }
 
 impl Hints {
@@ -380,6 +384,8 @@ struct Piece<'a> {
     params: Params,
     /// Where its transient starts (0 or a parameter change): index into the series.
     restart: bool,
+    /// Steps per sample.
+    stride: u64,
 }
 
 impl Piece<'_> {
@@ -489,10 +495,20 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
         ));
     }
     // Cut at gaps and parameter changes.
+    let windows = &input.hints.recorded_windows;
+    if !windows.is_empty() {
+        notes.push(format!(
+            "the recording keeps only {} windows of steps (metadata recorded: fit_windows): each segment's fit window and, where kept, its start-up from rest; the gaps between them are by design, and each segment settles from its first step in the metadata",
+            windows.len()
+        ));
+    }
+    let by_design = |a: u64, b: u64| windows.windows(2).any(|w| w[0][1] == a && w[1][0] == b);
     let mut cuts: Vec<(usize, bool)> = vec![(0, true)];
     for i in 1..n {
         let (a, b) = (s.step[i - 1], s.step[i]);
-        if b != a + stride {
+        if b != a + stride && by_design(a, b) {
+            cuts.push((i, false));
+        } else if b != a + stride {
             let missing = if b > a { (b - a) / stride - 1 } else { 0 };
             notes.push(if b > a {
                 format!(
@@ -564,6 +580,7 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
             hi,
             params,
             restart: restart || lo == 0,
+            stride,
         });
     }
     // Zero roads.

@@ -125,17 +125,46 @@ pub(super) fn stepped_sine(
         .into_iter()
         .map(|x| x + piece.lo as f64)
         .collect();
-    // Candidate segments: (first crossing, last crossing, where the transient starts [index]).
+    // Candidate segments: (first crossing, last crossing, where the transient starts [index],
+    // the segment's first step).
     let mut candidates: Vec<(f64, f64, usize, Option<&SegmentHint>)> = Vec::new();
+    let (piece_first, piece_last) = piece.steps();
+    // A file that keeps only windows: the segments the piece lies in, whose start may be
+    // missing; else the segments that lie wholly in the piece.
+    let windowed = !hints.recorded_windows.is_empty();
     let hinted: Vec<&SegmentHint> = hints
         .segments
         .iter()
-        .filter(|h| h.first_step >= s.step[piece.lo] && h.last_step <= s.step[piece.hi - 1])
+        .filter(|h| {
+            if windowed {
+                h.first_step <= piece_last && h.last_step >= piece_first
+            } else {
+                h.first_step >= piece_first && h.last_step <= piece_last
+            }
+        })
         .collect();
     let mut used_hints = false;
     if !hinted.is_empty() {
         used_hints = true;
         for h in &hinted {
+            if windowed && piece_first < h.first_step && piece_last == h.first_step {
+                // The segment's first state, kept to end the previous segment's window.
+                continue;
+            }
+            if windowed
+                && (piece_last < h.last_step
+                    || piece_first > h.fit_first_step.saturating_sub(1).max(h.first_step))
+            {
+                let (a, b) = (piece_first.max(h.first_step), piece_last.min(h.last_step));
+                excluded.push(Exclusion {
+                    steps: (a, b),
+                    reason: format!(
+                        "at {} Hz: steps {a}..{b} are the start-up from rest, kept for its largest values; the fit window is steps {}..{}",
+                        h.frequency_hz, h.fit_first_step, h.last_step
+                    ),
+                });
+                continue;
+            }
             let lo = piece.lo + s.step[piece.lo..piece.hi].partition_point(|&x| x < h.first_step);
             let hi = piece.lo + s.step[piece.lo..piece.hi].partition_point(|&x| x <= h.last_step);
             let inside: Vec<f64> = c
@@ -212,10 +241,15 @@ pub(super) fn stepped_sine(
         }
         let f = snap(measured_f, &known);
         let seg_steps = (
-            s.step[start_index],
+            hint.map_or(s.step[start_index], |h| h.first_step),
             s.step[(last_c.ceil() as usize).min(piece.hi - 1)],
         );
-        let t_start = s.stamp_s[piece.lo] + (start_index - piece.lo) as f64 * dt_s;
+        // The segment starts at its first step, which a file of windows may not hold: samples
+        // before the first present one.
+        let missing_samples =
+            hint.map_or(0, |h| s.step[start_index].saturating_sub(h.first_step)) / piece.stride;
+        let t_start = s.stamp_s[piece.lo]
+            + (start_index as f64 - missing_samples as f64 - piece.lo as f64) * dt_s;
         let index_time = |x: f64| s.stamp_s[piece.lo] + (x - piece.lo as f64) * dt_s;
         // Model settle: the first crossing at least settle_s after the segment's start.
         let mut fit_from: Option<(usize, SettleBy)> = None;

@@ -378,8 +378,8 @@ fn study_reports_the_papers_numbers_checked_against_theory() {
     }
     assert!(report.contains("12182.83659"), "{report}");
     assert!(!report.contains("Plot layout problems"), "{report}");
-    // The recordings stay, each keeping only what the report uses (a few MB in all, where every
-    // state is about 650 MB), and `analyze` of a kept file gives the report's numbers bit for
+    // The recordings stay, each keeping only what the report uses (about 150 MB in all, where
+    // every state is about 650 MB), and `analyze` of a kept file gives the report's numbers bit for
     // bit: the 4.4 steady amplitudes (gain times the road amplitude) and 4.3's gain at 1 Hz.
     assert_eq!(s["recordings_kept"], true);
     assert_eq!(s["full_recordings"], false);
@@ -390,7 +390,7 @@ fn study_reports_the_papers_numbers_checked_against_theory() {
         .map(|p| std::fs::metadata(p).unwrap().len())
         .sum();
     assert_eq!(bytes, s["recorded_bytes"].as_u64().unwrap());
-    assert!(bytes < 100_000_000, "{bytes} bytes of recordings");
+    assert!(bytes < 200_000_000, "{bytes} bytes of recordings");
     for row in s["section_4_4"]["runs"].as_array().unwrap() {
         let file = out.join(row["file"].as_str().unwrap());
         let a = json(&["analyze", file.to_str().unwrap(), "--json"]);

@@ -18,7 +18,7 @@ pub struct StudyArgs {
     pub json: bool,
     /// Record every state of every case (about 650 MB in all); by default each case's
     /// recording keeps only what the report uses: each frequency's fit window, and 4.4's
-    /// start-up from rest up to its largest values (a few MB in all).
+    /// start-up from rest up to its largest values (about 150 MB in all).
     #[arg(long, visible_alias = "keep-recordings")]
     pub full_recordings: bool,
 }

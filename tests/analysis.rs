@@ -380,7 +380,9 @@ fn study_reports_the_papers_numbers_checked_against_theory() {
     assert!(!report.contains("Plot layout problems"), "{report}");
     // The recordings stay, each keeping only what the report uses (about 150 MB in all, where
     // every state is about 650 MB), and `analyze` of a kept file gives the report's numbers bit for
-    // bit: the 4.4 steady amplitudes (gain times the road amplitude) and 4.3's gain at 1 Hz.
+    // bit (`study::tests` checks the bits; through JSON text, parsed by serde_json's default
+    // parser, which is not correctly rounded, to 1e-15): the 4.4 steady amplitudes (gain times
+    // the road amplitude) and 4.3's gain at 1 Hz.
     assert_eq!(s["recordings_kept"], true);
     assert_eq!(s["full_recordings"], false);
     let bytes: u64 = std::fs::read_dir(&out)
@@ -396,14 +398,20 @@ fn study_reports_the_papers_numbers_checked_against_theory() {
         let a = json(&["analyze", file.to_str().unwrap(), "--json"]);
         let seg = &a["segments"][0]["outputs"];
         assert!(a["warnings"].as_array().unwrap().is_empty(), "{a}");
-        assert_eq!(
-            f(&seg["sprung_acceleration"]["gain_per_s2"]) * 0.02,
-            f(&row["steady_acceleration_amplitude_m_per_s2"]),
+        assert!(
+            close(
+                f(&seg["sprung_acceleration"]["gain_per_s2"]) * 0.02,
+                f(&row["steady_acceleration_amplitude_m_per_s2"]),
+                1e-15
+            ),
             "{row}"
         );
-        assert_eq!(
-            f(&seg["suspension_travel"]["gain_m_per_m"]) * 0.02,
-            f(&row["steady_travel_amplitude_m"]),
+        assert!(
+            close(
+                f(&seg["suspension_travel"]["gain_m_per_m"]) * 0.02,
+                f(&row["steady_travel_amplitude_m"]),
+                1e-15
+            ),
             "{row}"
         );
     }
@@ -416,9 +424,12 @@ fn study_reports_the_papers_numbers_checked_against_theory() {
             .iter()
             .find(|seg| seg["frequency_hz"] == 1.0)
             .unwrap_or_else(|| panic!("{zeta} %: no 1 Hz segment"));
-        assert_eq!(
-            f(&at_1_hz["outputs"]["sprung_displacement"]["gain_m_per_m"]),
-            f(&d["at_resonance"]["measured_gain_m_per_m"]),
+        assert!(
+            close(
+                f(&at_1_hz["outputs"]["sprung_displacement"]["gain_m_per_m"]),
+                f(&d["at_resonance"]["measured_gain_m_per_m"]),
+                1e-15
+            ),
             "{zeta} %"
         );
     }

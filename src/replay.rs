@@ -382,7 +382,8 @@ pub fn read(
         let (road, description, parameters) = node_run(rec, node, &sets)?;
         node_parameters = Some(parameters);
         (road, description)
-    } else if meta.command.as_deref() == Some("simulate") {
+    } else if matches!(meta.command.as_deref(), Some("simulate" | "study")) {
+        // A study's recordings are simulate's batch layout (all states or only fit windows).
         let dt_s = meta
             .dt_s
             .ok_or_else(|| anyhow!("{path}: no dt_s in its settings"))?;

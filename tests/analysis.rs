@@ -415,6 +415,31 @@ fn study_reports_the_papers_numbers_checked_against_theory() {
             "{row}"
         );
     }
+    // The other readers of such a file: info names the windows (no other gap), replay makes
+    // every step again and finds the kept ones bit for bit, metrics takes the last window.
+    let file = out.join("4_4_ratio_20_damping_005pct.mcap");
+    let file = file.to_str().unwrap();
+    let info = json(&["info", file, "--json"]);
+    assert_eq!(info["steps"]["recorded"], "fit_windows", "{info}");
+    assert_eq!(info["steps"]["gaps_not_between_windows"], 0, "{info}");
+    let windows = info["steps"]["recorded_windows"]
+        .as_array()
+        .unwrap()
+        .clone();
+    let kept: u64 = windows
+        .iter()
+        .map(|w| w[1].as_u64().unwrap() - w[0].as_u64().unwrap() + 1)
+        .sum();
+    assert_eq!(info["steps"]["count"].as_u64(), Some(kept), "{info}");
+    let replay = json(&["replay", file, "--json"]);
+    assert_eq!(replay["compared_states"].as_u64(), Some(kept), "{replay}");
+    assert_eq!(
+        replay["bit_identical_states"].as_u64(),
+        Some(kept),
+        "{replay}"
+    );
+    let metrics = json(&["metrics", "--recording", file, "--json"]);
+    assert_eq!(&metrics["window"], windows.last().unwrap(), "{metrics}");
     for (d, zeta) in damping.iter().zip([10, 20, 40, 100, 200]) {
         let file = out.join(format!("4_3_damping_{zeta:03}pct.mcap"));
         let a = json(&["analyze", file.to_str().unwrap(), "--json"]);

@@ -84,7 +84,7 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
     }
     let window_note = windows.last().map(|w| {
         format!(
-            "the file keeps only {} windows of steps (metadata recorded: fit_windows); these are the metrics of the last, steps {} to {}",
+            "the file keeps only {} windows of steps (metadata recorded: fit_windows); these are the metrics of the last, steps {} to {}, a settled fit window, so --settle is not applied",
             windows.len(),
             w[0],
             w[1]
@@ -114,7 +114,12 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             },
         )
     });
-    let m = metrics_from_samples(&params, dt_s, args.sim.settle, samples)
+    let settle_s = if windows.is_empty() {
+        args.sim.settle
+    } else {
+        0.0
+    };
+    let m = metrics_from_samples(&params, dt_s, settle_s, samples)
         .map_err(|e| comfort_error(e, "the recording's sample step"))?;
     let duration_s = s.stamp_s[hi - 1] - t0;
     // A closed loop: the actuator's figures beside the car's (summed over the same states).
@@ -129,7 +134,7 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             "window": windows.last(),
             "sample_step_s": dt_s,
             "duration_s": duration_s,
-            "settle_s": args.sim.settle,
+            "settle_s": settle_s,
             "step_gaps": gaps.len(),
             "parameters": params_json(&params),
             "metrics": metrics_json(&m),
@@ -144,7 +149,7 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
         duration_s,
         dt_s,
         gaps.len(),
-        args.sim.settle
+        settle_s
     );
     if let Some(note) = &window_note {
         println!("  note: {note}");

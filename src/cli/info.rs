@@ -40,9 +40,21 @@ pub fn run(args: &InfoArgs) -> Result<()> {
     };
 
     let state = record::optional(rec.states(None))?;
+    // A file that keeps only windows of steps (a study's): the gaps between them are by design.
+    // Info reads broken metadata too, so a bad value only loses this.
+    let windows = record::metadata::RunMetadata::of(&rec)
+        .map(|m| m.recorded_windows)
+        .unwrap_or_default();
+    let by_design = |after: u64, n: u64| {
+        windows
+            .windows(2)
+            .any(|w| w[0][1] == after && w[1][0] == after + n + 1)
+    };
     let steps = state.as_ref().map(|(channel, series)| {
         let gaps = series.gaps();
         let missing: u64 = gaps.iter().map(|g| g.1).sum();
+        let unexpected = gaps.iter().filter(|g| !by_design(g.0, g.1)).count();
+        let fit_windows = !windows.is_empty();
         StepsDocument {
             topic: channel.topic.clone(),
             count: series.len(),
@@ -58,6 +70,9 @@ pub fn run(args: &InfoArgs) -> Result<()> {
                     missing,
                 })
                 .collect(),
+            recorded: fit_windows.then_some(record::metadata::RECORDED_FIT_WINDOWS),
+            recorded_windows: windows.clone(),
+            gaps_not_between_windows: fit_windows.then_some(unexpected),
         }
     });
     let sets = record::optional(rec.parameter_sets(None))?
@@ -129,7 +144,27 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             (Some(a), Some(b)) => format!("steps {a} to {b}"),
             _ => "no states".to_string(),
         };
-        if gaps.is_empty() {
+        if !windows.is_empty() {
+            let kept: u64 = windows.iter().map(|w| w[1] - w[0] + 1).sum();
+            let others: Vec<&(u64, u64)> = gaps.iter().filter(|g| !by_design(g.0, g.1)).collect();
+            println!(
+                "steps      {} on {}: the file keeps only {} windows of steps, {kept} steps (metadata recorded: fit_windows), the gaps between them by design; {}",
+                range,
+                channel.topic,
+                windows.len(),
+                if others.is_empty() {
+                    "no other gap".to_string()
+                } else {
+                    format!("{} other gaps", others.len())
+                }
+            );
+            for w in windows.iter().take(10) {
+                println!("             kept steps {} to {}", w[0], w[1]);
+            }
+            for (after, n) in others.iter().take(10) {
+                println!("             after step {after}: {n} missing");
+            }
+        } else if gaps.is_empty() {
             println!("steps      {} on {}: no gap", range, channel.topic);
         } else {
             println!(
@@ -243,6 +278,14 @@ struct StepsDocument {
     gap_count: usize,
     missing_steps: u64,
     gaps: Vec<Gap>,
+    /// A file that keeps only windows of steps: `fit_windows`, and the windows kept.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    recorded: Option<&'static str>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    recorded_windows: Vec<[u64; 2]>,
+    /// The gaps that are not between kept windows.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gaps_not_between_windows: Option<usize>,
 }
 
 /// Steps missing after a step.

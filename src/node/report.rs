@@ -51,12 +51,22 @@ pub(super) fn print_exit_report(
     ros.log(
         LogLevel::Info,
         &format!(
-            "stopping ({}): {} steps, {} published, {} dropped, {} overruns",
+            "stopping ({}): {} steps, {} published, {} dropped, {} overruns{}",
             if by_signal { "signal" } else { "done" },
             report.steps,
             report.published,
             report.output_drops,
-            report.overruns
+            report.overruns,
+            // Said only when it happened, so the usual line stays as documented.
+            if report.publish_errors > 0 {
+                format!(
+                    ", {} not published ({})",
+                    report.publish_errors,
+                    super::ros::NOT_PUBLISHED
+                )
+            } else {
+                String::new()
+            }
         ),
     );
     print_report(

@@ -705,6 +705,8 @@ pub(super) fn ros_thread(
     // What discovery knows, logged (debug) when it changes: for a peer that sees the node but
     // gets no reply, whether the node ever learnt of that peer's endpoints.
     let mut discovered = (0, 0);
+    // Publish-refusal episodes: periods in a row whose states the DDS writer refused.
+    let (mut publish_refused_before, mut publish_refusals) = (false, 0u64);
     let mut stale_road = StaleRoadWarnings::default();
     let mut stale_command = StaleCommandWarnings::default();
     let mut refusals_seen = [0u64; 2];
@@ -840,6 +842,20 @@ pub(super) fn ros_thread(
                 }
             }
             let (period, report) = periods.next(&stats);
+            // One line an episode (periods in a row with states the writer refused); the counts
+            // go to /diagnostics and the exit report.
+            let refusing = period.period_publish_errors > 0;
+            if refusing && !publish_refused_before {
+                publish_refusals += 1;
+                ros.log(
+                    LogLevel::Warn,
+                    &format!(
+                        "{} states not published in the last {:.1} s: {NOT_PUBLISHED} (episode {publish_refusals}; publish_errors counts them)",
+                        period.period_publish_errors, period.period_s
+                    ),
+                );
+            }
+            publish_refused_before = refusing;
             if period.period_non_finite_steps > 0 {
                 ros.log(
                     LogLevel::Warn,
@@ -981,13 +997,16 @@ pub(super) fn diagnostics_message(
 ) -> DiagnosticArray {
     let worse = period.period_overruns > 0 || period.period_output_drops > 0;
     let non_finite = period.period_non_finite_steps > 0;
-    let level = if stale || command_stale || worse || non_finite {
+    let refused = period.period_publish_errors > 0;
+    let level = if stale || command_stale || worse || non_finite || refused {
         DiagnosticStatus::WARN
     } else {
         DiagnosticStatus::OK
     };
     let message = if non_finite {
         NON_FINITE.to_string()
+    } else if refused {
+        format!("states not published: {NOT_PUBLISHED}")
     } else if stale {
         "road samples stale".to_string()
     } else if command_stale {
@@ -1027,6 +1046,9 @@ const NON_FINITE: &str =
 
 /// How rustdds names its threads (`RustDDS Participant N event loop`, `RustDDS discovery thread`).
 const DDS_THREAD_PREFIX: &str = "RustDDS";
+/// Why a state was not published: rustdds refuses a write while the reliable send window is full.
+pub(super) const NOT_PUBLISHED: &str = "the DDS writer refused them, its send window full of states a reliable reader has not acknowledged";
+
 pub(super) const DDS_LOST: &str = "the DDS stack's threads ended (rustdds ends them when the process is stopped and continued, as Ctrl-Z and fg do): the node can no longer publish or serve; stopping";
 
 #[cfg(test)]
@@ -1047,6 +1069,21 @@ mod tests {
         assert_eq!(msg.status[0].level, DiagnosticStatus::WARN);
         assert_eq!(msg.status[0].message, NON_FINITE);
         // Only in that period.
+        let (period, report) = periods.next(&stats);
+        let after = diagnostics_message("/qc", false, false, &period, &report);
+        assert_eq!(after.status[0].level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn a_period_with_states_not_published_is_a_warning_that_says_so() {
+        let stats = Stats::default();
+        let mut periods = stats::PeriodStats::new(&stats);
+        stats.publish_errors.add(3);
+        let (period, report) = periods.next(&stats);
+        assert_eq!(period.period_publish_errors, 3);
+        let msg = diagnostics_message("/qc", false, false, &period, &report);
+        assert_eq!(msg.status[0].level, DiagnosticStatus::WARN);
+        assert!(msg.status[0].message.contains("not published"));
         let (period, report) = periods.next(&stats);
         let after = diagnostics_message("/qc", false, false, &period, &report);
         assert_eq!(after.status[0].level, DiagnosticStatus::OK);

@@ -46,8 +46,13 @@ def main(after_steps: int) -> None:
         steps: list = []
         with qc_peers.TakeThread(reader, lambda got, _t: steps.extend(s.step for s in got)):
             qc_peers.wait_until(lambda: steps, 30.0)
+            # A lease longer than the run: the stopped reader stays matched (as a live reader
+            # that never acknowledges would), instead of being dropped when its lease ends.
+            env = dict(os.environ)
+            env["CYCLONEDDS_URI"] = (qc_peers.CYCLONE_XML.as_uri() + ",<Discovery>"
+                                     "<LeaseDuration>120s</LeaseDuration></Discovery>")
             child = subprocess.Popen([sys.executable, __file__, "stalled"],
-                                     stdout=subprocess.PIPE, text=True)
+                                     stdout=subprocess.PIPE, text=True, env=env)
             line = child.stdout.readline()
             out["child_ready"] = line.strip() == "ready"
             os.kill(child.pid, signal.SIGSTOP)
@@ -55,6 +60,7 @@ def main(after_steps: int) -> None:
             out["stall_at_step"] = stall_at
             out["healthy_reached_target"] = bool(qc_peers.wait_until(
                 lambda: steps and steps[-1] >= stall_at + after_steps, after_steps / 1000 + 15))
+            out["node_alive_before_stop"] = node.alive()
             node.stop()
             # What was on the wire before the node stopped arrives within the take period.
             n = -1

@@ -1,10 +1,10 @@
 """Peer: a reliable reader that stops acknowledging beside a healthy one (issue 16).
 
-Starts the node (QC_BIN) with `run --json` at 1 kHz, a healthy Cyclone reader of
+Starts the node (QC_BIN) with `run --json` at 1 kHz (further arguments go to the node), a healthy Cyclone reader of
 /quarter_car/state in this process (reliable, keep-last deep enough for a slow take), and a
 second Cyclone reader in a child process (`stalled` mode) that is SIGSTOPped once it has
 matched and received a state: from then on it never acknowledges. Runs until the healthy
-reader has seen `--after` more steps than at the stall (or a deadline), stops the node and
+reader has seen AFTER_STEPS (argv 1) more steps than at the stall (or a deadline), stops the node and
 prints one JSON line: the steps the healthy reader got (and their gaps), the node's exit
 report and its stderr, and the last /diagnostics status of the state publisher.
 """
@@ -33,11 +33,11 @@ def stalled() -> None:
         time.sleep(1.0)
 
 
-def main(after_steps: int) -> None:
+def main(after_steps: int, node_args: list) -> None:
     qc_peers.assert_loopback_only()
     T = qc_peers.cyclone_types()
     out: dict = {"ok": False}
-    node = qc_peers.NodeProcess("run", "--json", "--diagnostics-period", "0.5")
+    node = qc_peers.NodeProcess("run", "--json", "--diagnostics-period", "0.5", *node_args)
     child = None
     with node:
         dp = qc_peers.cyclone_participant()
@@ -86,4 +86,4 @@ if __name__ == "__main__":
     if sys.argv[1:2] == ["stalled"]:
         stalled()
     else:
-        main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000)
+        main(int(sys.argv[1]) if len(sys.argv) > 1 else 3000, sys.argv[2:])

@@ -43,3 +43,6 @@ def test_the_node_says_every_step_was_published(stall_run):
     assert rep["publish_errors"] == 0 and rep["output_drops"] == 0, rep
     assert rep["published"] == rep["steps"], rep
     assert "not published" not in stall_run["node_stderr_tail"]
+    diag = stall_run["diagnostics"]
+    assert diag["count"] > 0, diag
+    assert diag["warn_not_published"] == 0 and diag["period_publish_errors_sum"] == 0, diag

@@ -43,6 +43,9 @@ def main(after_steps: int, node_args: list) -> None:
         dp = qc_peers.cyclone_participant()
         reader = qc_peers.cyclone_reader(dp, "/quarter_car/state", T.QuarterCarState,
                                          qc_peers.ros_qos(depth=20000))
+        import node_idl
+        diag = qc_peers.cyclone_reader(dp, "/diagnostics", node_idl.DiagnosticArray,
+                                       qc_peers.ros_qos(depth=1000))
         steps: list = []
         with qc_peers.TakeThread(reader, lambda got, _t: steps.extend(s.step for s in got)):
             qc_peers.wait_until(lambda: steps, 30.0)
@@ -67,6 +70,14 @@ def main(after_steps: int, node_args: list) -> None:
             while n != len(steps):
                 n = len(steps)
                 time.sleep(0.3)
+        statuses = [m.status[0] for m in qc_peers.take_samples(diag, 1000)]
+    values = [{kv.key: kv.value for kv in st.values} for st in statuses]
+    out["diagnostics"] = {
+        "count": len(statuses),
+        "warn_not_published": sum(1 for st in statuses
+                                  if int(st.level) == 1 and "not published" in st.message),
+        "period_publish_errors_sum": sum(int(v.get("period_publish_errors", 0)) for v in values),
+    }
     if child is not None:
         os.kill(child.pid, signal.SIGKILL)
         child.wait()

@@ -310,8 +310,8 @@ def test_a_run_time_change_of_command_timeout_is_recorded_and_replayed(tmp_path)
     states = [m for _, m in recorded(rec, "/quarter_car/state")]
     assert 1 < from_step < len(states) - 100, (from_step, len(states))
     cl = qc_json("info", rec)["closed_loop"]
-    # After the change most steps stale (the controller still answers each state; a step the
-    # loop catches up on after an overrun starts before the latest command's stamp: not stale).
+    # After the change most steps stale: the controller stamps each command a step before the
+    # state it answers, so each is older than 1 us at the step it applies to, whatever the load.
     assert cl["stale_steps"] == rep["command_stale_steps"] >= (len(states) - from_step) // 2, \
         (cl, rep, from_step)
     batch = qc_json("replay", rec)

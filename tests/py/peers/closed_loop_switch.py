@@ -10,7 +10,8 @@ through the standard SetParameters service, after SWITCH_2 damper_in_loop, and s
 after STATES (MODES, comma-separated, replaces the two; after a switch to an open mode, which
 in lock-step waits for road samples, the node is stopped at once; the word `reset` calls
 ~/reset_simulation with SCOPE_DEFAULT instead, the car at rest again, the mode kept; the word
-`timeout=T` sets command_timeout to T s instead). Prints one JSON line: the states received, the switches' replies, the node's
+`timeout=T` sets command_timeout to T s instead, and every command is then stamped one step
+before the state it answers). Prints one JSON line: the states received, the switches' replies, the node's
 report.
 """
 
@@ -41,6 +42,7 @@ def main() -> None:
     node = qc_peers.NodeProcess(*args).start()
     try:
         with qc_peers.rclpy_node("qc_switching_controller") as n:
+            from builtin_interfaces.msg import Time
             from quarter_car_msgs.msg import ActuatorCommand, QuarterCarState
             from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -50,6 +52,7 @@ def main() -> None:
             lock = threading.Lock()
             seen: list = []
             bench = [False]
+            old_stamps = any(m.startswith("timeout=") for m in modes)
 
             def on_state(s):
                 with lock:
@@ -57,7 +60,15 @@ def main() -> None:
                         seen.append(s.step)
                 wave = math.sin(2 * math.pi * F_HZ * s.step * DT)
                 msg = ActuatorCommand()
-                msg.header.stamp = n.get_clock().now().to_msg()
+                if old_stamps:
+                    # Stamped one step before the state it answers, as a controller working from
+                    # the previous sample would: from a change of command_timeout to 1 us on,
+                    # every command is stale at the step it applies to, however late the loop
+                    # runs (its stamps are on the step grid; the controller's clock is not).
+                    ns = s.header.stamp.sec * 1_000_000_000 + s.header.stamp.nanosec - 1_000_000
+                    msg.header.stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+                else:
+                    msg.header.stamp = n.get_clock().now().to_msg()
                 msg.step = s.step
                 if bench[0]:
                     msg.force = -C * (s.sprung_velocity - s.unsprung_velocity) + F * wave

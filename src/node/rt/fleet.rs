@@ -9,7 +9,8 @@ use std::sync::mpsc::{Receiver, TryRecvError};
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::{ClockMode, Loop, MonotonicSleeper};
+use super::clock::MonotonicSleeper;
+use super::{ClockMode, Loop};
 use crate::node::sched::{OverrunPolicy, Schedule, Wake};
 
 /// A car handed to the fleet's loop: its loop and the flag it sets once it has taken its last

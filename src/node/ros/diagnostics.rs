@@ -134,13 +134,16 @@ pub(super) fn diagnostics_message(
 ) -> DiagnosticArray {
     let worse = period.period_overruns > 0 || period.period_output_drops > 0;
     let non_finite = period.period_non_finite_steps > 0;
-    let level = if stale || command_stale || worse || non_finite {
+    let refused = period.period_publish_errors > 0;
+    let level = if stale || command_stale || worse || non_finite || refused {
         DiagnosticStatus::WARN
     } else {
         DiagnosticStatus::OK
     };
     let message = if non_finite {
         NON_FINITE.to_string()
+    } else if refused {
+        format!("states not published: {NOT_PUBLISHED}")
     } else if stale {
         "road samples stale".to_string()
     } else if command_stale {
@@ -178,6 +181,9 @@ pub(super) fn diagnostics_message(
 pub(super) const NON_FINITE: &str =
     "non-finite state in the last period: each such step was reset to the last finite state";
 
+/// Why a state was not published: rustdds refuses a write while the reliable send window is full.
+pub(in crate::node) const NOT_PUBLISHED: &str = "the DDS writer refused them, its send window full of states a reliable reader has not acknowledged";
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,6 +202,21 @@ mod tests {
         assert_eq!(msg.status[0].level, DiagnosticStatus::WARN);
         assert_eq!(msg.status[0].message, NON_FINITE);
         // Only in that period.
+        let (period, report) = periods.next(&stats);
+        let after = diagnostics_message("/qc", false, false, &period, &report);
+        assert_eq!(after.status[0].level, DiagnosticStatus::OK);
+    }
+
+    #[test]
+    fn a_period_with_states_not_published_is_a_warning_that_says_so() {
+        let stats = Stats::default();
+        let mut periods = stats::PeriodStats::new(&stats);
+        stats.publish_errors.add(3);
+        let (period, report) = periods.next(&stats);
+        assert_eq!(period.period_publish_errors, 3);
+        let msg = diagnostics_message("/qc", false, false, &period, &report);
+        assert_eq!(msg.status[0].level, DiagnosticStatus::WARN);
+        assert!(msg.status[0].message.contains("not published"));
         let (period, report) = periods.next(&stats);
         let after = diagnostics_message("/qc", false, false, &period, &report);
         assert_eq!(after.status[0].level, DiagnosticStatus::OK);

@@ -23,6 +23,7 @@ mod input;
 mod parameters;
 mod thread;
 
+pub(super) use diagnostics::NOT_PUBLISHED;
 pub(super) use parameters::{Announce, ReplayedParams};
 pub(super) use thread::{log_start, ros_thread, wait_for_subscriber, DDS_LOST};
 

@@ -15,7 +15,7 @@ use crate::node::{os, ros_args, services, sim_services};
 
 use super::diagnostics::{
     diagnostics_message, record_diagnostics, StaleCommandWarnings, StaleRoadWarnings,
-    SubscriberWatch, NON_FINITE,
+    SubscriberWatch, NON_FINITE, NOT_PUBLISHED,
 };
 use super::parameters::{Announce, ReplayedParams};
 use super::*;
@@ -123,6 +123,8 @@ pub(in crate::node) fn ros_thread(
     // What discovery knows, logged (debug) when it changes: for a peer that sees the node but
     // gets no reply, whether the node ever learnt of that peer's endpoints.
     let mut discovered = (0, 0);
+    // Publish-refusal episodes: periods in a row whose states the DDS writer refused.
+    let (mut publish_refused_before, mut publish_refusals) = (false, 0u64);
     let mut stale_road = StaleRoadWarnings::default();
     let mut stale_command = StaleCommandWarnings::default();
     let mut refusals_seen = [0u64; 2];
@@ -258,6 +260,20 @@ pub(in crate::node) fn ros_thread(
                 }
             }
             let (period, report) = periods.next(&stats);
+            // One line an episode (periods in a row with states the writer refused); the counts
+            // go to /diagnostics and the exit report.
+            let refusing = period.period_publish_errors > 0;
+            if refusing && !publish_refused_before {
+                publish_refusals += 1;
+                ros.log(
+                    LogLevel::Warn,
+                    &format!(
+                        "{} states not published in the last {:.1} s: {NOT_PUBLISHED} (episode {publish_refusals}; publish_errors counts them)",
+                        period.period_publish_errors, period.period_s
+                    ),
+                );
+            }
+            publish_refused_before = refusing;
             if period.period_non_finite_steps > 0 {
                 ros.log(
                     LogLevel::Warn,

@@ -64,21 +64,7 @@ fn spawn_shared(args: &RunArgs, plan: &RunPlan) -> anyhow::Result<(Shared, Fleet
     let the_loop = std::thread::Builder::new()
         .name("qc-loop".into())
         .spawn(move || {
-            let outcome = if realtime {
-                os::make_realtime(rt_priority, cpu)
-            } else {
-                let mut o = os::RealtimeOutcome::default();
-                if let Some(core) = cpu {
-                    match os::pin_to_core(core) {
-                        Ok(()) => o.granted.push(format!("pinned to CPU {core}")),
-                        Err(e) => o
-                            .refused
-                            .push(format!("pinning to CPU {core} refused: {e}")),
-                    }
-                }
-                o
-            };
-            os::tight_timer_slack();
+            let outcome = os::prepare_loop_thread(realtime, rt_priority, cpu);
             for r in &outcome.refused {
                 log::warn!("the fleet's loop thread: {r}");
             }

@@ -51,6 +51,27 @@ pub fn nice_this_thread(nice: i32) -> bool {
     }
 }
 
+/// What the loop thread asks for before its first step: SCHED_FIFO and locked memory
+/// (`--realtime`), or only the pinning (`--cpu`) and a tight timer slack; says what it got.
+pub fn prepare_loop_thread(realtime: bool, priority: i32, cpu: Option<usize>) -> RealtimeOutcome {
+    if realtime {
+        return make_realtime(priority, cpu);
+    }
+    let mut o = RealtimeOutcome::default();
+    if let Some(core) = cpu {
+        match pin_to_core(core) {
+            Ok(()) => o.granted.push(format!("pinned to CPU {core}")),
+            Err(e) => o
+                .refused
+                .push(format!("pinning to CPU {core} refused: {e}")),
+        }
+    }
+    if tight_timer_slack() {
+        o.granted.push("timer slack 1 ns".into());
+    }
+    o
+}
+
 /// Sets the calling thread's timer slack to 1 ns (the default 50 us delays every wake-up).
 pub fn tight_timer_slack() -> bool {
     // SAFETY: plain prctl call.

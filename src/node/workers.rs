@@ -280,23 +280,7 @@ pub(super) fn spawn_loop(
     let handle = std::thread::Builder::new()
         .name("qc-loop".into())
         .spawn(move || {
-            let outcome = if realtime {
-                os::make_realtime(rt_priority, cpu)
-            } else {
-                let mut o = os::RealtimeOutcome::default();
-                if let Some(core) = cpu {
-                    match os::pin_to_core(core) {
-                        Ok(()) => o.granted.push(format!("pinned to CPU {core}")),
-                        Err(e) => o
-                            .refused
-                            .push(format!("pinning to CPU {core} refused: {e}")),
-                    }
-                }
-                if os::tight_timer_slack() {
-                    o.granted.push("timer slack 1 ns".into());
-                }
-                o
-            };
+            let outcome = os::prepare_loop_thread(realtime, rt_priority, cpu);
             let _ = rt_tx.send(outcome);
             the_loop.run();
             loop_done.store(true, Ordering::Release);

@@ -195,13 +195,7 @@ impl Loop {
                 if let Input::Road { stamp_ns, r_m } = i {
                     any = true;
                     self.io.stats.road_accepted.inc();
-                    let start = self.lockstep_prev_r.unwrap_or(r_m);
-                    self.lockstep_prev_r = Some(r_m);
-                    let span = RoadSpan {
-                        start_m: start,
-                        mid_m: 0.5 * (start + r_m),
-                        end_m: r_m,
-                    };
+                    let span = self.lockstep_span(r_m);
                     let _ = self.advance(span, stamp_ns, Instant::now(), false);
                     if self.done() {
                         break;
@@ -220,6 +214,18 @@ impl Loop {
 const SLEEP_SLICE_NS: u64 = 20_000_000;
 
 impl Loop {
+    /// The lock-step road over the next step: from the last sample taken to `r_m` [m], the
+    /// sample then the last taken.
+    fn lockstep_span(&mut self, r_m: f64) -> RoadSpan {
+        let start = self.lockstep_prev_r.unwrap_or(r_m);
+        self.lockstep_prev_r = Some(r_m);
+        RoadSpan {
+            start_m: start,
+            mid_m: 0.5 * (start + r_m),
+            end_m: r_m,
+        }
+    }
+
     /// Hands a sample to the publisher (dropped and counted when its queue is full).
     fn publish(&mut self, s: Sample) {
         if self.io.samples.try_push(s).is_err() {
@@ -303,14 +309,7 @@ impl Loop {
                 (true, Some((road_stamp_ns, r_m))) => {
                     let (span, stamp_ns) = if topic_road {
                         self.lockstep_roads.pop_front();
-                        let start = self.lockstep_prev_r.unwrap_or(r_m);
-                        self.lockstep_prev_r = Some(r_m);
-                        let span = RoadSpan {
-                            start_m: start,
-                            mid_m: 0.5 * (start + r_m),
-                            end_m: r_m,
-                        };
-                        (span, road_stamp_ns)
+                        (self.lockstep_span(r_m), road_stamp_ns)
                     } else {
                         // The built-in road restarts at a reset of the state.
                         let k = self.step - self.road_origin;

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use crate::model::RoadSpan;
 
-use super::super::sched::Schedule;
+use super::super::sched::{Schedule, Wake};
 use super::{ClockMode, Input, Loop, Sample, LOCKSTEP_ROAD_BACKLOG};
 
 impl Loop {
@@ -105,34 +105,13 @@ impl Loop {
             }
             let woke = Instant::now();
             let now_ns = clock.elapsed_ns(woke);
-            self.io
-                .stats
-                .wake_latency
-                .record(now_ns.saturating_sub(deadline_ns));
             let wake = schedule.wake(now_ns);
-            if wake.missed_ticks > 0 {
-                self.io.stats.overruns.inc();
-                self.io.stats.missed_ticks.add(wake.missed_ticks);
-                if wake.steps == 1 {
-                    self.io.stats.skipped_ticks.add(wake.missed_ticks);
-                }
-            }
+            self.count_wake(&wake, now_ns.saturating_sub(deadline_ns));
             self.apply_commands();
             if self.cfg.mode != ClockMode::Wall || self.paused {
                 return;
             }
-            self.take_inputs();
-            for i in 0..wake.steps {
-                // The deadline this step belonged to: the oldest first under catch-up.
-                let tick_ns = deadline_ns + (i * self.cfg.period_ns);
-                if i > 0 {
-                    self.take_inputs(); // a replay's inputs for this step (caught up)
-                }
-                self.step_on_grid(clock.instant_at(tick_ns), false);
-                if self.done() {
-                    break;
-                }
-            }
+            self.step_wake(deadline_ns, &wake, &clock);
             self.io
                 .stats
                 .work_time
@@ -141,6 +120,35 @@ impl Loop {
                 if self.step.is_multiple_of(every.max(1)) {
                     std::thread::sleep(Duration::from_nanos(ns));
                 }
+            }
+        }
+    }
+
+    /// Counts a wake-up on the wall clock: its latency [ns] and the ticks it missed.
+    pub(super) fn count_wake(&self, wake: &Wake, latency_ns: u64) {
+        let stats = &self.io.stats;
+        stats.wake_latency.record(latency_ns);
+        if wake.missed_ticks > 0 {
+            stats.overruns.inc();
+            stats.missed_ticks.add(wake.missed_ticks);
+            if wake.steps == 1 {
+                stats.skipped_ticks.add(wake.missed_ticks);
+            }
+        }
+    }
+
+    /// The steps a wake-up for `deadline_ns` asks for, each on the deadline it belonged to (the
+    /// oldest first under catch-up), each after the inputs up to it.
+    pub(super) fn step_wake(&mut self, deadline_ns: u64, wake: &Wake, clock: &MonotonicSleeper) {
+        self.take_inputs();
+        for i in 0..wake.steps {
+            let tick_ns = deadline_ns + (i * self.cfg.period_ns);
+            if i > 0 {
+                self.take_inputs(); // a replay's inputs for this step (caught up)
+            }
+            self.step_on_grid(clock.instant_at(tick_ns), false);
+            if self.done() {
+                break;
             }
         }
     }

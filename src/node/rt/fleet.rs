@@ -66,15 +66,7 @@ impl Loop {
         was_paused: bool,
     ) -> bool {
         let started = Instant::now();
-        let stats = &self.io.stats;
-        stats.wake_latency.record(latency_ns);
-        if wake.missed_ticks > 0 {
-            stats.overruns.inc();
-            stats.missed_ticks.add(wake.missed_ticks);
-            if wake.steps == 1 {
-                stats.skipped_ticks.add(wake.missed_ticks);
-            }
-        }
+        self.count_wake(wake, latency_ns);
         self.apply_commands();
         if self.paused {
             let holding = self.budget == 0;
@@ -92,19 +84,7 @@ impl Loop {
             // wall loop starts again), and the car stays on the fleet's grid.
             self.rebase(grid_t0_ns + deadline_ns as i64);
         }
-        self.take_inputs();
-        for i in 0..wake.steps {
-            if i > 0 {
-                self.take_inputs();
-            }
-            self.step_on_grid(
-                clock.instant_at(deadline_ns + i * self.cfg.period_ns),
-                false,
-            );
-            if self.done() {
-                break;
-            }
-        }
+        self.step_wake(deadline_ns, wake, clock);
         self.io
             .stats
             .work_time

@@ -202,33 +202,12 @@ fn kept_windows(
     Ok(windows)
 }
 
-/// Runs the sweep one frequency after another, each from rest, recording every state with steps
-/// counted on, and returns the results as [`sim::run_sweep`] does. `command` names the run in the
-/// metadata; `settle_option` is the settle time as the user gave it (seconds or `auto`).
-pub fn record_sweep(
-    out: OutFile,
-    command: &str,
-    params: &Params,
-    mode: &SuspensionMode,
-    template: &SineRun,
-    frequencies_hz: &[f64],
-    settle_option: &str,
-) -> Result<Vec<SineRunResult>, BatchError> {
-    record_sweep_kept(
-        out,
-        command,
-        params,
-        mode,
-        template,
-        frequencies_hz,
-        settle_option,
-        Kept::All,
-    )
-}
-
-/// [`record_sweep`], keeping the states `kept` says.
+/// Runs the sweep one frequency after another, each from rest, recording the states `kept`
+/// says (every one: [`Kept::All`]) with steps counted on, and returns the results as
+/// [`sim::run_sweep`] does. `command` names the run in the metadata; `settle_option` is the
+/// settle time as the user gave it (seconds or `auto`).
 #[allow(clippy::too_many_arguments)]
-pub fn record_sweep_kept(
+pub fn record_sweep(
     out: OutFile,
     command: &str,
     params: &Params,

@@ -173,7 +173,7 @@ pub fn record_stepped_sine(
         cycles,
     };
     // The study's folder is its own output: a rerun replaces what the last one wrote.
-    let results = crate::batch::record_sweep_kept(
+    let results = crate::batch::record_sweep(
         crate::batch::OutFile {
             path,
             overwrite: crate::record::Overwrite::Replace,

@@ -379,6 +379,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             &template,
             &frequencies,
             &args.settle,
+            quarter_car::batch::Kept::All,
         )?,
     };
     spinner.finish_and_clear();

@@ -106,15 +106,8 @@ impl Ros {
         );
         // Only what changed, as a live change announces it.
         updates.retain(|(n, v)| self.store.get(n) != Some(v));
-        match self.store.prepare(&updates, false, &|_, _| Ok(())) {
-            Ok(change) => self.announce(&change),
-            Err(e) => self.report_once("replay_damper", || {
-                format!(
-                    "a replayed damper change to {} is not announced: {e}",
-                    mode.name()
-                )
-            }),
-        }
+        let what = format!("damper change to {}", mode.name());
+        self.announce_replayed_updates(&updates, "replay_damper", &what);
     }
 
     /// A replayed `command_timeout` change the loop has taken in: into the store and on
@@ -122,11 +115,27 @@ impl Ros {
     pub(super) fn announce_replayed_timeout(&mut self, timeout_ns: i64) {
         let value = ParameterValue::Double(timeout_ns as f64 / 1e9);
         let updates = [(params::COMMAND_TIMEOUT.to_string(), value)];
-        match self.store.prepare(&updates, false, &|_, _| Ok(())) {
-            Ok(change) => self.announce(&change),
-            Err(e) => self.report_once("replay_timeout", || {
-                format!("a replayed command_timeout change is not announced: {e}")
-            }),
+        self.announce_replayed_updates(&updates, "replay_timeout", "command_timeout change");
+    }
+
+    /// What a replay changed, taken in by the loop already: into the store and on
+    /// /parameter_events unchecked (it was checked when recorded), or reported once as a
+    /// `what` not announced. Returns whether it was announced.
+    fn announce_replayed_updates(
+        &mut self,
+        updates: &[(String, ParameterValue)],
+        kind: &'static str,
+        what: &str,
+    ) -> bool {
+        match self.store.prepare(updates, false, &|_, _| Ok(())) {
+            Ok(change) => {
+                self.announce(&change);
+                true
+            }
+            Err(e) => {
+                self.report_once(kind, || format!("a replayed {what} is not announced: {e}"));
+                false
+            }
         }
     }
 
@@ -149,14 +158,8 @@ impl Ros {
             .zip(p.to_array())
             .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
             .collect();
-        match self.store.prepare(&updates, false, &|_, _| Ok(())) {
-            Ok(change) => {
-                let _ = self.checker.set_params(p);
-                self.announce(&change);
-            }
-            Err(e) => self.report_once("replay_params", || {
-                format!("a replayed parameter set is not announced: {e}")
-            }),
+        if self.announce_replayed_updates(&updates, "replay_params", "parameter set") {
+            let _ = self.checker.set_params(p);
         }
     }
 

@@ -26,6 +26,9 @@ def peer(script, *args, timeout_s=300):
     res = qc_peers.run_peer(script, *map(str, args), timeout_s=timeout_s)
     if res.returncode != 0 or not res.json or not res.json.get("ok"):
         raise SystemExit(res.describe())
+    if "report" in res.json and res.json["report"] is None:
+        raise SystemExit(f"{script}: the node printed no report at exit (rc "
+                         f"{res.json.get('node_rc')}):\n{res.json.get('node_stderr')}")
     return res.json
 
 
@@ -39,7 +42,8 @@ def row(name, rate_hz, rep, states, gaps, cpu=None):
     frac = lambda k: 100.0 * rep[k] / measured if measured else 0.0  # noqa: E731
     cpu_s = f" {cpu:.0f} |" if cpu is not None else " |"
     print(f"| {name} | {rate_hz} | {states} | {gaps} | {rep['commands_received']} "
-          f"| {rep['commands_superseded']} | {frac('command_delay_one_step'):.1f} "
+          f"| {rep['commands_applied']} | {rep['commands_superseded']} "
+          f"| {rep['commands_never_applied']} | {frac('command_delay_one_step'):.1f} "
           f"| {frac('command_delay_two_steps'):.1f} | {frac('command_delay_more_steps'):.1f} "
           f"| {rep['command_round_trip_p50_us'] / 1000:.3f} "
           f"/ {rep['command_round_trip_p99_us'] / 1000:.3f} "
@@ -57,9 +61,10 @@ def main() -> None:
     print("|---|")
     print(f"| {echo['p50_ms']:.3f} / {echo['p99_ms']:.3f} / {echo['max_ms']:.3f} |\n")
 
-    print("| controller | rate [Hz] | states | gaps | commands | superseded | delay 1 step [%] "
-          "| 2 steps [%] | more [%] | round trip p50 / p99 / max [ms] | node CPU [% of a core] |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|")
+    print("| controller | rate [Hz] | states | gaps | commands | applied | superseded "
+          "| never applied | delay 1 step [%] | 2 steps [%] | more [%] "
+          "| round trip p50 / p99 / max [ms] | node CPU [% of a core] |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|")
     for rate in [int(r) for r in a.rates.split(",")]:
         r = peer("peers/closed_loop_cyclone.py", a.seconds, *node_args(rate))
         row("Cyclone (Python)", rate, r["report"], r["states"], r["step_gaps"],

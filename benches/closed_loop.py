@@ -5,8 +5,12 @@ loop delay (steps from the state answered to the step the command applied to) an
 trip (a state's publication -> the node's receipt of its answer), beside the Cyclone-to-Cyclone
 echo of benches/loop_network.py in the same run; the rates at which a Cyclone controller holds
 a one-step delay; the node's CPU closed and open. Each part in its own loopback-only network
-namespace.
+namespace. The same with a controller in C (benches/c/closed_loop_controller.c on Cyclone's C
+API, built here with idlc and gcc: Debian's cyclonedds-dev), beside Cyclone's own C round trip
+(`ddsperf ping` / `pong`, Debian's cyclonedds-tools) in the same run: the Python controller's own
+wake-ups set its tail.
 
+    apt-get install cyclonedds-dev cyclonedds-tools      # the C controller and ddsperf
     cargo build --release && source .test-env/env.sh && python benches/closed_loop.py
 
 Prints Markdown tables.
@@ -14,6 +18,9 @@ Prints Markdown tables.
 
 import argparse
 import json
+import re
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -30,6 +37,40 @@ def peer(script, *args, timeout_s=300):
         raise SystemExit(f"{script}: the node printed no report at exit (rc "
                          f"{res.json.get('node_rc')}):\n{res.json.get('node_stderr')}")
     return res.json
+
+
+C_DIR = qc_peers.REPO_ROOT / "benches" / "c"
+
+
+def build_c_controller() -> Path:
+    """benches/c/closed_loop_controller.c built into target/bench-c/ (idlc for the types)."""
+    if not Path("/usr/include/dds/dds.h").exists() or shutil.which("idlc") is None:
+        raise SystemExit("the C controller needs Cyclone's C headers and idlc: "
+                         "apt-get install cyclonedds-dev")
+    out = qc_peers.REPO_ROOT / "target" / "bench-c"
+    out.mkdir(parents=True, exist_ok=True)
+    subprocess.run(["idlc", "-l", "c", str(C_DIR / "quarter_car.idl")], cwd=out, check=True)
+    exe = out / "closed_loop_controller"
+    subprocess.run(["gcc", "-O2", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
+                    str(C_DIR / "closed_loop_controller.c"), str(out / "quarter_car.c"),
+                    f"-I{out}", "-lddsc"], check=True)
+    return exe
+
+
+def ddsperf_round_trip(seconds: int) -> str:
+    """Cyclone's C ping/pong at 1 kHz in a namespace of its own: the last second's
+    "50% / 99% / max" of its round trip [ms]."""
+    if shutil.which("ddsperf") is None:
+        raise SystemExit("ddsperf missing: apt-get install cyclonedds-tools")
+    script = (f"ddsperf -D {seconds + 1} pong >/dev/null 2>&1 & "
+              f"ddsperf -D {seconds} ping 1000Hz; wait")
+    res = qc_peers.run_in_netns(["bash", "-c", script], timeout_s=seconds + 60)
+    lines = [m for m in re.finditer(r"50% ([\d.]+)us 90% [\d.]+us 99% ([\d.]+)us "
+                                    r"max ([\d.]+)us", res.stdout)]
+    if not lines:
+        raise SystemExit(res.describe())
+    p50, p99, mx = (float(v) / 1000 for v in lines[-1].groups())
+    return f"{p50:.3f} / {p99:.3f} / {mx:.3f}"
 
 
 def node_args(rate_hz):
@@ -57,9 +98,13 @@ def main() -> None:
     a = ap.parse_args()
     print(f"node binary: {qc_peers.qc_bin()}\n")
     echo = peer("peers/node_latency.py", 3000, 2)["cyclone_echo"]
-    print("| Cyclone -> Cyclone echo (Python both ends, 3000 at 500 Hz), p50 / p99 / max [ms] |")
-    print("|---|")
-    print(f"| {echo['p50_ms']:.3f} / {echo['p99_ms']:.3f} / {echo['max_ms']:.3f} |\n")
+    c_controller = build_c_controller()
+    print("| Cyclone -> Cyclone echo, no quarter-car in it | round trip p50 / p99 / max [ms] |")
+    print("|---|---|")
+    print(f"| Python both ends (3000 at 500 Hz) | {echo['p50_ms']:.3f} / {echo['p99_ms']:.3f} "
+          f"/ {echo['max_ms']:.3f} |")
+    print(f"| C both ends (ddsperf ping 1000Hz / pong: the last second of 5) "
+          f"| {ddsperf_round_trip(5)} |\n")
 
     print("| controller | rate [Hz] | states | gaps | commands | applied | superseded "
           "| never applied | delay 1 step [%] | 2 steps [%] | more [%] "
@@ -69,9 +114,12 @@ def main() -> None:
         r = peer("peers/closed_loop_cyclone.py", a.seconds, *node_args(rate))
         row("Cyclone (Python)", rate, r["report"], r["states"], r["step_gaps"],
             r["node_cpu_percent"])
+        r = peer(C_DIR / "closed_loop_c_peer.py", c_controller, a.seconds, *node_args(rate))
+        row("Cyclone (C)", rate, r["report"], r["states"], r["step_gaps"],
+            r["node_cpu_percent"])
     r = peer("peers/closed_loop_cyclone.py", a.seconds, "--open", *node_args(1000))
-    print(f"| none (open loop, Cyclone reader) | 1000 | {r['states']} | {r['step_gaps']} | - | - "
-          f"| - | - | - | - | {r['node_cpu_percent']:.0f} |")
+    print(f"| none (open loop, Cyclone reader) | 1000 | {r['states']} | {r['step_gaps']} | - | - | - "
+          f"| - | - | - | - | - | {r['node_cpu_percent']:.0f} |")
     n = int(a.seconds * 1000)
     r = peer("peers/run_example.py", json.dumps(node_args(1000)),
              str(qc_peers.REPO_ROOT / "examples" / "closed_loop.py"), "--law", "skyhook",

@@ -2,14 +2,22 @@ use super::*;
 use crate::model::{Integrator, Model, RoadSpan};
 use crate::road::{self, Road};
 
+/// `steps` exact 1 ms steps of `params` over `road`, from rest.
+pub(super) fn simulate(params: &Params, road: &impl Road, steps: u64) -> StateSeries {
+    let mut model = Model::new(*params, 1e-3, Integrator::Exact).unwrap();
+    let mut s = StateSeries::default();
+    crate::sim::run_road(&mut model, road, steps, |n, t, o| s.push_outputs(n, t, o));
+    s
+}
+
 /// A continuous-phase stepped sine from rest (as the node runs it): no metadata at all.
 fn stepped(params: &Params, freqs: &[f64], dwell_s: f64) -> StateSeries {
     let road = road::SteppedSine::new(freqs, 0.02, dwell_s).unwrap();
-    let mut model = Model::new(*params, 1e-3, Integrator::Exact).unwrap();
-    let mut s = StateSeries::default();
-    let steps = (freqs.len() as f64 * dwell_s / 1e-3).round() as u64;
-    crate::sim::run_road(&mut model, &road, steps, |n, t, o| s.push_outputs(n, t, o));
-    s
+    simulate(
+        params,
+        &road,
+        (freqs.len() as f64 * dwell_s / 1e-3).round() as u64,
+    )
 }
 
 #[test]
@@ -212,20 +220,14 @@ fn zero_road_and_too_few_states() {
 fn h1_of_a_chirp_matches_theory_where_coherent() {
     let p = Params::paper_base_case();
     let road = road::Chirp::new(0.2, 30.0, 400.0, 0.02, road::Sweep::Logarithmic).unwrap();
-    let mut model = Model::new(p, 1e-3, Integrator::Exact).unwrap();
-    let mut s = StateSeries::default();
-    crate::sim::run_road(&mut model, &road, 400_000, |n, t, o| {
-        s.push_outputs(n, t, o)
-    });
-    let hints = Hints {
-        road_source: Some("chirp".into()),
-        chirp: Some(road),
-        ..Default::default()
-    };
     let input = Input {
-        series: s,
+        series: simulate(&p, &road, 400_000),
         params: vec![(0, p)],
-        hints,
+        hints: Hints {
+            road_source: Some("chirp".into()),
+            chirp: Some(road),
+            ..Default::default()
+        },
         ..Default::default()
     };
     let a = analyze(&input, &Options::default()).unwrap();

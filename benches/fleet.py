@@ -6,12 +6,12 @@ and whether every state reaches a subscriber, counted by two kinds of subscriber
     cd /work/main && source .test-env/env.sh
     cargo build --release --locked
     python benches/fleet.py [--seconds 10] [--cars 10,100] [--subscribers rclpy,cyclone]
-                            [--capture DIR] [--json]
+                            [--depth 1000] [--capture DIR] [--json]
 
 For each configuration, one after the other in one loopback-only network namespace: the node
 starts; subscribers take `~/state` of a sample of cars (the first, the middle and the last), one
 process per car and kind: `rclpy` (rmw_fastrtps_cpp) and `cyclone` (Cyclone DDS's reader), both
-reliable, keep-last 1000. Once each of them gets states, CPU (user and system time of every
+reliable, keep-last `--depth` (1000). Once each of them gets states, CPU (user and system time of every
 thread, from /proc/PID/task/*/stat) is measured over `--seconds`; then SIGINT, and the statistics
 at exit (`--json`, one document per car) give every car's steps, published states, dropped
 samples (output_drops, publish_errors) and overruns. Each subscriber counts the gaps in the steps
@@ -42,8 +42,8 @@ import qc_peers  # noqa: E402
 from node_cpu import measure  # noqa: E402
 
 RATE_HZ = 1000
-# The subscribers' reader history: deep enough that a reader's own history never overflows in
-# a stall of a second, so a gap is one the reader was not given.
+# The subscribers' reader history (keep-last; `--depth`): a subscriber that falls further behind
+# than this loses the oldest states from its own history, a gap the node did not cause.
 SUB_DEPTH = 1000
 
 
@@ -77,16 +77,16 @@ def _write_loop(got: dict, lock: threading.Lock, out_file: str, refresh=None) ->
         time.sleep(0.2)
 
 
-def subscribe(kind: str, topic: str, out_file: str) -> None:
+def subscribe(kind: str, topic: str, out_file: str, depth: int) -> None:
     """A subscriber process: takes `topic`'s states, and every 0.2 s writes what it took
     (count, gaps and missing steps, samples its DDS reader reports lost, when the first came)
-    to `out_file`. `kind`: `rclpy` (rmw_fastrtps_cpp, keep-last `SUB_DEPTH`), `cyclone` (Cyclone
-    DDS's reader, keep-last `SUB_DEPTH`, taken on a thread of its own)."""
+    to `out_file`. `kind`: `rclpy` (rmw_fastrtps_cpp, keep-last `depth`), `cyclone` (Cyclone
+    DDS's reader, keep-last `depth`, taken on a thread of its own)."""
     got, lock, on_step = _gap_counter()
     if kind == "cyclone":
         T = qc_peers.cyclone_types()
         dp = qc_peers.cyclone_participant()
-        reader = qc_peers.cyclone_reader(dp, topic, T.QuarterCarState, qc_peers.ros_qos(SUB_DEPTH))
+        reader = qc_peers.cyclone_reader(dp, topic, T.QuarterCarState, qc_peers.ros_qos(depth))
 
         def on_samples(samples, _arrival_ns) -> None:
             for m in samples:
@@ -118,7 +118,7 @@ def subscribe(kind: str, topic: str, out_file: str) -> None:
 
     with qc_peers.rclpy_node(f"qc_fleet_sub_{os.getpid()}") as n:
         n.create_subscription(QuarterCarState, topic, lambda m: on_step(m.step),
-                              QoSProfile(depth=SUB_DEPTH, reliability=ReliabilityPolicy.RELIABLE),
+                              QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE),
                               event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost,
                                                                        matched=on_matched))
         _write_loop(got, lock, out_file)
@@ -195,7 +195,7 @@ def rtps_submessages(pcap: Path) -> dict:
     return counts
 
 
-def run_config(cars: int, seconds: float, tmp: Path, kinds: list[str],
+def run_config(cars: int, seconds: float, tmp: Path, kinds: list[str], depth: int,
                capture: Path | None = None) -> dict:
     if cars == 1:
         args, names = ["run", "--json"], ["/quarter_car"]
@@ -212,11 +212,11 @@ def run_config(cars: int, seconds: float, tmp: Path, kinds: list[str],
         pcap = capture / f"fleet_{cars}.pcap"
         dump = subprocess.Popen(["tcpdump", "-i", "lo", "-s", "512", "-B", "65536", "-U", "-w", str(pcap),
                                  "udp"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    t0 = time.time()
+    t0 = out["t0"] = time.time()  # the subscribers' matched_at and first_at count from here
     # One subscriber process per sampled car and kind (one rclpy process takes some 3000 states
     # a second at most here: more would be the subscriber's limit, not the node's).
     subs = {(kind, name): subprocess.Popen(
-                [sys.executable, __file__, "--subscribe", kind, f"{name}/state", str(f)],
+                [sys.executable, __file__, "--subscribe", kind, f"{name}/state", str(f), str(depth)],
                 stdin=subprocess.DEVNULL)
             for kind in kinds for name, f in subs_of[kind]}
     try:
@@ -286,12 +286,13 @@ def run_config(cars: int, seconds: float, tmp: Path, kinds: list[str],
     return out
 
 
-def inner(seconds: float, cars: list[int], kinds: list[str], capture: Path | None) -> dict:
+def inner(seconds: float, cars: list[int], kinds: list[str], depth: int,
+          capture: Path | None) -> dict:
     qc_peers.assert_loopback_only()
     load = Path("/proc/loadavg").read_text().split()[:3]
     with tempfile.TemporaryDirectory() as d:
-        runs = [run_config(n, seconds, Path(d), kinds, capture) for n in [1] + cars]
-    return {"seconds": seconds, "load_before": load,
+        runs = [run_config(n, seconds, Path(d), kinds, depth, capture) for n in [1] + cars]
+    return {"seconds": seconds, "depth": depth, "load_before": load,
             "load_after": Path("/proc/loadavg").read_text().split()[:3], "runs": runs}
 
 
@@ -302,7 +303,7 @@ def fmt_s(x) -> str:
 def report(res: dict) -> str:
     kinds = res["runs"][0]["kinds"]
     lines = [f"load average before {' '.join(res['load_before'])}, after {' '.join(res['load_after'])}; "
-             f"{res['seconds']} s each at {RATE_HZ} Hz", "",
+             f"{res['seconds']} s each at {RATE_HZ} Hz; subscribers keep-last {res['depth']}", "",
              "| node | % of a core | % per car | steps | published (per s) | dropped | overruns | "
              + " | ".join(f"{k}: gaps (measured / all), missing, DDS lost" for k in kinds)
              + " | UDP receive-buffer drops (node / subscribers) | node started, matched, receiving in |",
@@ -331,25 +332,28 @@ def main() -> None:
     ap.add_argument("--cars", default="10,100")
     ap.add_argument("--subscribers", default="rclpy,cyclone",
                     help="subscriber kinds on each sampled car, each a process: rclpy, cyclone")
+    ap.add_argument("--depth", type=int, default=SUB_DEPTH,
+                    help="the subscribers' keep-last depth")
     ap.add_argument("--capture", type=Path,
                     help="capture each configuration's traffic (tcpdump) into this folder and count "
                          "its RTPS GAPs and ACKNACK requests (tshark)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--inner", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--subscribe", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--subscribe", nargs=4, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.subscribe:
-        subscribe(*a.subscribe)
+        kind, topic, out_file, depth = a.subscribe
+        subscribe(kind, topic, out_file, int(depth))
         return
     cars = [int(c) for c in a.cars.split(",") if c]
     kinds = [k for k in a.subscribers.split(",") if k]
     if not kinds or any(k not in ("rclpy", "cyclone") for k in kinds):
         sys.exit(f"--subscribers {a.subscribers!r}: name rclpy and/or cyclone, comma-separated")
     if a.inner:
-        qc_peers.emit(inner(a.seconds, cars, kinds, a.capture))
+        qc_peers.emit(inner(a.seconds, cars, kinds, a.depth, a.capture))
         return
     cmd = [sys.executable, __file__, "--inner", "--seconds", str(a.seconds), "--cars", a.cars,
-           "--subscribers", a.subscribers] + (["--capture", str(a.capture.resolve())] if a.capture else [])
+           "--subscribers", a.subscribers, "--depth", str(a.depth)] + (["--capture", str(a.capture.resolve())] if a.capture else [])
     res = qc_peers.run_in_netns(cmd, timeout_s=60 + (len(cars) + 1) * (a.seconds + 260),
                                 env=qc_peers.peer_env())
     if res.json is None:

@@ -33,6 +33,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Callable
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "py"))
@@ -47,7 +48,7 @@ RATE_HZ = 1000
 SUB_DEPTH = 1000
 
 
-def _gap_counter() -> tuple[dict, threading.Lock, "callable"]:
+def _gap_counter() -> tuple[dict, threading.Lock, Callable[[int], None]]:
     """What a subscriber counts, and the function that counts one received step."""
     got = {"received": 0, "gaps": 0, "missing": 0, "dds_lost": 0, "last": None, "first_at": None,
            "matched_at": None}
@@ -159,7 +160,8 @@ def read_sub(path: Path) -> dict:
     try:
         return json.loads(path.read_text())
     except (OSError, ValueError):
-        return {"received": 0, "gaps": 0, "missing": 0, "dds_lost": 0, "first_at": None}
+        return {"received": 0, "gaps": 0, "missing": 0, "dds_lost": 0, "first_at": None,
+                "matched_at": None}
 
 
 # RTPS vendor ids (the header of every datagram).
@@ -170,7 +172,8 @@ def rtps_submessages(pcap: Path) -> dict:
     """RTPS submessages in a capture, by sender (the datagram's vendor id: the node is rustdds,
     rclpy Fast DDS) and kind (tshark's RTPS dissector). GAPs are what a writer sends for samples
     it no longer has (or will not send); datagrams with an ACKNACK whose bitmap is not empty are a
-    reader asking for samples it missed."""
+    reader asking for samples it missed. The capture keeps 512 bytes of each datagram: what lies
+    past them (in a datagram of several samples) is not counted."""
     kinds = {"0x08": "gap", "0x06": "acknack", "0x07": "heartbeat", "0x15": "data"}
 
     def tshark(*args: str) -> list[str]:

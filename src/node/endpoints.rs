@@ -97,11 +97,72 @@ pub(super) struct Polled {
     pub(super) cyclone: services::ParamServers,
     /// Simulation control (simulation_interfaces), with what the loop tells it.
     pub(super) sim: sim_services::SimServices,
+    /// The poll token of simulation control's first server (its servers have this and the
+    /// following ones; the parameter servers those from [`PARAMS_FIRST_TOKEN`] to before it).
+    pub(super) sim_first_token: usize,
     pub(super) sim_sync: std::sync::Arc<SimSync>,
     pub(super) publish_every: u64,
     pub(super) diag_pub: Publisher<DiagnosticArray>,
     /// For the service servers' matching and the discovery log; last, as it was made first.
     pub(super) participant: rustdds::DomainParticipant,
+}
+
+// The poll tokens of the ROS thread's readers and servers.
+const ROAD_TOKEN: usize = 0;
+const SP_TOKEN: usize = 1;
+const CLOCK_TOKEN: usize = 2;
+const ACTUATOR_TOKEN: usize = 3;
+const PARAMS_FIRST_TOKEN: usize = 4;
+
+/// Which of [`Polled`]'s readers and servers have something new: each `take` costs a syscall
+/// (rustdds drains the reader's notification socket), so the ROS thread takes only from
+/// those whose poll token fired. The poll is edge-triggered and rustdds notifies after the
+/// sample is in the reader's cache: one that did not fire has nothing since it was drained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Fired {
+    pub(super) road: bool,
+    pub(super) sp: bool,
+    pub(super) clock: bool,
+    pub(super) actuator: bool,
+    /// Any parameter server, of either mapping.
+    pub(super) params: bool,
+    /// Any simulation-control server.
+    pub(super) sim: bool,
+}
+
+impl Fired {
+    /// Everything: for the first round, which takes what came before the poll was set up.
+    pub(super) const ALL: Fired = Fired {
+        road: true,
+        sp: true,
+        clock: true,
+        actuator: true,
+        params: true,
+        sim: true,
+    };
+
+    /// What the poll `tokens` that fired name, simulation control's being from `sim_first_token`.
+    pub(super) fn from_tokens(tokens: impl IntoIterator<Item = usize>, sim_first_token: usize) -> Self {
+        let mut f = Fired {
+            road: false,
+            sp: false,
+            clock: false,
+            actuator: false,
+            params: false,
+            sim: false,
+        };
+        for t in tokens {
+            match t {
+                ROAD_TOKEN => f.road = true,
+                SP_TOKEN => f.sp = true,
+                CLOCK_TOKEN => f.clock = true,
+                ACTUATOR_TOKEN => f.actuator = true,
+                t if t < sim_first_token => f.params = true,
+                _ => f.sim = true,
+            }
+        }
+        f
+    }
 }
 
 /// The node's name and namespace from its plan.
@@ -244,17 +305,18 @@ impl Endpoints {
         let mut sim = sim_services::SimServices::new(&mut node, &resolve_service, control)?;
 
         let poll = mio1::Poll::new().context("mio poll")?;
-        {
+        let sim_first_token = {
             use mio1::{Interest, Token};
             let reg = poll.registry();
-            reg.register(&mut road_sub, Token(0), Interest::READABLE)?;
-            reg.register(&mut sp_sub, Token(1), Interest::READABLE)?;
-            reg.register(&mut clock_sub, Token(2), Interest::READABLE)?;
-            reg.register(&mut actuator_sub, Token(3), Interest::READABLE)?;
-            let next = fastrtps.register(reg, 4)?;
+            reg.register(&mut road_sub, Token(ROAD_TOKEN), Interest::READABLE)?;
+            reg.register(&mut sp_sub, Token(SP_TOKEN), Interest::READABLE)?;
+            reg.register(&mut clock_sub, Token(CLOCK_TOKEN), Interest::READABLE)?;
+            reg.register(&mut actuator_sub, Token(ACTUATOR_TOKEN), Interest::READABLE)?;
+            let next = fastrtps.register(reg, PARAMS_FIRST_TOKEN)?;
             let next = cyclone.register(reg, next)?;
             sim.register(reg, next)?;
-        }
+            next
+        };
         Ok(Self {
             node,
             state_pub,
@@ -268,6 +330,7 @@ impl Endpoints {
                 fastrtps,
                 cyclone,
                 sim,
+                sim_first_token,
                 sim_sync: Default::default(),
                 publish_every: plan.publish_every,
                 diag_pub,

@@ -343,6 +343,12 @@ impl SimServices {
         self.quitting_since
     }
 
+    /// Whether [`SimServices::serve`] has work with no new request: [`SimServices::busy`], or
+    /// result requests waiting for their goal.
+    pub fn has_work(&self) -> bool {
+        self.busy() || !self.action.waiting.is_empty()
+    }
+
     /// Replies held back or waiting for the loop (the ROS thread polls faster meanwhile).
     pub fn busy(&self) -> bool {
         self.run.is_some()

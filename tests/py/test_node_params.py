@@ -20,6 +20,8 @@ def params_run():
     res = qc_peers.run_peer("peers/node_params.py", timeout_s=150)
     print(res.describe())
     assert res.returncode == 0 and res.json and res.json["ok"], res.describe()
+    # What the Cyclone DDS library in the peer logged (warnings go to its stderr).
+    res.json["peer_stderr"] = res.stderr
     return res.json
 
 
@@ -91,3 +93,11 @@ def test_sigint_ends_the_node_cleanly_with_its_report(params_run):
     rep = r["node_report"]
     assert rep["params_applied"] == 5 and rep["params_rejected"] == 8
     assert rep["steps"] >= r["received"]
+
+
+def test_cyclone_finds_no_malformed_message_from_the_node(params_run):
+    # rustdds's preemptive ACKNACK had base 0 for every writer, which is not a valid
+    # SequenceNumberSet (DDSI-RTPS 8.3.5.5) and which Cyclone takes from eProsima and RTI
+    # only: it logged "malformed packet received from vendor 1.18" at discovery and dropped
+    # them (vendor/rustdds/PATCHED.md, change 1). Cyclone now gets base 1.
+    assert "malformed" not in params_run["peer_stderr"], params_run["peer_stderr"][-4000:]

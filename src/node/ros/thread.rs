@@ -9,7 +9,7 @@ use ros2_client::builtin_interfaces::Time;
 use ros2_client::log::LogLevel;
 use rustdds::mio1;
 
-use crate::node::endpoints::{Polled, Resolved};
+use crate::node::endpoints::{Fired, Polled, Resolved};
 use crate::node::stats::{self};
 use crate::node::{os, ros_args, services, sim_services};
 
@@ -131,6 +131,8 @@ pub(in crate::node) fn ros_thread(
     let mut subscribed = SubscriberWatch::default();
     let started = Instant::now();
     let mut poll_timeout = Duration::from_millis(50);
+    // The first round takes whatever came before the poll was set up.
+    let mut first_round = true;
     loop {
         // Woken for the next /diagnostics too, so its periods keep their length.
         let timeout = poll_timeout.min(next_diag.saturating_duration_since(Instant::now()));
@@ -139,10 +141,26 @@ pub(in crate::node) fn ros_thread(
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
             Err(e) => return Err(e).context("polling DDS readers"),
         }
-        drain(&io.road_sub, |m| ros.on_road(m));
-        drain(&io.clock_sub, |m| ros.on_clock(m));
-        drain(&io.sp_sub, |m| ros.on_suspension_params(m));
-        drain(&io.actuator_sub, |m| ros.on_actuator(m));
+        // Only the readers and servers whose token fired are taken from: a take costs a
+        // syscall even when empty, and some 30 of them on every wake were most of this
+        // thread's syscalls (BENCHMARKS.md, "Where a car's CPU goes").
+        let fired = if std::mem::take(&mut first_round) {
+            Fired::ALL
+        } else {
+            Fired::from_tokens(events.iter().map(|e| e.token().0), io.sim_first_token)
+        };
+        if fired.road {
+            drain(&io.road_sub, |m| ros.on_road(m));
+        }
+        if fired.clock {
+            drain(&io.clock_sub, |m| ros.on_clock(m));
+        }
+        if fired.sp {
+            drain(&io.sp_sub, |m| ros.on_suspension_params(m));
+        }
+        if fired.actuator {
+            drain(&io.actuator_sub, |m| ros.on_actuator(m));
+        }
         ros.report_loop_refusals(&mut refusals_seen);
         if !subscribed.signalled() {
             subscribed.update(ros);
@@ -172,12 +190,13 @@ pub(in crate::node) fn ros_thread(
                 None => break,
             }
         }
-        {
+        // Held replies are sent as soon as their client can hear them, new request or not.
+        if fired.params || io.fastrtps.pending() + io.cyclone.pending() > 0 {
             let mut readers = services::Readers::new(&io.participant);
             io.fastrtps.serve(ros, &mut readers);
             io.cyclone.serve(ros, &mut readers);
         }
-        {
+        if fired.sim || io.sim.has_work() {
             let mut readers = services::Readers::new(&io.participant);
             let mut link = sim_services::LoopLink {
                 commands: &mut ros.commands,

@@ -142,7 +142,10 @@ impl Fired {
     };
 
     /// What the poll `tokens` that fired name, simulation control's being from `sim_first_token`.
-    pub(super) fn from_tokens(tokens: impl IntoIterator<Item = usize>, sim_first_token: usize) -> Self {
+    pub(super) fn from_tokens(
+        tokens: impl IntoIterator<Item = usize>,
+        sim_first_token: usize,
+    ) -> Self {
         let mut f = Fired {
             road: false,
             sp: false,

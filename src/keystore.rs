@@ -105,6 +105,12 @@ pub enum Role {
         /// The node's fully qualified name (`/quarter_car`).
         node: String,
     },
+    /// A peer that drives the node named here: reads its state, publishes its road and calls
+    /// its parameter services (get, set, list, describe), nothing else of it.
+    Driver {
+        /// The node's fully qualified name (`/quarter_car`).
+        node: String,
+    },
 }
 
 /// The DDS topics a participant may publish and subscribe.
@@ -190,6 +196,30 @@ pub fn state_reader_topics(peer: &str, node: &str) -> TopicGrant {
     g
 }
 
+/// The parameter services a [`Role::Driver`] may call.
+const DRIVER_SERVICES: [&str; 6] = [
+    "describe_parameters",
+    "get_parameter_types",
+    "get_parameters",
+    "list_parameters",
+    "set_parameters",
+    "set_parameters_atomically",
+];
+
+/// A peer (enclave `peer`) that drives `node`: what a state reader may, plus writing the node's
+/// road and calling its parameter services (requests published, replies subscribed).
+pub fn driver_topics(peer: &str, node: &str) -> TopicGrant {
+    let mut g = state_reader_topics(peer, node);
+    g.publish.push(format!("rt{node}/road_profile"));
+    for s in DRIVER_SERVICES {
+        g.publish.push(format!("rq{node}/{s}Request"));
+        g.subscribe.push(format!("rr{node}/{s}Reply"));
+    }
+    g.publish.sort();
+    g.subscribe.sort();
+    g
+}
+
 /// Checks an enclave path as sros2 does (a valid absolute ROS namespace).
 pub fn check_enclave_path(path: &str) -> Result<(), KeystoreError> {
     let bad = || KeystoreError::BadEnclave(path.to_string());
@@ -266,7 +296,7 @@ pub fn create_enclave(
     domain_id: u16,
 ) -> Result<PathBuf, KeystoreError> {
     check_enclave_path(enclave)?;
-    if let Role::StateReader { node } = role {
+    if let Role::StateReader { node } | Role::Driver { node } = role {
         check_enclave_path(node)?;
     }
     if !dir.join("public/ca.cert.pem").exists() {
@@ -297,14 +327,21 @@ pub fn create_enclave(
     let grant = match role {
         Role::Node => node_topics(enclave),
         Role::StateReader { node } => state_reader_topics(enclave, node),
+        Role::Driver { node } => driver_topics(enclave, node),
     };
     let perm_xml = permissions_xml(enclave, domain_id, &grant, SystemTime::now());
     write(&ed.join("permissions.xml"), perm_xml.as_bytes())?;
-    let perm_ca = read_cert(&dir.join("public/permissions_ca.cert.pem"))?;
-    let perm_ca_key = read_key(&dir.join("private/permissions_ca.key.pem"))?;
-    let signed = smime_sign(&perm_ca, &perm_ca_key, perm_xml.as_bytes())?;
+    let signed = sign_with_permissions_ca(dir, perm_xml.as_bytes())?;
     write(&ed.join("permissions.p7s"), &signed)?;
     Ok(ed)
+}
+
+/// `document` (a governance or permissions XML) signed by keystore `dir`'s permissions CA, as
+/// S/MIME: what to write to a `.p7s` after editing the XML by hand.
+pub fn sign_with_permissions_ca(dir: &Path, document: &[u8]) -> Result<Vec<u8>, KeystoreError> {
+    let perm_ca = read_cert(&dir.join("public/permissions_ca.cert.pem"))?;
+    let perm_ca_key = read_key(&dir.join("private/permissions_ca.key.pem"))?;
+    smime_sign(&perm_ca, &perm_ca_key, document)
 }
 
 /// `../..` from an enclave directory back up to the keystore root, for relative links.

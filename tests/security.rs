@@ -23,7 +23,7 @@ use rustdds::{
     no_key::DataReader,
     policy::{Durability, History, Reliability},
     CDRDeserializerAdapter, DomainParticipant, DomainParticipantBuilder,
-    DomainParticipantSecurityConfigFiles, QosPolicies, QosPolicyBuilder, TopicKind,
+    DomainParticipantSecurityConfigFiles, QosPolicies, QosPolicyBuilder, RTPSEntity as _, TopicKind,
 };
 
 const QC: &str = env!("CARGO_BIN_EXE_quarter-car");
@@ -103,6 +103,49 @@ impl Drop for Node {
     fn drop(&mut self) {
         let _ = self.0.kill();
         let _ = self.0.wait();
+    }
+}
+
+/// The node's log lines saying DDS security refused a participant, and which ones name the GUID
+/// prefix `prefix` (12 bytes, Fast DDS's dotted form).
+fn refusals<'a>(log_text: &'a str, prefix: &str) -> (Vec<&'a str>, Vec<&'a str>) {
+    let all: Vec<&str> = log_text
+        .lines()
+        .filter(|l| l.contains("DDS security refused participant"))
+        .collect();
+    let this = all
+        .iter()
+        .copied()
+        .filter(|l| l.contains(&format!("participant {prefix}:")))
+        .collect();
+    (all, this)
+}
+
+/// A rustdds participant's GUID prefix in Fast DDS's dotted form (`01.0f.....`), as the node
+/// logs it.
+fn dotted_prefix(dp: &DomainParticipant) -> String {
+    // The GUID's Debug form starts with the prefix's 24 hex digits.
+    let hex: String = format!("{:?}", dp.guid().prefix)
+        .chars()
+        .filter(char::is_ascii_hexdigit)
+        .take(24)
+        .collect();
+    assert_eq!(hex.len(), 24, "GUID prefix {:?}", dp.guid().prefix);
+    (0..12)
+        .map(|i| &hex[2 * i..2 * i + 2])
+        .collect::<Vec<_>>()
+        .join(".")
+}
+
+/// Waits up to `within` for the node's log to say it refused the participant `prefix`; the log.
+fn wait_for_refusal(log: &Path, prefix: &str, within: Duration) -> String {
+    let deadline = Instant::now() + within;
+    loop {
+        let text = std::fs::read_to_string(log).unwrap_or_default();
+        if !refusals(&text, prefix).1.is_empty() || Instant::now() > deadline {
+            return text;
+        }
+        std::thread::sleep(Duration::from_millis(50));
     }
 }
 
@@ -315,11 +358,30 @@ fn a_secure_peer_reads_the_state_and_peers_without_valid_credentials_get_nothing
     );
     assert_eq!(impostors, 0, "a participant of another CA read the state");
     assert!(node.0.try_wait().unwrap().is_none(), "the node stopped");
-    let log_text = std::fs::read_to_string(&log).unwrap();
+    // The two refused participants are logged once each, with why; the viewer is not.
+    let stranger_id = dotted_prefix(&stranger_dp);
+    let impostor_id = dotted_prefix(&impostor_dp);
+    wait_for_refusal(&log, &stranger_id, Duration::from_secs(30));
+    let log_text = wait_for_refusal(&log, &impostor_id, Duration::from_secs(30));
     assert!(
         log_text.contains("DDS security on, enclave /quarter_car"),
         "{log_text}"
     );
+    let (all, stranger_lines) = refusals(&log_text, &stranger_id);
+    assert_eq!(stranger_lines.len(), 1, "the stranger {stranger_id}:\n{log_text}");
+    assert!(
+        stranger_lines[0].contains("authentication: it has no compatible security"),
+        "{}",
+        stranger_lines[0]
+    );
+    let (_, impostor_lines) = refusals(&log_text, &impostor_id);
+    assert_eq!(impostor_lines.len(), 1, "the impostor {impostor_id}:\n{log_text}");
+    assert!(
+        impostor_lines[0].contains("authentication: "),
+        "{}",
+        impostor_lines[0]
+    );
+    assert_eq!(all.len(), 2, "refused: {all:#?}");
 }
 
 #[test]
@@ -501,10 +563,10 @@ fn bench_node_cpu_secure_and_not() {
     );
 }
 
-/// Builds tests/fastdds/secure_reader.cpp against Debian's Fast DDS 2.9 into `dir`.
-fn fastdds_reader(dir: &Path) -> PathBuf {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fastdds/secure_reader.cpp");
-    let bin = dir.join("secure_reader");
+/// Builds tests/fastdds/secure_peer.cpp against Debian's Fast DDS 2.9 into `dir`.
+fn fastdds_peer(dir: &Path) -> PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fastdds/secure_peer.cpp");
+    let bin = dir.join("secure_peer");
     let out = Command::new("c++")
         .args(["-O1", "-std=c++17"])
         .arg(&src)
@@ -522,7 +584,26 @@ fn fastdds_reader(dir: &Path) -> PathBuf {
     bin
 }
 
-/// The JSON line a Fast DDS reader printed.
+/// Starts the Fast DDS peer with `enclave` (or none) on the node `/quarter_car`: it reads until
+/// `wanted` states (and what `options` ask is done) or `deadline_s`.
+fn start_fastdds_peer(
+    bin: &Path,
+    enclave: Option<&Path>,
+    wanted: &str,
+    deadline_s: &str,
+    options: &[&str],
+) -> Child {
+    let enclave = enclave.map_or("none".into(), |p| p.to_string_lossy().into_owned());
+    Command::new(bin)
+        .args([&enclave, "/quarter_car", wanted, deadline_s])
+        .args(options)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("Fast DDS peer")
+}
+
+/// The JSON line a Fast DDS peer printed.
 fn fastdds_result(child: Child) -> serde_json::Value {
     let out = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -532,7 +613,7 @@ fn fastdds_result(child: Child) -> serde_json::Value {
         .unwrap_or_default();
     serde_json::from_str(line).unwrap_or_else(|e| {
         panic!(
-            "Fast DDS reader output {stdout:?} ({e}); stderr:\n{}",
+            "Fast DDS peer output {stdout:?} ({e}); stderr:\n{}",
             String::from_utf8_lossy(&out.stderr)
         )
     })
@@ -546,19 +627,13 @@ fn fastdds_result(child: Child) -> serde_json::Value {
 fn a_secure_fast_dds_peer_reads_the_state_and_fast_dds_peers_without_credentials_get_nothing() {
     private_network();
     let tmp = tempfile::tempdir().unwrap();
-    let reader = fastdds_reader(tmp.path());
+    let peer = fastdds_peer(tmp.path());
     let ks = keystore(tmp.path());
     let other = keystore(&tmp.path().join("other"));
     let log = tmp.path().join("node.log");
     let mut node = Node(start_node(Some(&ks), &log, &[]));
     let run = |enclave: Option<PathBuf>, wanted: &str, deadline_s: &str| {
-        let enclave = enclave.map_or("none".into(), |p| p.to_string_lossy().into_owned());
-        Command::new(&reader)
-            .args([&enclave, "rt/quarter_car/state", wanted, deadline_s])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("Fast DDS reader")
+        start_fastdds_peer(&peer, enclave.as_deref(), wanted, deadline_s, &[])
     };
     // The refused two watch for 30 s (longer than the viewer needs for its 3000 states).
     let viewer = run(Some(keystore::enclave_dir(&ks, "/viewer")), "3000", "90");
@@ -582,5 +657,308 @@ fn a_secure_fast_dds_peer_reads_the_state_and_fast_dds_peers_without_credentials
     assert!(
         node.0.try_wait().unwrap().is_none(),
         "the node stopped:\n{log_text}"
+    );
+    // The node logged each refused Fast DDS participant once, the viewer not.
+    for (who, p) in [("stranger", &stranger), ("impostor", &impostor)] {
+        let id = p["guid_prefix"].as_str().unwrap();
+        let (_, lines) = refusals(&log_text, id);
+        assert_eq!(lines.len(), 1, "the {who} {id}:\n{log_text}");
+    }
+    let (all, _) = refusals(&log_text, "");
+    assert_eq!(all.len(), 2, "refused: {all:#?}");
+}
+
+/// The road the Fast DDS peers publish [m]: a value the node's own sine road never gives.
+const PEER_ROAD_M: f64 = 0.0125;
+
+/// A secure Fast DDS peer with a `--drives` enclave publishes the road and sets a parameter: the
+/// node under `road_source:=topic` follows that road (states carry exactly the published value)
+/// and takes the parameter (the reply says so and get_parameters reads it back), all over DDS
+/// Security with data encrypted.
+#[test]
+#[ignore = "intermittent as the Fast DDS reader above: its reply and state readers can miss the node's keys (issue 17)"]
+fn a_secure_fast_dds_peer_publishes_the_road_and_sets_a_parameter() {
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let peer = fastdds_peer(tmp.path());
+    let ks = keystore(tmp.path());
+    let ks_s = ks.to_str().unwrap();
+    ok(qc(&[
+        "keystore",
+        "enclave",
+        ks_s,
+        "/driver",
+        "--drives",
+        "/quarter_car",
+    ]));
+    let log = tmp.path().join("node.log");
+    let mut node = Node(start_node(
+        Some(&ks),
+        &log,
+        &["--ros-args", "-p", "road_source:=topic"],
+    ));
+    let driver = start_fastdds_peer(
+        &peer,
+        Some(&keystore::enclave_dir(&ks, "/driver")),
+        "2000",
+        "90",
+        &[
+            "--road",
+            &PEER_ROAD_M.to_string(),
+            "--set",
+            "suspension_damping",
+            "1500",
+        ],
+    );
+    let driver = fastdds_result(driver);
+    let log_text = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(driver["authorized"].as_u64() >= Some(1), "{driver}");
+    assert!(
+        driver["states"].as_u64() >= Some(2000),
+        "{driver}; node log:\n{log_text}"
+    );
+    assert_eq!(driver["gaps"], 0, "{driver}");
+    assert!(driver["road_written"].as_u64() > Some(0), "{driver}");
+    assert!(driver["road_states"].as_u64() > Some(0), "{driver}");
+    assert_eq!(driver["last_road_m"].as_f64(), Some(PEER_ROAD_M), "{driver}");
+    assert_eq!(driver["set_answered"], true, "{driver}; node log:\n{log_text}");
+    assert_eq!(driver["set_successful"], true, "{driver}");
+    assert_eq!(driver["got_value"].as_f64(), Some(1500.0), "{driver}");
+    assert!(
+        node.0.try_wait().unwrap().is_none(),
+        "the node stopped:\n{log_text}"
+    );
+    let (all, _) = refusals(&log_text, "");
+    assert!(all.is_empty(), "refused: {all:#?}");
+}
+
+/// `enclave`'s files copied into `to`, with a governance that leaves writing the node's road
+/// without access control (signed by the keystore's permissions CA, so it is valid): a peer with
+/// it creates a road writer its permissions deny, which its own access control would otherwise
+/// have stopped. What the node must refuse.
+fn rogue_enclave(ks: &Path, enclave: &str, to: &Path) -> PathBuf {
+    let from = keystore::enclave_dir(ks, enclave);
+    std::fs::create_dir_all(to).unwrap();
+    for f in [
+        "identity_ca.cert.pem",
+        "permissions_ca.cert.pem",
+        "cert.pem",
+        "key.pem",
+        "permissions.p7s",
+    ] {
+        std::fs::copy(from.join(f), to.join(f)).unwrap();
+    }
+    let unprotected_road = "<topic_access_rules>
+        <topic_rule>
+          <topic_expression>rt/quarter_car/road_profile</topic_expression>
+          <enable_discovery_protection>true</enable_discovery_protection>
+          <enable_liveliness_protection>true</enable_liveliness_protection>
+          <enable_read_access_control>false</enable_read_access_control>
+          <enable_write_access_control>false</enable_write_access_control>
+          <metadata_protection_kind>ENCRYPT</metadata_protection_kind>
+          <data_protection_kind>ENCRYPT</data_protection_kind>
+        </topic_rule>";
+    let governance = keystore::governance_xml(0).replace("<topic_access_rules>", unprotected_road);
+    assert!(governance.contains("rt/quarter_car/road_profile"));
+    let signed = keystore::sign_with_permissions_ca(ks, governance.as_bytes()).unwrap();
+    std::fs::write(to.join("governance.p7s"), signed).unwrap();
+    to.to_path_buf()
+}
+
+/// A Fast DDS peer whose permissions deny writing the road but which writes it anyway (its
+/// governance does not access-control the road): the node takes none of its samples and logs the
+/// refused participant once, naming the topic. A secure rustdds reader watches the state.
+#[test]
+fn a_peer_whose_permissions_deny_writing_the_road_is_refused_and_logged_once() {
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let peer = fastdds_peer(tmp.path());
+    let ks = keystore(tmp.path());
+    let rogue = rogue_enclave(&ks, "/viewer", &tmp.path().join("rogue"));
+    let log = tmp.path().join("node.log");
+    let mut node = Node(start_node(
+        Some(&ks),
+        &log,
+        &["--ros-args", "-p", "road_source:=topic"],
+    ));
+    let viewer_dp = participant(Some(&keystore::enclave_dir(&ks, "/viewer")));
+    let mut viewer = state_reader(&viewer_dp);
+    // It writes the road every 10 ms for 20 s (it asks for more states than it can get).
+    let writer = start_fastdds_peer(
+        &peer,
+        Some(&rogue),
+        "1000000",
+        "20",
+        &["--road", &PEER_ROAD_M.to_string()],
+    );
+    let mut got = Vec::new();
+    let mut writer = Some(writer);
+    let mut result = None;
+    while result.is_none() {
+        got.extend(drain(&mut viewer));
+        if let Some(status) = writer.as_mut().and_then(|w| w.try_wait().unwrap()) {
+            assert!(status.success(), "the Fast DDS peer failed: {status}");
+            result = Some(fastdds_result(writer.take().unwrap()));
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let result = result.unwrap();
+    got.extend(drain(&mut viewer));
+    let id = result["guid_prefix"].as_str().unwrap();
+    let log_text = wait_for_refusal(&log, id, Duration::from_secs(10));
+    assert!(
+        node.0.try_wait().unwrap().is_none(),
+        "the node stopped:\n{log_text}"
+    );
+    // The peer was a valid participant that wrote its road all along.
+    assert!(result["authorized"].as_u64() >= Some(1), "{result}");
+    assert!(result["road_written"].as_u64() > Some(1000), "{result}");
+    // The node never took it: under road_source topic the road stays 0 without samples.
+    assert!(got.len() > 1000, "the viewer read only {} states", got.len());
+    let moved: Vec<_> = got.iter().filter(|s| s.road_displacement != 0.0).collect();
+    assert!(
+        moved.is_empty(),
+        "{} of {} states have a road: first {:?}",
+        moved.len(),
+        got.len(),
+        moved.first()
+    );
+    let (all, lines) = refusals(&log_text, id);
+    assert_eq!(lines.len(), 1, "the peer {id}:\n{log_text}");
+    assert!(
+        lines[0].contains("access control: it may not publish to rt/quarter_car/road_profile"),
+        "{}",
+        lines[0]
+    );
+    assert_eq!(all.len(), 1, "refused: {all:#?}");
+}
+
+/// The node's CPU at 1 kHz and the road-to-state round trip, secure and not, alternating in the
+/// same run (a benchmark, not a test: BENCHMARKS.md). A rustdds peer (the `/driver` enclave when
+/// secure) publishes a road sample of a new value every 10 ms, stamped now, and reads the state:
+/// the round trip is from its write to the first state carrying that value. `cargo test
+/// --release --test security -- --ignored --nocapture bench_road_round_trip`.
+#[test]
+#[ignore]
+fn bench_road_round_trip_and_cpu_secure_and_not() {
+    use quarter_car::msgs::{Header, RoadProfile};
+    private_network();
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = keystore(tmp.path());
+    ok(qc(&[
+        "keystore",
+        "enclave",
+        ks.to_str().unwrap(),
+        "/driver",
+        "--drives",
+        "/quarter_car",
+    ]));
+    const MEASURE_S: f64 = 10.0;
+    let mut rows: Vec<(bool, f64, Vec<f64>)> = Vec::new();
+    for round in 0..2 {
+        for secure in [false, true] {
+            let log = tmp.path().join("node.log");
+            let node = Node(start_node(
+                secure.then_some(ks.as_path()),
+                &log,
+                &["--ros-args", "-p", "road_source:=topic"],
+            ));
+            let dp = participant(
+                secure
+                    .then(|| keystore::enclave_dir(&ks, "/driver"))
+                    .as_deref(),
+            );
+            let mut reader = state_reader(&dp);
+            let qos = contract_qos();
+            let road_topic = dp
+                .create_topic(
+                    "rt/quarter_car/road_profile".into(),
+                    RoadProfile::type_name().dds_msg_type(),
+                    &qos,
+                    TopicKind::NoKey,
+                )
+                .expect("road topic");
+            let road = dp
+                .create_publisher(&qos)
+                .unwrap()
+                .create_datawriter_no_key::<RoadProfile, rustdds::CDRSerializerAdapter<RoadProfile>>(
+                    &road_topic,
+                    None,
+                )
+                .expect("road writer");
+            let deadline = Instant::now() + Duration::from_secs(60);
+            while drain(&mut reader).is_empty() {
+                assert!(Instant::now() < deadline, "no state");
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            // The road's values are k * 1 µm, k = 1, 2, ...: a state says which one it holds.
+            let mut sent: Vec<Instant> = Vec::new();
+            let mut seen_up_to = 0usize;
+            let mut trips_ms = Vec::new();
+            let mut next_write = Instant::now();
+            let (cpu0, t0) = (cpu_s(node.0.id()), Instant::now());
+            while t0.elapsed().as_secs_f64() < MEASURE_S {
+                if Instant::now() >= next_write {
+                    let k = sent.len() + 1;
+                    let sample = RoadProfile {
+                        header: Header::new(ros2_client::builtin_interfaces::Time::now(), ""),
+                        displacement: k as f64 * 1e-6,
+                    };
+                    sent.push(Instant::now());
+                    road.write(sample, None).expect("road write");
+                    next_write += Duration::from_millis(10);
+                }
+                for s in drain(&mut reader) {
+                    // Exactly the value: held after its stamp (between two samples' stamps the
+                    // node interpolates).
+                    let k = (s.road_displacement / 1e-6).round() as usize;
+                    let exact = s.road_displacement == k as f64 * 1e-6;
+                    if exact && k > seen_up_to && k <= sent.len() {
+                        seen_up_to = k;
+                        trips_ms.push(sent[k - 1].elapsed().as_secs_f64() * 1e3);
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            let cpu = (cpu_s(node.0.id()) - cpu0) / t0.elapsed().as_secs_f64();
+            trips_ms.sort_by(f64::total_cmp);
+            let at = |q: f64| trips_ms[((trips_ms.len() - 1) as f64 * q) as usize];
+            assert!(trips_ms.len() > 100, "{} round trips", trips_ms.len());
+            println!(
+                "round {round} secure {secure}: node CPU {:.1} % of one core; road to state {} of \
+                 {} samples seen, median {:.2} ms, p90 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+                cpu * 100.0,
+                trips_ms.len(),
+                sent.len(),
+                at(0.5),
+                at(0.9),
+                at(0.99),
+                at(1.0)
+            );
+            rows.push((secure, cpu, trips_ms));
+        }
+    }
+    let mean_cpu = |s: bool| {
+        let v: Vec<f64> = rows.iter().filter(|r| r.0 == s).map(|r| r.1).collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let median = |s: bool| {
+        let mut v: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.0 == s)
+            .flat_map(|r| r.2.clone())
+            .collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    println!(
+        "mean CPU: unsecured {:.1} %, secure {:.1} %, ratio {:.2}; median road to state: \
+         unsecured {:.2} ms, secure {:.2} ms, ratio {:.2}",
+        mean_cpu(false) * 100.0,
+        mean_cpu(true) * 100.0,
+        mean_cpu(true) / mean_cpu(false),
+        median(false),
+        median(true),
+        median(true) / median(false)
     );
 }

@@ -5,6 +5,7 @@
 //! quarter-car keystore create ks
 //! quarter-car keystore enclave ks /quarter_car                     # the node
 //! quarter-car keystore enclave ks /viewer --reads-state-of /quarter_car
+//! quarter-car keystore enclave ks /driver --drives /quarter_car
 //! ROS_SECURITY_KEYSTORE=ks ROS_SECURITY_ENABLE=true ROS_SECURITY_STRATEGY=Enforce quarter-car run
 //! ```
 
@@ -44,8 +45,12 @@ pub enum KeystoreCommand {
         enclave: String,
         /// Make a peer's enclave instead that may only read the state of this node (its fully
         /// qualified name, `/quarter_car`).
-        #[arg(long, value_name = "NODE")]
+        #[arg(long, value_name = "NODE", conflicts_with = "drives")]
         reads_state_of: Option<String>,
+        /// Make a peer's enclave instead that drives this node (its fully qualified name): reads
+        /// its state, publishes its road and calls its parameter services, nothing else of it.
+        #[arg(long, value_name = "NODE")]
+        drives: Option<String>,
         /// The ROS domain the permissions are for [default: ROS_DOMAIN_ID, else 0].
         #[arg(long, value_name = "ID", value_parser = clap::value_parser!(u16).range(0..=232))]
         domain: Option<u16>,
@@ -68,11 +73,13 @@ pub fn run(args: &KeystoreArgs) -> anyhow::Result<()> {
             dir,
             enclave,
             reads_state_of,
+            drives,
             domain,
         } => {
-            let role = match reads_state_of {
-                Some(node) => Role::StateReader { node: node.clone() },
-                None => Role::Node,
+            let role = match (reads_state_of, drives) {
+                (Some(node), _) => Role::StateReader { node: node.clone() },
+                (None, Some(node)) => Role::Driver { node: node.clone() },
+                (None, None) => Role::Node,
             };
             let domain = domain_or_env(*domain)?;
             let made = keystore::create_enclave(dir, enclave, &role, domain)
@@ -80,6 +87,10 @@ pub fn run(args: &KeystoreArgs) -> anyhow::Result<()> {
             let what = match &role {
                 Role::Node => format!("the node {enclave}'s topics and services"),
                 Role::StateReader { node } => format!("reading {node}/state"),
+                Role::Driver { node } => format!(
+                    "reading {node}/state, publishing {node}/road_profile and calling {node}'s \
+                     parameter services"
+                ),
             };
             println!(
                 "enclave {enclave} in {}: permissions for {what}",

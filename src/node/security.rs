@@ -312,6 +312,58 @@ pub fn configure(
     }
 }
 
+/// The remote participants DDS Security refused, each logged once: rustdds reports every failed
+/// authentication and access check (`DomainParticipantStatusEvent::SecurityRefused`,
+/// vendor/rustdds/PATCHED.md change 5), again each time a peer retries.
+pub struct RefusedParticipants {
+    listener: rustdds::DomainParticipantStatusListener,
+    /// The GUID prefixes already logged (rustdds's form: 24 hex digits).
+    logged: std::collections::BTreeSet<String>,
+}
+
+impl RefusedParticipants {
+    /// Takes over the participant's status events (nothing else in the node reads them).
+    pub fn new(participant: &rustdds::DomainParticipant) -> Self {
+        Self {
+            listener: participant.status_listener(),
+            logged: std::collections::BTreeSet::new(),
+        }
+    }
+
+    /// One line for each participant refused since the last call and never logged before: its
+    /// GUID prefix as Fast DDS prints it (`01.0f.....`) and the first reason rustdds gave. The
+    /// other status events are dropped.
+    pub fn take_new(&mut self) -> Vec<String> {
+        use rustdds::StatusEvented as _;
+        let mut lines = Vec::new();
+        while let Some(event) = self.listener.try_recv_status() {
+            #[cfg(feature = "security")]
+            if let rustdds::DomainParticipantStatusEvent::SecurityRefused {
+                participant,
+                reason,
+            } = event
+            {
+                let prefix = format!("{participant:?}");
+                if self.logged.insert(prefix.clone()) {
+                    lines.push(format!(
+                        "DDS security refused participant {}: {reason}",
+                        dotted(&prefix)
+                    ));
+                }
+            }
+            #[cfg(not(feature = "security"))]
+            let _ = event;
+        }
+        lines
+    }
+}
+
+/// `0102...` as `01.02....`: a GUID prefix the way Fast DDS and Cyclone print it.
+fn dotted(hex: &str) -> String {
+    let bytes: Vec<&str> = (0..hex.len() / 2).map(|i| &hex[2 * i..2 * i + 2]).collect();
+    bytes.join(".")
+}
+
 #[cfg(all(test, feature = "security"))]
 mod tests {
     use super::*;

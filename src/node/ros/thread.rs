@@ -130,6 +130,11 @@ pub(in crate::node) fn ros_thread(
     let mut refusals_seen = [0u64; 2];
     let mut subscribed = SubscriberWatch::default();
     let started = Instant::now();
+    // The participant's status events go to one reader: car 1's in a fleet.
+    let mut refused = ros
+        .fleet_car
+        .is_none_or(|k| k == 1)
+        .then(|| crate::node::security::RefusedParticipants::new(&io.participant));
     let mut poll_timeout = Duration::from_millis(50);
     loop {
         // Woken for the next /diagnostics too, so its periods keep their length.
@@ -243,6 +248,9 @@ pub(in crate::node) fn ros_thread(
                 dds_lost = true;
                 ros.log(LogLevel::Error, DDS_LOST);
                 break;
+            }
+            for line in refused.iter_mut().flat_map(|r| r.take_new()) {
+                ros.log(LogLevel::Warn, &line);
             }
             if log::log_enabled!(log::Level::Debug) {
                 let now_discovered = (

@@ -21,7 +21,8 @@
 //! Permissions ([`Role`]): the node's enclave may publish and subscribe exactly the DDS topics
 //! the node has ([`node_topics`]); a reader's enclave may only read the node's state (and have the
 //! topics every ROS 2 node has: its discovery info, log and parameter events, its own parameter
-//! services).
+//! services); a driver's may also publish the node's road and call its parameter services
+//! ([`driver_topics`]).
 
 use std::{
     fmt::Write as _,

@@ -23,7 +23,8 @@ use rustdds::{
     no_key::DataReader,
     policy::{Durability, History, Reliability},
     CDRDeserializerAdapter, DomainParticipant, DomainParticipantBuilder,
-    DomainParticipantSecurityConfigFiles, QosPolicies, QosPolicyBuilder, RTPSEntity as _, TopicKind,
+    DomainParticipantSecurityConfigFiles, QosPolicies, QosPolicyBuilder, RTPSEntity as _,
+    TopicKind,
 };
 
 const QC: &str = env!("CARGO_BIN_EXE_quarter-car");
@@ -368,14 +369,22 @@ fn a_secure_peer_reads_the_state_and_peers_without_valid_credentials_get_nothing
         "{log_text}"
     );
     let (all, stranger_lines) = refusals(&log_text, &stranger_id);
-    assert_eq!(stranger_lines.len(), 1, "the stranger {stranger_id}:\n{log_text}");
+    assert_eq!(
+        stranger_lines.len(),
+        1,
+        "the stranger {stranger_id}:\n{log_text}"
+    );
     assert!(
         stranger_lines[0].contains("authentication: it has no compatible security"),
         "{}",
         stranger_lines[0]
     );
     let (_, impostor_lines) = refusals(&log_text, &impostor_id);
-    assert_eq!(impostor_lines.len(), 1, "the impostor {impostor_id}:\n{log_text}");
+    assert_eq!(
+        impostor_lines.len(),
+        1,
+        "the impostor {impostor_id}:\n{log_text}"
+    );
     assert!(
         impostor_lines[0].contains("authentication: "),
         "{}",
@@ -720,8 +729,15 @@ fn a_secure_fast_dds_peer_publishes_the_road_and_sets_a_parameter() {
     assert_eq!(driver["gaps"], 0, "{driver}");
     assert!(driver["road_written"].as_u64() > Some(0), "{driver}");
     assert!(driver["road_states"].as_u64() > Some(0), "{driver}");
-    assert_eq!(driver["last_road_m"].as_f64(), Some(PEER_ROAD_M), "{driver}");
-    assert_eq!(driver["set_answered"], true, "{driver}; node log:\n{log_text}");
+    assert_eq!(
+        driver["last_road_m"].as_f64(),
+        Some(PEER_ROAD_M),
+        "{driver}"
+    );
+    assert_eq!(
+        driver["set_answered"], true,
+        "{driver}; node log:\n{log_text}"
+    );
     assert_eq!(driver["set_successful"], true, "{driver}");
     assert_eq!(driver["got_value"].as_f64(), Some(1500.0), "{driver}");
     assert!(
@@ -814,7 +830,11 @@ fn a_peer_whose_permissions_deny_writing_the_road_is_refused_and_logged_once() {
     assert!(result["authorized"].as_u64() >= Some(1), "{result}");
     assert!(result["road_written"].as_u64() > Some(1000), "{result}");
     // The node never took it: under road_source topic the road stays 0 without samples.
-    assert!(got.len() > 1000, "the viewer read only {} states", got.len());
+    assert!(
+        got.len() > 1000,
+        "the viewer read only {} states",
+        got.len()
+    );
     let moved: Vec<_> = got.iter().filter(|s| s.road_displacement != 0.0).collect();
     assert!(
         moved.is_empty(),

@@ -683,9 +683,11 @@ const PEER_ROAD_M: f64 = 0.0125;
 /// A secure Fast DDS peer with a `--drives` enclave publishes the road and sets a parameter: the
 /// node under `road_source:=topic` follows that road (states carry exactly the published value)
 /// and takes the parameter (the reply says so and get_parameters reads it back), all over DDS
-/// Security with data encrypted.
+/// Security with data encrypted. Not run by default: in each of 4 secure runs that authenticated,
+/// the road part passed but no parameter reply reached the peer (Fast DDS: "No key material yet"
+/// on its reply readers); without security the same peer gets it (docs/ros2.md, Security).
 #[test]
-#[ignore = "intermittent as the Fast DDS reader above: its reply and state readers can miss the node's keys (issue 17)"]
+#[ignore = "secure parameter replies never reach the Fast DDS peer: it gets no key for the node's reply writers (issue 17)"]
 fn a_secure_fast_dds_peer_publishes_the_road_and_sets_a_parameter() {
     private_network();
     let tmp = tempfile::tempdir().unwrap();

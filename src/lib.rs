@@ -10,6 +10,7 @@
 //! - [`optimize`], [`study`]: the optimisation and the paper's studies.
 //! - [`record`]: MCAP recordings (writing, reading, recovery); [`replay`]: re-simulating them;
 //!   [`batch`]: batch runs recorded.
+//! - [`report`]: helpers for the report structs behind `--json`, `study.json` and CSV.
 //! - [`msgs`]: the ROS 2 messages; [`node`]: the live node; `keystore`: SROS2 keystores (with
 //!   the default `security` feature).
 //!
@@ -27,6 +28,7 @@ pub mod optimize;
 pub mod param_value;
 pub mod record;
 pub mod replay;
+pub mod report;
 pub mod road;
 pub mod sim;
 pub mod study;

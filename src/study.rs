@@ -34,7 +34,7 @@ use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use crate::analysis::gain::{self, Analysis, Options};
 use crate::analysis::plot::{Layout, Plot};
@@ -44,6 +44,7 @@ use crate::sim::{self, Settle, SineRun};
 
 use exact::{grid, params_4_4, steady_4_4};
 use report::report;
+pub use report::StudySummary;
 
 /// The road amplitude of every case [m] (the paper's 0.02 sin(w t)).
 pub const ROAD_AMPLITUDE_M: f64 = 0.02;
@@ -139,18 +140,51 @@ struct CaseResult {
     analysis: Analysis,
 }
 
-fn params_json(p: &Params) -> Value {
-    json!({
-        "sprung_mass_kg": p.sprung_mass_kg(),
-        "unsprung_mass_kg": p.unsprung_mass_kg(),
-        "suspension_stiffness_n_per_m": p.suspension_stiffness_n_per_m(),
-        "suspension_damping_n_s_per_m": p.suspension_damping_n_s_per_m(),
-        "tire_stiffness_n_per_m": p.tire_stiffness_n_per_m(),
-        "natural_frequency_hz": p.natural_frequency_hz(),
-        "damping_ratio": p.damping_ratio(),
-        "ride_rate_n_per_m": p.ride_rate_n_per_m(),
-        "stiffness_ratio": p.stiffness_ratio(),
-    })
+/// A case's parameter set as `study.json` gives it.
+#[derive(Debug, Clone, Copy, Serialize)]
+struct CaseParams {
+    sprung_mass_kg: f64,
+    unsprung_mass_kg: f64,
+    suspension_stiffness_n_per_m: f64,
+    suspension_damping_n_s_per_m: f64,
+    tire_stiffness_n_per_m: f64,
+    natural_frequency_hz: f64,
+    damping_ratio: f64,
+    ride_rate_n_per_m: f64,
+    stiffness_ratio: f64,
+}
+
+impl CaseParams {
+    fn of(p: &Params) -> Self {
+        Self {
+            sprung_mass_kg: p.sprung_mass_kg(),
+            unsprung_mass_kg: p.unsprung_mass_kg(),
+            suspension_stiffness_n_per_m: p.suspension_stiffness_n_per_m(),
+            suspension_damping_n_s_per_m: p.suspension_damping_n_s_per_m(),
+            tire_stiffness_n_per_m: p.tire_stiffness_n_per_m(),
+            natural_frequency_hz: p.natural_frequency_hz(),
+            damping_ratio: p.damping_ratio(),
+            ride_rate_n_per_m: p.ride_rate_n_per_m(),
+            stiffness_ratio: p.stiffness_ratio(),
+        }
+    }
+}
+
+/// One 4.4 run from rest: the steady amplitudes measured from its recording beside the exact
+/// ones, and the start-up's largest values (a row of the report's table and of `study.json`).
+#[derive(Debug, Clone, Serialize)]
+struct Run44 {
+    stiffness_ratio: f64,
+    damping_ratio: f64,
+    suspension_damping_n_s_per_m: f64,
+    steady_acceleration_amplitude_m_per_s2: f64,
+    steady_travel_amplitude_m: f64,
+    exact_acceleration_amplitude_m_per_s2: f64,
+    exact_travel_amplitude_m: f64,
+    startup_max_acceleration_m_per_s2: f64,
+    startup_max_travel_m: f64,
+    /// The recording's file name.
+    file: Option<String>,
 }
 
 /// Records a stepped sine, each frequency from rest, in the batch layout (the same as
@@ -209,7 +243,11 @@ fn write(path: &Path, text: &str) -> Result<(), StudyError> {
 pub type Progress<'a> = &'a (dyn Fn(u64, u64) + Sync);
 
 /// The study's numbers, as `study --json` prints them.
-pub fn run(out: &Path, options: &StudyOptions, progress: Progress) -> Result<Value, StudyError> {
+pub fn run(
+    out: &Path,
+    options: &StudyOptions,
+    progress: Progress,
+) -> Result<StudySummary, StudyError> {
     use rayon::prelude::*;
     std::fs::create_dir_all(out).map_err(|source| StudyError::Folder {
         path: out.to_path_buf(),
@@ -308,7 +346,7 @@ pub fn run(out: &Path, options: &StudyOptions, progress: Progress) -> Result<Val
         })
         .collect::<Result<_, StudyError>>()?;
     // 4.4: steady state from the analysis of each recording, start-up from the recorded series.
-    let rows_4_4: Vec<Value> = runs_4_4
+    let rows_4_4: Vec<Run44> = runs_4_4
         .par_iter()
         .map(|&(ratio, z, p)| {
             let file = out.join(format!(
@@ -332,18 +370,18 @@ pub fn run(out: &Path, options: &StudyOptions, progress: Progress) -> Result<Val
             let seg = &analysis.segments[0];
             let max_abs = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
             let (exact_acc, exact_travel) = steady_4_4(&p);
-            Ok(json!({
-                "stiffness_ratio": ratio,
-                "damping_ratio": z,
-                "suspension_damping_n_s_per_m": p.suspension_damping_n_s_per_m(),
-                "steady_acceleration_amplitude_m_per_s2": seg.estimates[4].gain * ROAD_AMPLITUDE_M,
-                "steady_travel_amplitude_m": seg.estimates[2].gain * ROAD_AMPLITUDE_M,
-                "exact_acceleration_amplitude_m_per_s2": exact_acc,
-                "exact_travel_amplitude_m": exact_travel,
-                "startup_max_acceleration_m_per_s2": max_abs(&s.sprung_acceleration_m_per_s2),
-                "startup_max_travel_m": max_abs(&s.suspension_travel_m),
-                "file": file.file_name().map(|f| f.to_string_lossy().to_string()),
-            }))
+            Ok(Run44 {
+                stiffness_ratio: ratio,
+                damping_ratio: z,
+                suspension_damping_n_s_per_m: p.suspension_damping_n_s_per_m(),
+                steady_acceleration_amplitude_m_per_s2: seg.estimates[4].gain * ROAD_AMPLITUDE_M,
+                steady_travel_amplitude_m: seg.estimates[2].gain * ROAD_AMPLITUDE_M,
+                exact_acceleration_amplitude_m_per_s2: exact_acc,
+                exact_travel_amplitude_m: exact_travel,
+                startup_max_acceleration_m_per_s2: max_abs(&s.sprung_acceleration_m_per_s2),
+                startup_max_travel_m: max_abs(&s.suspension_travel_m),
+                file: file.file_name().map(|f| f.to_string_lossy().to_string()),
+            })
         })
         .collect::<Result<_, StudyError>>()?;
     let wall_s = started.elapsed().as_secs_f64();

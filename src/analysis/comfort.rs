@@ -354,8 +354,9 @@ pub fn comfort_rating(wk_rms_m_per_s2: f64) -> String {
     }
 }
 
-/// Ride comfort and road holding figures of one run or one analytic evaluation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Ride comfort and road holding figures of one run or one analytic evaluation (serialised
+/// with these names in `--json` documents).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Metrics {
     /// ISO 2631-1 Wk-weighted RMS sprung acceleration [m/s^2] (the comfort figure).
     pub wk_rms_sprung_acceleration_m_per_s2: f64,

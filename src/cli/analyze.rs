@@ -7,14 +7,17 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use quarter_car::analysis::gain::{self, Analysis, Estimate, Method, Options, SettleBy};
 use quarter_car::analysis::plot::{Curve, Plot, Scale};
 use quarter_car::model::{frequency_response, Output};
+use quarter_car::record::closed_loop::ClosedLoopSummary;
+use quarter_car::record::metadata::ParamReport;
 use quarter_car::record::Recording;
+use quarter_car::report::Keyed;
 
-use super::output::{params_json, print_csv, print_json};
+use super::output::{print_csv, print_json};
 
 /// The estimator of `analyze`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -28,7 +31,7 @@ pub enum MethodArg {
 }
 
 /// One estimate: a row of `--csv` and of the H1 table alike.
-#[derive(Debug, serde::Serialize)]
+#[derive(Debug, Serialize)]
 struct EstimateRow {
     frequency_hz: f64,
     output: &'static str,
@@ -69,20 +72,35 @@ pub struct AnalyzeArgs {
     pub csv: bool,
 }
 
-fn estimate_json(e: &Estimate) -> Value {
-    let suffix = e.output.gain_key_suffix();
-    let mut v = json!({
-        format!("gain_{suffix}"): e.gain,
-        format!("analytic_gain_{suffix}"): e.analytic_gain,
-        "relative_gain_error": e.relative_gain_error(),
-        "phase_deg": e.phase_deg,
-        "analytic_phase_deg": e.analytic_phase_deg,
-        "phase_error_deg": e.phase_error_deg(),
-    });
-    if let Some(c) = e.coherence {
-        v["coherence"] = json!(c);
+/// One estimate in `--json`: the gains keyed with their unit (`gain_m_per_m`, `gain_per_s2`).
+#[derive(Serialize)]
+struct EstimateDocument {
+    #[serde(flatten)]
+    gain: Keyed<f64>,
+    #[serde(flatten)]
+    analytic_gain: Keyed<f64>,
+    relative_gain_error: f64,
+    phase_deg: f64,
+    analytic_phase_deg: f64,
+    phase_error_deg: f64,
+    /// H1 only.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    coherence: Option<f64>,
+}
+
+impl EstimateDocument {
+    fn of(e: &Estimate) -> Self {
+        let suffix = e.output.gain_key_suffix();
+        Self {
+            gain: Keyed(format!("gain_{suffix}"), e.gain),
+            analytic_gain: Keyed(format!("analytic_gain_{suffix}"), e.analytic_gain),
+            relative_gain_error: e.relative_gain_error(),
+            phase_deg: e.phase_deg,
+            analytic_phase_deg: e.analytic_phase_deg,
+            phase_error_deg: e.phase_error_deg(),
+            coherence: e.coherence,
+        }
     }
-    v
 }
 
 /// The largest |relative gain error| per output (H1: where the coherence exceeds 0.99).
@@ -103,89 +121,235 @@ fn worst_errors(a: &Analysis) -> BTreeMap<&'static str, (f64, usize)> {
     out
 }
 
-fn analysis_json(path: &Path, topic: &str, a: &Analysis) -> Value {
-    let segments: Vec<Value> = a
-        .segments
-        .iter()
-        .map(|s| {
-            let outputs: serde_json::Map<String, Value> = s
+/// `analyze --json` (INTERFACE.md).
+#[derive(Serialize)]
+struct AnalysisDocument<'a> {
+    file: String,
+    topic: &'a str,
+    method: &'static str,
+    method_reason: &'a str,
+    dt_s: f64,
+    parameters: Option<ParamReport>,
+    segments: Vec<SegmentDocument<'a>>,
+    spectra: Vec<SpectrumDocument>,
+    summary: BTreeMap<&'static str, WorstDocument>,
+    excluded: Vec<ExcludedDocument<'a>>,
+    notes: &'a [String],
+    warnings: &'a [String],
+    states: usize,
+    closed_loop: Option<&'a ClosedLoopSummary>,
+    timing: TimingDocument,
+}
+
+/// A stepped-sine segment.
+#[derive(Serialize)]
+struct SegmentDocument<'a> {
+    frequency_hz: f64,
+    measured_frequency_hz: f64,
+    first_step: u64,
+    last_step: u64,
+    fit_first_step: u64,
+    fit_last_step: u64,
+    settle_s: f64,
+    window_s: f64,
+    cycles: usize,
+    settled_by: &'static str,
+    change_per_cycle: Option<f64>,
+    settle_rule: String,
+    model_settle_s: Option<f64>,
+    warning: &'a Option<String>,
+    half_window_spread: f64,
+    outputs: BTreeMap<&'static str, EstimateDocument>,
+}
+
+/// An H1 spectrum: per output, one column per quantity over `frequency_hz`.
+#[derive(Serialize)]
+struct SpectrumDocument {
+    first_step: u64,
+    last_step: u64,
+    skipped_s: f64,
+    from_rest: bool,
+    segment_s: f64,
+    resolution_hz: f64,
+    averages: usize,
+    band_hz: [f64; 2],
+    bins_between_lines_left_out: usize,
+    parameters: ParamReport,
+    frequency_hz: Vec<f64>,
+    outputs: BTreeMap<&'static str, SpectrumColumns>,
+}
+
+/// One output's columns of an H1 spectrum.
+#[derive(Serialize)]
+struct SpectrumColumns {
+    #[serde(flatten)]
+    gain: Keyed<Vec<f64>>,
+    #[serde(flatten)]
+    analytic_gain: Keyed<Vec<f64>>,
+    relative_gain_error: Vec<f64>,
+    phase_deg: Vec<f64>,
+    analytic_phase_deg: Vec<f64>,
+    coherence: Vec<f64>,
+}
+
+/// The largest |relative gain error| of one output.
+#[derive(Serialize)]
+struct WorstDocument {
+    max_abs_relative_gain_error: f64,
+    estimates: usize,
+}
+
+/// Steps left out, and why.
+#[derive(Serialize)]
+struct ExcludedDocument<'a> {
+    first_step: u64,
+    last_step: u64,
+    reason: &'a str,
+}
+
+#[derive(Serialize)]
+struct TimingDocument {
+    read_decode_s: f64,
+    analysis_s: f64,
+}
+
+/// `analyze --json` of a closed loop from which no gain can be estimated.
+#[derive(Serialize)]
+struct ClosedLoopOnlyDocument<'a> {
+    file: String,
+    method: Option<&'static str>,
+    segments: Vec<SegmentDocument<'a>>,
+    spectra: Vec<SpectrumDocument>,
+    closed_loop: &'a ClosedLoopSummary,
+    notes: [String; 1],
+}
+
+impl SegmentDocument<'_> {
+    fn of(s: &gain::SineSegment) -> SegmentDocument<'_> {
+        let (settled_by, change_per_cycle) = match s.settled_by {
+            SettleBy::Model => ("model", None),
+            SettleBy::Data { change_per_cycle } => ("data", Some(change_per_cycle)),
+        };
+        SegmentDocument {
+            frequency_hz: s.frequency_hz,
+            measured_frequency_hz: s.measured_frequency_hz,
+            first_step: s.steps.0,
+            last_step: s.steps.1,
+            fit_first_step: s.fit_steps.0,
+            fit_last_step: s.fit_steps.1,
+            settle_s: s.settle_s,
+            window_s: s.window_s,
+            cycles: s.cycles,
+            settled_by,
+            change_per_cycle,
+            settle_rule: s.settle_rule(),
+            model_settle_s: s.model_settle_s,
+            warning: &s.warning,
+            half_window_spread: s.half_window_spread,
+            outputs: s
                 .estimates
                 .iter()
-                .map(|e| (e.output.name().to_string(), estimate_json(e)))
-                .collect();
-            let (settled_by, change) = match s.settled_by {
-                SettleBy::Model => ("model", None),
-                SettleBy::Data { change_per_cycle } => ("data", Some(change_per_cycle)),
-            };
-            json!({
-                "frequency_hz": s.frequency_hz,
-                "measured_frequency_hz": s.measured_frequency_hz,
-                "first_step": s.steps.0, "last_step": s.steps.1,
-                "fit_first_step": s.fit_steps.0, "fit_last_step": s.fit_steps.1,
-                "settle_s": s.settle_s, "window_s": s.window_s, "cycles": s.cycles,
-                "settled_by": settled_by, "change_per_cycle": change,
-                "settle_rule": s.settle_rule(), "model_settle_s": s.model_settle_s,
-                "warning": s.warning,
-                "half_window_spread": s.half_window_spread,
-                "outputs": outputs,
-            })
-        })
-        .collect();
-    let spectra: Vec<Value> = a
-        .spectra
-        .iter()
-        .map(|s| {
-            let mut outputs = serde_json::Map::new();
-            for (k, o) in Output::ALL.iter().enumerate() {
+                .map(|e| (e.output.name(), EstimateDocument::of(e)))
+                .collect(),
+        }
+    }
+}
+
+impl SpectrumDocument {
+    fn of(s: &gain::Spectrum) -> Self {
+        let outputs = Output::ALL
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
                 let suffix = o.gain_key_suffix();
-                let col = |f: &dyn Fn(&Estimate) -> f64| s.estimates.iter().map(|e| f(&e[k])).collect::<Vec<f64>>();
-                outputs.insert(o.name().into(), json!({
-                    format!("gain_{suffix}"): col(&|e| e.gain),
-                    format!("analytic_gain_{suffix}"): col(&|e| e.analytic_gain),
-                    "relative_gain_error": col(&|e| e.relative_gain_error()),
-                    "phase_deg": col(&|e| e.phase_deg),
-                    "analytic_phase_deg": col(&|e| e.analytic_phase_deg),
-                    "coherence": col(&|e| e.coherence.unwrap_or(f64::NAN)),
-                }));
-            }
-            json!({
-                "first_step": s.steps.0, "last_step": s.steps.1,
-                "skipped_s": s.skipped_s, "from_rest": s.from_rest, "segment_s": s.segment_s, "resolution_hz": s.resolution_hz,
-                "averages": s.averages, "band_hz": [s.band_hz.0, s.band_hz.1], "bins_between_lines_left_out": s.between_lines,
-                "parameters": params_json(&s.params),
-                "frequency_hz": s.estimates.iter().map(|e| e[0].frequency_hz).collect::<Vec<_>>(),
-                "outputs": outputs,
+                let col = |f: &dyn Fn(&Estimate) -> f64| -> Vec<f64> {
+                    s.estimates.iter().map(|e| f(&e[k])).collect()
+                };
+                let columns = SpectrumColumns {
+                    gain: Keyed(format!("gain_{suffix}"), col(&|e| e.gain)),
+                    analytic_gain: Keyed(
+                        format!("analytic_gain_{suffix}"),
+                        col(&|e| e.analytic_gain),
+                    ),
+                    relative_gain_error: col(&|e| e.relative_gain_error()),
+                    phase_deg: col(&|e| e.phase_deg),
+                    analytic_phase_deg: col(&|e| e.analytic_phase_deg),
+                    coherence: col(&|e| e.coherence.unwrap_or(f64::NAN)),
+                };
+                (o.name(), columns)
             })
-        })
-        .collect();
-    let worst: serde_json::Map<String, Value> = worst_errors(a)
-        .into_iter()
-        .map(|(k, (w, n))| {
-            (
-                k.to_string(),
-                json!({"max_abs_relative_gain_error": w, "estimates": n}),
-            )
-        })
-        .collect();
+            .collect();
+        Self {
+            first_step: s.steps.0,
+            last_step: s.steps.1,
+            skipped_s: s.skipped_s,
+            from_rest: s.from_rest,
+            segment_s: s.segment_s,
+            resolution_hz: s.resolution_hz,
+            averages: s.averages,
+            band_hz: [s.band_hz.0, s.band_hz.1],
+            bins_between_lines_left_out: s.between_lines,
+            parameters: ParamReport::of(&s.params),
+            frequency_hz: s.estimates.iter().map(|e| e[0].frequency_hz).collect(),
+            outputs,
+        }
+    }
+}
+
+/// What `analyze --json` prints besides the analysis.
+struct Extras<'a> {
+    states: usize,
+    closed_loop: Option<&'a ClosedLoopSummary>,
+    timing: TimingDocument,
+}
+
+fn analysis_document<'a>(
+    path: &Path,
+    topic: &'a str,
+    a: &'a Analysis,
+    extras: Extras<'a>,
+) -> AnalysisDocument<'a> {
     let params = a
         .segments
         .first()
         .map(|s| s.params)
         .or(a.spectra.first().map(|s| s.params));
-    json!({
-        "file": path.display().to_string(),
-        "topic": topic,
-        "method": a.method.name(),
-        "method_reason": a.method_reason,
-        "dt_s": a.dt_s,
-        "parameters": params.as_ref().map(params_json),
-        "segments": segments,
-        "spectra": spectra,
-        "summary": worst,
-        "excluded": a.excluded.iter().map(|e| json!({"first_step": e.steps.0, "last_step": e.steps.1, "reason": e.reason})).collect::<Vec<_>>(),
-        "notes": a.notes,
-        "warnings": a.warnings,
-    })
+    AnalysisDocument {
+        file: path.display().to_string(),
+        topic,
+        method: a.method.name(),
+        method_reason: &a.method_reason,
+        dt_s: a.dt_s,
+        parameters: params.as_ref().map(ParamReport::of),
+        segments: a.segments.iter().map(SegmentDocument::of).collect(),
+        spectra: a.spectra.iter().map(SpectrumDocument::of).collect(),
+        summary: worst_errors(a)
+            .into_iter()
+            .map(|(k, (w, n))| {
+                (
+                    k,
+                    WorstDocument {
+                        max_abs_relative_gain_error: w,
+                        estimates: n,
+                    },
+                )
+            })
+            .collect(),
+        excluded: a
+            .excluded
+            .iter()
+            .map(|e| ExcludedDocument {
+                first_step: e.steps.0,
+                last_step: e.steps.1,
+                reason: &e.reason,
+            })
+            .collect(),
+        notes: &a.notes,
+        warnings: &a.warnings,
+        states: extras.states,
+        closed_loop: extras.closed_loop,
+        timing: extras.timing,
+    }
 }
 
 fn plots(dir: &Path, a: &Analysis) -> Result<Vec<PathBuf>> {
@@ -249,21 +413,17 @@ fn plots(dir: &Path, a: &Analysis) -> Result<Vec<PathBuf>> {
 
 /// A closed-loop recording from which no gain can be estimated: its closed loop alone, and
 /// why there is no gain.
-fn closed_loop_only(
-    args: &AnalyzeArgs,
-    summary: &quarter_car::record::closed_loop::ClosedLoopSummary,
-    why: &str,
-) -> Result<()> {
+fn closed_loop_only(args: &AnalyzeArgs, summary: &ClosedLoopSummary, why: &str) -> Result<()> {
     let note = format!("no gain estimated: {why}");
     if args.json {
-        return print_json(&json!({
-            "file": args.file.display().to_string(),
-            "method": Value::Null,
-            "segments": [],
-            "spectra": [],
-            "closed_loop": summary.to_json(),
-            "notes": [note],
-        }));
+        return print_json(&ClosedLoopOnlyDocument {
+            file: args.file.display().to_string(),
+            method: None,
+            segments: Vec::new(),
+            spectra: Vec::new(),
+            closed_loop: summary,
+            notes: [note],
+        });
     }
     if args.csv {
         bail!("{}: {note}; no estimates for --csv", args.file.display());
@@ -362,11 +522,15 @@ pub fn run(args: &AnalyzeArgs) -> Result<()> {
         log::info!("wrote {} plots into {}", written.len(), dir.display());
     }
     if args.json {
-        let mut doc = analysis_json(&args.file, &topic, &a);
-        doc["states"] = json!(input.series.len());
-        doc["closed_loop"] = json!(closed_loop.as_ref().map(|(_, _, s)| s.to_json()));
-        doc["timing"] = json!({"read_decode_s": read_s, "analysis_s": analysis_s});
-        return print_json(&doc);
+        let extras = Extras {
+            states: input.series.len(),
+            closed_loop: closed_loop.as_ref().map(|(_, _, s)| s),
+            timing: TimingDocument {
+                read_decode_s: read_s,
+                analysis_s,
+            },
+        };
+        return print_json(&analysis_document(&args.file, &topic, &a, extras));
     }
     let mut out = std::io::stdout().lock();
     // Every estimate, by frequency: the rows of --csv and of the H1 table.

@@ -4,7 +4,6 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use clap::{Args, ValueEnum};
-use serde_json::{json, Value};
 
 use quarter_car::analysis::comfort::{ComfortError, ComfortQuantity, RoadSpectrum};
 use quarter_car::model::{
@@ -306,6 +305,36 @@ pub struct RoadArgs {
     pub frequencies: Vec<f64>,
 }
 
+/// The road of `optimize` and `metrics` as `--json` gives it: `kind` names it.
+#[derive(Debug, Clone, serde::Serialize)]
+#[serde(tag = "kind")]
+pub enum RoadDocument {
+    /// An ISO 8608 random road.
+    #[serde(rename = "iso8608")]
+    Iso8608 {
+        /// Roughness class, A to H.
+        class: &'static str,
+        /// The class's reference displacement PSD [m^3].
+        reference_psd_m3: f64,
+        /// Vehicle speed [m/s].
+        vehicle_speed_m_per_s: f64,
+        /// Seed of the simulated realisation.
+        seed: u64,
+        /// RMS road displacement over the band [m].
+        rms_m: f64,
+        /// Temporal frequency band [Hz].
+        band_hz: [f64; 2],
+    },
+    /// A sum of sines.
+    #[serde(rename = "sines")]
+    Sines {
+        /// Amplitude of each sine [m].
+        amplitude_m: f64,
+        /// Their frequencies [Hz].
+        frequencies_hz: Vec<f64>,
+    },
+}
+
 /// The checked road.
 pub struct CheckedRoad {
     /// The road's displacement spectrum, for the analytic metrics.
@@ -313,7 +342,7 @@ pub struct CheckedRoad {
     /// The ISO 8608 road to simulate over (none for the sines).
     pub iso: Option<Iso8608>,
     /// The road as `--json` gives it.
-    pub json: Value,
+    pub report: RoadDocument,
     /// One line naming the road.
     pub label: String,
 }
@@ -331,20 +360,19 @@ impl RoadArgs {
                     RoadSpectrum::iso8608(class, self.speed).context("ISO 8608 spectrum")?;
                 let iso = Iso8608::new(class, self.speed, self.seed).context("ISO 8608 road")?;
                 let (lo, hi) = iso.frequency_band_hz();
-                let json = json!({
-                    "kind": "iso8608",
-                    "class": class.letter(),
-                    "reference_psd_m3": class.reference_psd_m3(),
-                    "vehicle_speed_m_per_s": self.speed,
-                    "seed": self.seed,
-                    "rms_m": spectrum.mean_square_m2().sqrt(),
-                    "band_hz": [lo, hi],
-                });
+                let report = RoadDocument::Iso8608 {
+                    class: class.letter(),
+                    reference_psd_m3: class.reference_psd_m3(),
+                    vehicle_speed_m_per_s: self.speed,
+                    seed: self.seed,
+                    rms_m: spectrum.mean_square_m2().sqrt(),
+                    band_hz: [lo, hi],
+                };
                 let label = format!("ISO 8608 class {} at {} m/s", class.letter(), self.speed);
                 Ok(CheckedRoad {
                     spectrum,
                     iso: Some(iso),
-                    json,
+                    report,
                     label,
                 })
             }
@@ -369,7 +397,10 @@ impl RoadArgs {
                     );
                 }
                 let spectrum = RoadSpectrum::sines(self.amplitude, &frequencies)?;
-                let json = json!({ "kind": "sines", "amplitude_m": self.amplitude, "frequencies_hz": frequencies });
+                let report = RoadDocument::Sines {
+                    amplitude_m: self.amplitude,
+                    frequencies_hz: frequencies.clone(),
+                };
                 let label = format!(
                     "{} sines of {} m, {}..{} Hz",
                     frequencies.len(),
@@ -380,7 +411,7 @@ impl RoadArgs {
                 Ok(CheckedRoad {
                     spectrum,
                     iso: None,
-                    json,
+                    report,
                     label,
                 })
             }

@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
-use serde_json::Value;
 
 use quarter_car::record::{self, Recording};
 
@@ -118,7 +117,7 @@ pub fn run(args: &InfoArgs) -> Result<()> {
             parameter_sets: sets_json,
             steps,
             simulation_control: &sim_events,
-            closed_loop: closed_loop.as_ref().map(|c| c.to_json()),
+            closed_loop: closed_loop.as_ref(),
             metadata: &metadata,
         });
     }
@@ -241,7 +240,7 @@ struct InfoDocument<'a> {
     parameter_sets: Vec<ParameterSet>,
     steps: Option<StepsDocument>,
     simulation_control: &'a [record::sim_events::SimEvent],
-    closed_loop: Option<Value>,
+    closed_loop: Option<&'a record::closed_loop::ClosedLoopSummary>,
     metadata: &'a std::collections::BTreeMap<String, std::collections::BTreeMap<String, String>>,
 }
 

@@ -9,10 +9,11 @@ use serde_json::Value;
 use quarter_car::analysis::comfort::analytic_metrics;
 
 use super::args::{comfort_error, explain, simulated_road};
-use super::args::{ParamArgs, RoadArgs, SemiActiveArgs, SimArgs, SimulationReport};
+use super::args::{ParamArgs, RoadArgs, RoadDocument, SemiActiveArgs, SimArgs, SimulationReport};
 use super::output::{
-    metrics_json, modes_json, params_json, print_json, print_metrics, print_modes,
+    mode_rows, params_json, print_json, print_metrics, print_modes, MetricsReport, ModeRow,
 };
+use quarter_car::record::closed_loop::ClosedLoopSummary;
 
 /// `quarter-car metrics`.
 #[derive(Debug, Args)]
@@ -137,8 +138,8 @@ fn recording_metrics(args: &MetricsArgs, path: &std::path::Path) -> Result<()> {
             settle_s,
             step_gaps: gaps.len(),
             parameters: params_json(&params),
-            metrics: metrics_json(&m),
-            closed_loop: closed_loop.as_ref().map(|c| c.to_json()),
+            metrics: MetricsReport::of(&m),
+            closed_loop: closed_loop.as_ref(),
         });
     }
     println!(
@@ -193,11 +194,11 @@ pub fn run(args: &MetricsArgs) -> Result<()> {
     };
     if args.json {
         return print_json(&RoadMetricsDocument {
-            road: &road.json,
+            road: &road.report,
             parameters: params_json(&params),
-            analytic: metrics_json(&analytic),
+            analytic: MetricsReport::of(&analytic),
             simulation: simulated.as_ref().map(|_| args.sim.report()),
-            simulated: simulated.as_ref().map(|m| modes_json(m, None)),
+            simulated: simulated.as_ref().map(|m| mode_rows(m, None)),
         });
     }
     println!("Road: {}", road.label);
@@ -268,16 +269,16 @@ struct RecordingMetricsDocument<'a> {
     settle_s: f64,
     step_gaps: usize,
     parameters: Value,
-    metrics: Value,
-    closed_loop: Option<Value>,
+    metrics: MetricsReport,
+    closed_loop: Option<&'a ClosedLoopSummary>,
 }
 
 /// `metrics --json` on a road: analytic, and simulated when asked.
 #[derive(serde::Serialize)]
 struct RoadMetricsDocument<'a> {
-    road: &'a Value,
+    road: &'a RoadDocument,
     parameters: Value,
-    analytic: Value,
+    analytic: MetricsReport,
     simulation: Option<SimulationReport>,
-    simulated: Option<Value>,
+    simulated: Option<Vec<ModeRow>>,
 }

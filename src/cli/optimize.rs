@@ -2,13 +2,11 @@
 //! user's limits, the Pareto front with the paper's recommendation judged on it, and the
 //! semi-active dampers against the optimised passive one.
 
-use std::io::Write;
 use std::time::Instant;
 
 use anyhow::{anyhow, bail, Result};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
-use serde_json::Value;
 
 use quarter_car::analysis::plot::{Curve, Marker, Plot, Scale};
 use quarter_car::model::Params;
@@ -16,10 +14,13 @@ use quarter_car::optimize::{
     evaluate, grid_search, judge, optimize, pareto_front, refine_front, thin_front, Design,
     Judgement, Limits, Objective, SearchRange,
 };
+use quarter_car::report::as_display;
 
 use super::args::{explain, simulated_road};
-use super::args::{FormatArgs, ParamArgs, RoadArgs, SemiActiveArgs, SimArgs, SimulationReport};
-use super::output::{metrics_json, modes_json, print_json, print_modes};
+use super::args::{
+    FormatArgs, ParamArgs, RoadArgs, RoadDocument, SemiActiveArgs, SimArgs, SimulationReport,
+};
+use super::output::{mode_rows, print_csv, print_json, print_modes, MetricsReport, ModeRow};
 
 /// How the objective is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -43,7 +44,7 @@ impl Method {
 /// `optimize --json` (INTERFACE.md). Field names are the document's keys.
 #[derive(Serialize)]
 struct OptimizeDocument<'a> {
-    road: &'a Value,
+    road: &'a RoadDocument,
     method: &'static str,
     simulation: Option<SimulationReport>,
     car: Car,
@@ -61,8 +62,45 @@ struct OptimizeDocument<'a> {
     paper_recommendation: JudgementDocument<'a>,
     optimum_on_front: JudgementDocument<'a>,
     reference_design: JudgementDocument<'a>,
-    semi_active: Option<Value>,
+    semi_active: Option<Vec<ModeRow>>,
     plot: Option<String>,
+}
+
+/// A design of the Pareto front: a row of `--csv` (numbers as Rust prints them).
+#[derive(Serialize)]
+struct FrontRow {
+    #[serde(serialize_with = "as_display")]
+    suspension_stiffness_n_per_m: f64,
+    #[serde(serialize_with = "as_display")]
+    suspension_damping_n_s_per_m: f64,
+    #[serde(serialize_with = "as_display")]
+    natural_frequency_hz: f64,
+    #[serde(serialize_with = "as_display")]
+    damping_ratio: f64,
+    #[serde(serialize_with = "as_display")]
+    wk_rms_sprung_acceleration_m_per_s2: f64,
+    #[serde(serialize_with = "as_display")]
+    rms_dynamic_tire_load_ratio: f64,
+    #[serde(serialize_with = "as_display")]
+    rms_working_space_m: f64,
+    #[serde(serialize_with = "as_display")]
+    rms_sprung_acceleration_m_per_s2: f64,
+}
+
+impl FrontRow {
+    fn of(d: &Design) -> Self {
+        let m = d.metrics;
+        Self {
+            suspension_stiffness_n_per_m: d.ks_n_per_m(),
+            suspension_damping_n_s_per_m: d.c_n_s_per_m(),
+            natural_frequency_hz: d.params.natural_frequency_hz(),
+            damping_ratio: d.params.damping_ratio(),
+            wk_rms_sprung_acceleration_m_per_s2: m.wk_rms_sprung_acceleration_m_per_s2,
+            rms_dynamic_tire_load_ratio: m.rms_dynamic_tire_load_ratio,
+            rms_working_space_m: m.rms_working_space_m,
+            rms_sprung_acceleration_m_per_s2: m.rms_sprung_acceleration_m_per_s2,
+        }
+    }
 }
 
 /// The fixed masses and tyre.
@@ -91,7 +129,7 @@ struct DesignDocument {
     suspension_damping_n_s_per_m: f64,
     natural_frequency_hz: f64,
     damping_ratio: f64,
-    metrics: Value,
+    metrics: MetricsReport,
 }
 
 /// A design judged against the front and the optimum.
@@ -206,7 +244,7 @@ impl DesignDocument {
             suspension_damping_n_s_per_m: d.c_n_s_per_m(),
             natural_frequency_hz: d.params.natural_frequency_hz(),
             damping_ratio: d.params.damping_ratio(),
-            metrics: metrics_json(&d.metrics),
+            metrics: MetricsReport::of(&d.metrics),
         }
     }
 }
@@ -383,7 +421,7 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
     }
     if args.format.json {
         return print_json(&OptimizeDocument {
-            road: &road.json,
+            road: &road.report,
             method: args.method.name(),
             simulation: sim.as_ref().map(|_| args.sim.report()),
             car: Car {
@@ -412,29 +450,13 @@ pub fn run(args: &OptimizeArgs) -> Result<()> {
             paper_recommendation: JudgementDocument::of(&paper_judgement, &optimum.best),
             optimum_on_front: JudgementDocument::of(&optimum_judgement, &optimum.best),
             reference_design: JudgementDocument::of(&reference_judgement, &optimum.best),
-            semi_active: modes.as_ref().map(|m| modes_json(m, Some(&limits))),
+            semi_active: modes.as_ref().map(|m| mode_rows(m, Some(&limits))),
             plot: args.plot.as_ref().map(|p| p.display().to_string()),
         });
     }
     if args.format.csv {
-        let mut out = std::io::stdout().lock();
-        writeln!(out, "suspension_stiffness_n_per_m,suspension_damping_n_s_per_m,natural_frequency_hz,damping_ratio,wk_rms_sprung_acceleration_m_per_s2,rms_dynamic_tire_load_ratio,rms_working_space_m,rms_sprung_acceleration_m_per_s2")?;
-        for d in &listed {
-            let m = d.metrics;
-            writeln!(
-                out,
-                "{},{},{},{},{},{},{},{}",
-                d.ks_n_per_m(),
-                d.c_n_s_per_m(),
-                d.params.natural_frequency_hz(),
-                d.params.damping_ratio(),
-                m.wk_rms_sprung_acceleration_m_per_s2,
-                m.rms_dynamic_tire_load_ratio,
-                m.rms_working_space_m,
-                m.rms_sprung_acceleration_m_per_s2
-            )?;
-        }
-        return Ok(());
+        let rows: Vec<FrontRow> = listed.iter().map(FrontRow::of).collect();
+        return print_csv(&rows);
     }
     let show = |name: &str, d: &Design| {
         let m = d.metrics;

@@ -6,7 +6,8 @@ pub mod progress;
 use std::io::Write;
 
 use anyhow::Result;
-use serde_json::{json, Value};
+use serde::Serialize;
+use serde_json::Value;
 
 use quarter_car::analysis::comfort::Metrics;
 use quarter_car::model::{Params, SuspensionMode};
@@ -21,8 +22,8 @@ pub fn params_json(p: &Params) -> Value {
 
 /// Prints one JSON document on stdout (INTERFACE.md's `--json`), pretty, newline-terminated.
 pub fn print_json(document: &impl serde::Serialize) -> Result<()> {
-    // Through a Value: its map sorts the keys, so a struct's document has the same key order
-    // as the json! documents (INTERFACE.md's `--json` outputs) whatever its field order.
+    // Through a Value: its map sorts the keys, so every document has them in the same (sorted)
+    // order, whatever its struct's field order (INTERFACE.md's `--json` outputs).
     let value = serde_json::to_value(document)?;
     let mut out = std::io::stdout().lock();
     serde_json::to_writer_pretty(&mut out, &value)?;
@@ -79,39 +80,53 @@ pub fn print_metrics(m: &Metrics) {
     );
 }
 
-/// The metrics as `--json` gives them.
-pub fn metrics_json(m: &Metrics) -> Value {
-    json!({
-        "wk_rms_sprung_acceleration_m_per_s2": m.wk_rms_sprung_acceleration_m_per_s2,
-        "comfort_rating": m.comfort_rating(),
-        "rms_sprung_acceleration_m_per_s2": m.rms_sprung_acceleration_m_per_s2,
-        "rms_dynamic_tire_load_ratio": m.rms_dynamic_tire_load_ratio,
-        "rms_working_space_m": m.rms_working_space_m,
-        "peak_sprung_acceleration_m_per_s2": m.peak_sprung_acceleration_m_per_s2,
-        "peak_dynamic_tire_load_ratio": m.peak_dynamic_tire_load_ratio,
-        "peak_working_space_m": m.peak_working_space_m,
-    })
+/// The metrics as `--json` gives them: the metrics and their ISO 2631-1 comfort rating.
+#[derive(Debug, Clone, Serialize)]
+pub struct MetricsReport {
+    #[serde(flatten)]
+    metrics: Metrics,
+    comfort_rating: String,
 }
 
-/// The comparison's rows as `--json` gives them.
-pub fn modes_json(rows: &[ModeMetrics], limits: Option<&Limits>) -> Value {
+impl MetricsReport {
+    /// The report of these metrics.
+    pub fn of(m: &Metrics) -> Self {
+        Self {
+            metrics: *m,
+            comfort_rating: m.comfort_rating(),
+        }
+    }
+}
+
+/// One row of the semi-active comparison as `--json` gives it.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModeRow {
+    mode: &'static str,
+    damping: String,
+    metrics: MetricsReport,
+    meets_limits: Option<bool>,
+    wk_rms_change_vs_passive_percent: f64,
+    tire_load_change_vs_passive_percent: f64,
+    working_space_change_vs_passive_percent: f64,
+}
+
+/// The comparison's rows as `--json` gives them (changes against the first row, the passive car).
+pub fn mode_rows(rows: &[ModeMetrics], limits: Option<&Limits>) -> Vec<ModeRow> {
     let passive = rows[0].metrics;
-    Value::Array(
-        rows.iter()
-            .map(|r| {
-                let [wk, tire, space] = r.change_vs_percent(&passive);
-                json!({
-                    "mode": r.mode,
-                    "damping": r.damping,
-                    "metrics": metrics_json(&r.metrics),
-                    "meets_limits": limits.map(|l| l.met_by(&r.metrics)),
-                    "wk_rms_change_vs_passive_percent": wk,
-                    "tire_load_change_vs_passive_percent": tire,
-                    "working_space_change_vs_passive_percent": space,
-                })
-            })
-            .collect(),
-    )
+    rows.iter()
+        .map(|r| {
+            let [wk, tire, space] = r.change_vs_percent(&passive);
+            ModeRow {
+                mode: r.mode,
+                damping: r.damping.clone(),
+                metrics: MetricsReport::of(&r.metrics),
+                meets_limits: limits.map(|l| l.met_by(&r.metrics)),
+                wk_rms_change_vs_passive_percent: wk,
+                tire_load_change_vs_passive_percent: tire,
+                working_space_change_vs_passive_percent: space,
+            }
+        })
+        .collect()
 }
 
 /// The comparison's rows as a table.

@@ -1,16 +1,19 @@
 //! `quarter-car response`: the analytic gain and phase of every output, and the peaks.
 
+use std::collections::BTreeMap;
 use std::f64::consts::PI;
 use std::io::Write;
 
 use anyhow::Result;
 use clap::Args;
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use quarter_car::model::{find_peaks, frequency_response, Output};
+use quarter_car::record::metadata::ParamReport;
+use quarter_car::report::Keyed;
 
 use super::args::{frequency_grid, FormatArgs, GridArgs, ParamArgs};
-use super::output::{params_json, print_json};
+use super::output::print_json;
 
 /// `quarter-car response`.
 #[derive(Debug, Args)]
@@ -21,6 +24,32 @@ pub struct ResponseArgs {
     grid: GridArgs,
     #[command(flatten)]
     format: FormatArgs,
+}
+
+/// `response --json` (INTERFACE.md).
+#[derive(Serialize)]
+struct ResponseDocument<'a> {
+    parameters: ParamReport,
+    frequency_hz: &'a [f64],
+    outputs: BTreeMap<&'static str, OutputDocument<'a>>,
+}
+
+/// One output over the grid: the gain keyed with its unit (`gain_m_per_m`, `gain_per_s2`).
+#[derive(Serialize)]
+struct OutputDocument<'a> {
+    #[serde(flatten)]
+    gain: Keyed<&'a [f64]>,
+    phase_deg: &'a [f64],
+    peaks: Vec<PeakDocument>,
+}
+
+/// A peak, located by golden-section search.
+#[derive(Serialize)]
+struct PeakDocument {
+    kind: &'static str,
+    frequency_hz: f64,
+    #[serde(flatten)]
+    gain: Keyed<f64>,
 }
 
 /// Phase [deg] unwrapped along an ordered sequence, starting in (-180, 180].
@@ -61,44 +90,54 @@ pub fn run(args: &ResponseArgs) -> Result<()> {
         .map(|&o| (o, find_peaks(&p, o, max_hz)))
         .collect();
     if args.format.json {
-        let mut outputs = serde_json::Map::new();
-        for ((o, gain, phase), (_, pk)) in columns.iter().zip(&peaks) {
-            let gain_key = format!("gain_{}", o.gain_key_suffix());
-            let peaks: Vec<Value> = pk
-                .iter()
-                .map(|pk| json!({ "kind": pk.kind.name(), "frequency_hz": pk.frequency_hz, &gain_key: pk.gain }))
-                .collect();
-            outputs.insert(
-                o.name().into(),
-                json!({ &gain_key: gain, "phase_deg": phase, "peaks": peaks }),
-            );
-        }
-        return print_json(
-            &json!({ "parameters": params_json(&p), "frequency_hz": grid, "outputs": outputs }),
-        );
+        let outputs = columns
+            .iter()
+            .zip(&peaks)
+            .map(|((o, gain, phase), (_, pk))| {
+                let gain_key = format!("gain_{}", o.gain_key_suffix());
+                let peaks = pk
+                    .iter()
+                    .map(|pk| PeakDocument {
+                        kind: pk.kind.name(),
+                        frequency_hz: pk.frequency_hz,
+                        gain: Keyed(gain_key.clone(), pk.gain),
+                    })
+                    .collect();
+                let output = OutputDocument {
+                    gain: Keyed(gain_key, gain.as_slice()),
+                    phase_deg: phase,
+                    peaks,
+                };
+                (o.name(), output)
+            })
+            .collect();
+        return print_json(&ResponseDocument {
+            parameters: ParamReport::of(&p),
+            frequency_hz: &grid,
+            outputs,
+        });
     }
-    let mut out = std::io::stdout().lock();
     if args.format.csv {
-        write!(out, "frequency_hz")?;
+        // Columns per output, named at run time: records of fields as Rust prints the numbers.
+        let mut out = csv::Writer::from_writer(std::io::stdout().lock());
+        let mut header = vec!["frequency_hz".to_string()];
         for (o, _, _) in &columns {
-            write!(
-                out,
-                ",{}_gain_{},{}_phase_deg",
-                o.name(),
-                o.gain_key_suffix(),
-                o.name()
-            )?;
+            header.push(format!("{}_gain_{}", o.name(), o.gain_key_suffix()));
+            header.push(format!("{}_phase_deg", o.name()));
         }
-        writeln!(out)?;
+        out.write_record(&header)?;
         for (i, f) in grid.iter().enumerate() {
-            write!(out, "{f}")?;
+            let mut record = vec![f.to_string()];
             for (_, gain, phase) in &columns {
-                write!(out, ",{},{}", gain[i], phase[i])?;
+                record.push(gain[i].to_string());
+                record.push(phase[i].to_string());
             }
-            writeln!(out)?;
+            out.write_record(&record)?;
         }
+        out.flush()?;
         return Ok(());
     }
+    let mut out = std::io::stdout().lock();
     writeln!(
         out,
         "Gain and phase relative to the road displacement (phase unwrapped along the grid)"

@@ -1,22 +1,25 @@
 //! `quarter-car simulate`: sine runs from rest (steady-state gains measured against the
 //! analytic ones) or one ISO 8608 road (ride metrics), optionally recorded.
 
+use std::collections::BTreeMap;
 use std::io::Write;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
-use serde_json::{json, Value};
 
 use quarter_car::model::{Integrator, Params};
-use quarter_car::record::metadata::{Iso8608Road, RoadReport, RunMetadata};
+use quarter_car::record::metadata::{
+    DamperReport, Iso8608Road, ParamReport, RoadReport, RunMetadata,
+};
+use quarter_car::report::Keyed;
 use quarter_car::sim::{self, Settle, SineRun, SineRunResult};
 
 use super::args::{
     check_dt, check_mode, comfort_error, frequency_grid, road_class_arg, road_error, FormatArgs,
     IntegratorArg, ParamArgs, SuspensionArgs,
 };
-use super::output::{metrics_json, mode_json, params_json, print_csv, print_json, print_metrics};
+use super::output::{mode_json, print_csv, print_json, print_metrics, MetricsReport};
 
 /// The road of `quarter-car simulate`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -291,17 +294,17 @@ fn simulate_iso8608(args: &SimulateArgs, p: &Params) -> Result<()> {
     }
     let m = metrics.finish().map_err(|e| anyhow::anyhow!("{e}"))?;
     if args.format.json {
-        return print_json(&json!({
-            "parameters": params_json(p),
-            "suspension": mode_json(&mode),
-            "road": road_report,
-            "integrator": suspension.integrator().name(),
-            "dt_s": args.dt,
-            "steps": steps,
-            "metrics": metrics_json(&m),
-            "simulated_s": steps as f64 * args.dt,
-            "wall_s": wall_s,
-        }));
+        return print_json(&Iso8608Document {
+            parameters: ParamReport::of(p),
+            suspension: DamperReport::of(&mode),
+            road: &road_report,
+            integrator: suspension.integrator().name(),
+            dt_s: args.dt,
+            steps,
+            metrics: MetricsReport::of(&m),
+            simulated_s: steps as f64 * args.dt,
+            wall_s,
+        });
     }
     println!(
         "ISO 8608 class {} road at {} m/s (seed {}, RMS {:.5} m), {} suspension, {} s from rest ({} at {} s steps), metrics after {settle_s:.3} s",
@@ -386,9 +389,17 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     let wall_s = started.elapsed().as_secs_f64();
     let simulated_s: f64 = results.iter().map(|r| r.steps as f64 * r.run.dt_s).sum();
     if args.format.json {
-        let mut doc = simulate_json(&p, &template, &results, wall_s, simulated_s);
-        doc["suspension"] = mode_json(&mode);
-        return print_json(&doc);
+        return print_json(&SineDocument {
+            parameters: ParamReport::of(&p),
+            suspension: DamperReport::of(&mode),
+            integrator: template.integrator.name(),
+            dt_s: template.dt_s,
+            amplitude_m: template.amplitude_m,
+            cycles: template.cycles,
+            runs: results.iter().map(RunDocument::of).collect(),
+            simulated_s,
+            wall_s,
+        });
     }
     let rows = gain_rows(&results);
     if args.format.csv {
@@ -449,48 +460,81 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     Ok(())
 }
 
-fn simulate_json(
-    p: &Params,
-    template: &SineRun,
-    results: &[SineRunResult],
-    wall_s: f64,
+/// `simulate --road iso8608 --json` (INTERFACE.md).
+#[derive(Serialize)]
+struct Iso8608Document<'a> {
+    parameters: ParamReport,
+    suspension: DamperReport,
+    road: &'a RoadReport,
+    integrator: &'static str,
+    dt_s: f64,
+    steps: u64,
+    metrics: MetricsReport,
     simulated_s: f64,
-) -> Value {
-    let runs: Vec<Value> = results
-        .iter()
-        .map(|r| {
-            let mut outputs = serde_json::Map::new();
-            for g in &r.gains {
+    wall_s: f64,
+}
+
+/// `simulate --json` of sines (INTERFACE.md).
+#[derive(Serialize)]
+struct SineDocument {
+    parameters: ParamReport,
+    suspension: DamperReport,
+    integrator: &'static str,
+    dt_s: f64,
+    amplitude_m: f64,
+    cycles: u32,
+    runs: Vec<RunDocument>,
+    simulated_s: f64,
+    wall_s: f64,
+}
+
+/// One sine run from rest.
+#[derive(Serialize)]
+struct RunDocument {
+    frequency_hz: f64,
+    settle_s: f64,
+    window_s: f64,
+    steps: u64,
+    outputs: BTreeMap<&'static str, MeasuredGainDocument>,
+}
+
+/// One output's measured gain: the gains keyed with their unit (`measured_gain_m_per_m`).
+#[derive(Serialize)]
+struct MeasuredGainDocument {
+    #[serde(flatten)]
+    measured_gain: Keyed<f64>,
+    #[serde(flatten)]
+    analytic_gain: Keyed<f64>,
+    relative_gain_error: f64,
+    measured_phase_deg: f64,
+    analytic_phase_deg: f64,
+    phase_error_deg: f64,
+}
+
+impl RunDocument {
+    fn of(r: &SineRunResult) -> Self {
+        let outputs = r
+            .gains
+            .iter()
+            .map(|g| {
                 let suffix = g.output.gain_key_suffix();
-                outputs.insert(
-                    g.output.name().into(),
-                    json!({
-                        format!("measured_gain_{suffix}"): g.measured_gain,
-                        format!("analytic_gain_{suffix}"): g.analytic_gain,
-                        "relative_gain_error": g.relative_gain_error(),
-                        "measured_phase_deg": g.measured_phase_deg,
-                        "analytic_phase_deg": g.analytic_phase_deg,
-                        "phase_error_deg": g.phase_error_deg(),
-                    }),
-                );
-            }
-            json!({
-                "frequency_hz": r.run.frequency_hz,
-                "settle_s": r.settle_s,
-                "window_s": r.window_s,
-                "steps": r.steps,
-                "outputs": outputs,
+                let gain = MeasuredGainDocument {
+                    measured_gain: Keyed(format!("measured_gain_{suffix}"), g.measured_gain),
+                    analytic_gain: Keyed(format!("analytic_gain_{suffix}"), g.analytic_gain),
+                    relative_gain_error: g.relative_gain_error(),
+                    measured_phase_deg: g.measured_phase_deg,
+                    analytic_phase_deg: g.analytic_phase_deg,
+                    phase_error_deg: g.phase_error_deg(),
+                };
+                (g.output.name(), gain)
             })
-        })
-        .collect();
-    json!({
-        "parameters": params_json(p),
-        "integrator": template.integrator.name(),
-        "dt_s": template.dt_s,
-        "amplitude_m": template.amplitude_m,
-        "cycles": template.cycles,
-        "runs": runs,
-        "simulated_s": simulated_s,
-        "wall_s": wall_s,
-    })
+            .collect();
+        Self {
+            frequency_hz: r.run.frequency_hz,
+            settle_s: r.settle_s,
+            window_s: r.window_s,
+            steps: r.steps,
+            outputs,
+        }
+    }
 }

@@ -45,9 +45,7 @@ pub fn run(args: &StudyArgs) -> Result<()> {
         args.out.display(),
         started.elapsed().as_secs_f64(),
         args.out.join("report.md").display(),
-        summary["worst_relative_gain_error"]
-            .as_f64()
-            .unwrap_or(f64::NAN)
+        summary.worst_relative_gain_error
     );
     Ok(())
 }

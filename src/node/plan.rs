@@ -50,19 +50,20 @@ pub(super) fn record_path(
 /// Every parameter's value as JSON, for the recording's metadata (doubles stay doubles: 1.0,
 /// integers integers), so a file says how its run was configured.
 pub(super) fn parameters_json(store: &ParamStore) -> serde_json::Map<String, serde_json::Value> {
+    use serde_json::Value;
     let mut out = serde_json::Map::new();
     for name in store.names() {
         let value = match store.get(&name) {
-            Some(ParameterValue::Boolean(b)) => serde_json::json!(b),
-            Some(ParameterValue::Integer(i)) => serde_json::json!(i),
-            Some(ParameterValue::Double(d)) => serde_json::json!(d),
-            Some(ParameterValue::String(s)) => serde_json::json!(s),
-            Some(ParameterValue::BooleanArray(v)) => serde_json::json!(v),
-            Some(ParameterValue::IntegerArray(v)) => serde_json::json!(v),
-            Some(ParameterValue::DoubleArray(v)) => serde_json::json!(v),
-            Some(ParameterValue::StringArray(v)) => serde_json::json!(v),
-            Some(ParameterValue::ByteArray(v)) => serde_json::json!(v),
-            Some(ParameterValue::NotSet) | None => serde_json::Value::Null,
+            Some(ParameterValue::Boolean(b)) => Value::from(*b),
+            Some(ParameterValue::Integer(i)) => Value::from(*i),
+            Some(ParameterValue::Double(d)) => Value::from(*d),
+            Some(ParameterValue::String(s)) => Value::from(s.as_str()),
+            Some(ParameterValue::BooleanArray(v)) => Value::from(v.as_slice()),
+            Some(ParameterValue::IntegerArray(v)) => Value::from(v.as_slice()),
+            Some(ParameterValue::DoubleArray(v)) => Value::from(v.as_slice()),
+            Some(ParameterValue::StringArray(v)) => Value::from(v.as_slice()),
+            Some(ParameterValue::ByteArray(v)) => Value::from(v.as_slice()),
+            Some(ParameterValue::NotSet) | None => Value::Null,
         };
         out.insert(name, value);
     }

@@ -540,14 +540,17 @@ impl DelayStats {
     }
 }
 
-/// A closed-loop recording summed up.
-#[derive(Debug, Clone, PartialEq)]
+/// A closed-loop recording summed up; serialised as `--json` documents give it (`info`,
+/// `analyze`, `metrics`), keys with their units.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ClosedLoopSummary {
     /// The modes: (first step, `suspension_mode`).
+    #[serde(serialize_with = "modes_from_step")]
     pub modes: Vec<(u64, &'static str)>,
     /// Commands recorded (taken by the loop).
     pub commands: u64,
     /// Of these, replaced before a step applied them.
+    #[serde(rename = "commands_superseded")]
     pub superseded: u64,
     /// Steps a command held.
     pub commanded_steps: u64,
@@ -560,42 +563,64 @@ pub struct ClosedLoopSummary {
     /// The damping applied [N s/m] (`semi_active`, clipped).
     pub damping_n_s_per_m: Option<ValueStats>,
     /// The loop delay.
+    #[serde(serialize_with = "delay_with_shares")]
     pub delay: DelayStats,
 }
 
-impl ClosedLoopSummary {
-    /// As JSON, keys with their units.
-    pub fn to_json(&self) -> serde_json::Value {
-        let stats = |s: &Option<ValueStats>| {
-            s.map(
-                |s| serde_json::json!({"steps": s.steps, "min": s.min, "max": s.max, "rms": s.rms}),
-            )
-        };
-        let [one, two, more] = self.delay.shares();
-        serde_json::json!({
-            "modes": self.modes.iter().map(|(from, m)| serde_json::json!({"from_step": from, "mode": m})).collect::<Vec<_>>(),
-            "commands": self.commands,
-            "commands_superseded": self.superseded,
-            "commanded_steps": self.commanded_steps,
-            "fallback_steps": self.fallback_steps,
-            "stale_steps": self.stale_steps,
-            "force_n": stats(&self.force_n),
-            "damping_n_s_per_m": stats(&self.damping_n_s_per_m),
-            "delay": {
-                "commands_measured": self.delay.count,
-                "p50_steps": self.delay.p50_steps,
-                "p99_steps": self.delay.p99_steps,
-                "max_steps": self.delay.max_steps,
-                "one_step": self.delay.one_step,
-                "two_steps": self.delay.two_steps,
-                "more_steps": self.delay.more_steps,
-                "one_step_share": one,
-                "two_steps_share": two,
-                "more_steps_share": more,
-            },
-        })
+/// The modes as `{"from_step", "mode"}` objects.
+fn modes_from_step<S: serde::Serializer>(
+    modes: &[(u64, &'static str)],
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    #[derive(serde::Serialize)]
+    struct ModeSpan {
+        from_step: u64,
+        mode: &'static str,
     }
+    serializer.collect_seq(
+        modes
+            .iter()
+            .map(|&(from_step, mode)| ModeSpan { from_step, mode }),
+    )
+}
 
+/// The delay statistics with the share of commands one step late, two, more.
+fn delay_with_shares<S: serde::Serializer>(
+    d: &DelayStats,
+    serializer: S,
+) -> Result<S::Ok, S::Error> {
+    #[derive(serde::Serialize)]
+    struct DelayReport {
+        commands_measured: u64,
+        p50_steps: u64,
+        p99_steps: u64,
+        max_steps: u64,
+        one_step: u64,
+        two_steps: u64,
+        more_steps: u64,
+        one_step_share: f64,
+        two_steps_share: f64,
+        more_steps_share: f64,
+    }
+    let [one_step_share, two_steps_share, more_steps_share] = d.shares();
+    serde::Serialize::serialize(
+        &DelayReport {
+            commands_measured: d.count,
+            p50_steps: d.p50_steps,
+            p99_steps: d.p99_steps,
+            max_steps: d.max_steps,
+            one_step: d.one_step,
+            two_steps: d.two_steps,
+            more_steps: d.more_steps,
+            one_step_share,
+            two_steps_share,
+            more_steps_share,
+        },
+        serializer,
+    )
+}
+
+impl ClosedLoopSummary {
     /// As text lines, for `info`, `analyze` and `metrics`.
     pub fn lines(&self) -> Vec<String> {
         let mut out = Vec::new();

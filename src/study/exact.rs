@@ -4,7 +4,7 @@
 
 use std::f64::consts::PI;
 
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use super::{
     StudyError, GRID_HZ, ROAD_AMPLITUDE_M, SECTION_4_3_RESONANCE_HZ, SECTION_4_4_FREQUENCY_HZ,
@@ -13,7 +13,20 @@ use crate::analysis::gain::Analysis;
 use crate::model::{
     frequency_response, golden_section_max, peak_kind, Integrator, Modes, Output, Params, PeakKind,
 };
+use crate::report::Keyed;
 use crate::sim::{self, Settle, SineRun};
+
+/// A located extremum as `study.json` gives it.
+#[derive(Debug, Clone, Serialize)]
+pub(super) struct LocatedReport {
+    kind: &'static str,
+    frequency_hz: f64,
+    #[serde(flatten)]
+    exact: Keyed<f64>,
+    #[serde(flatten)]
+    measured: Keyed<Option<f64>>,
+    relative_error: Option<f64>,
+}
 
 /// One extremum located on the closed form, with the value measured from the recording at the
 /// same frequency.
@@ -29,14 +42,15 @@ impl Located {
     pub(super) fn error(&self) -> Option<f64> {
         self.measured.map(|m| (m - self.exact) / self.exact)
     }
-    pub(super) fn json(&self, unit_key: &str) -> Value {
-        json!({
-            "kind": self.kind.name(),
-            "frequency_hz": self.frequency_hz,
-            format!("exact_{unit_key}"): self.exact,
-            format!("measured_{unit_key}"): self.measured,
-            "relative_error": self.error(),
-        })
+    /// As `study.json` gives it, the values keyed `exact_{unit_key}` and `measured_{unit_key}`.
+    pub(super) fn report(&self, unit_key: &str) -> LocatedReport {
+        LocatedReport {
+            kind: self.kind.name(),
+            frequency_hz: self.frequency_hz,
+            exact: Keyed(format!("exact_{unit_key}"), self.exact),
+            measured: Keyed(format!("measured_{unit_key}"), self.measured),
+            relative_error: self.error(),
+        }
     }
     /// "1.2345 at 0.9712 Hz (measured 1.2345, error 1.2e-7)".
     pub(super) fn cell(&self, decimals: usize) -> String {

@@ -3,18 +3,19 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use super::exact::{
     analytic_curve, find_kind, locate, log_grid_between, measured_curve, mode_words, Located,
-    Quantity,
+    LocatedReport, Quantity,
 };
-use super::section_4_4::section_4_4;
+use super::section_4_4::{section_4_4, RatioSummary};
 use super::verdict::{
     argmax, argmin, join, judge, resolution, resolution_pick, strictly_increasing, Claims, Verdict,
+    VerdictReport,
 };
 use super::{
-    draw, params_json, write, CaseResult, Run, StudyError, DAMPING_RATIOS, GRID_HZ,
+    draw, write, CaseParams, CaseResult, Run, Run44, StudyError, DAMPING_RATIOS, GRID_HZ,
     NATURAL_FREQUENCIES_HZ, SECTION_4_3_RESONANCE_HZ,
 };
 use crate::analysis::plot::{Curve, Marker, Plot, Scale};
@@ -27,9 +28,9 @@ type Row42 = (Params, Vec<Located>, Vec<Located>, Vec<Located>);
 pub(super) fn report(
     out: &Path,
     results: &[CaseResult],
-    rows_4_4: &[Value],
+    rows_4_4: &[Run44],
     run: Run,
-) -> Result<Value, StudyError> {
+) -> Result<StudySummary, StudyError> {
     let mut problems: BTreeMap<String, Vec<String>> = BTreeMap::new();
     let by = |name: &str| results.iter().find(|r| r.case.name == name);
     let fam_42: Vec<&CaseResult> = results
@@ -251,15 +252,20 @@ pub(super) fn report(
             find_kind(&gain, PeakKind::Body).map_or_else(none, |x| x.cell(4)),
             find_kind(&gain, PeakKind::WheelHop).map_or_else(none, |x| x.cell(4)),
         ));
-        family_json.push(json!({
-            "case": r.case.name,
-            "file": r.file.file_name().map(|f| f.to_string_lossy().to_string()),
-            "parameters": params_json(&q),
-            "frequencies_hz": r.analysis.estimates(Output::SprungDisplacement).iter().map(|e| e.frequency_hz).collect::<Vec<_>>(),
-            "gain_peaks": gain.iter().map(|x| x.json("gain_m_per_m")).collect::<Vec<_>>(),
-            "paper_msa_peaks": msa.iter().map(|x| x.json("value_m_per_s2")).collect::<Vec<_>>(),
-            "rms_acceleration_peaks": rms.iter().map(|x| x.json("value_m_per_s2")).collect::<Vec<_>>(),
-        }));
+        family_json.push(Case42 {
+            case: r.case.name.clone(),
+            file: r.file.file_name().map(|f| f.to_string_lossy().to_string()),
+            parameters: CaseParams::of(&q),
+            frequencies_hz: r
+                .analysis
+                .estimates(Output::SprungDisplacement)
+                .iter()
+                .map(|e| e.frequency_hz)
+                .collect(),
+            gain_peaks: reports(&gain, "gain_m_per_m"),
+            paper_msa_peaks: reports(&msa, "value_m_per_s2"),
+            rms_acceleration_peaks: reports(&rms, "value_m_per_s2"),
+        });
         rows.push((q, gain, msa, rms));
     }
     let series = |pick: &dyn Fn(&Row42) -> Option<Located>| -> (Vec<f64>, Vec<Option<f64>>) {
@@ -479,14 +485,22 @@ pub(super) fn report(
         mean_m.push(mm);
         top.push(highest.map_or(f64::NAN, |h| h.exact));
         top_m.push(highest.and_then(|h| h.measured));
-        damping_json.push(json!({
-            "case": r.case.name,
-            "damping_ratio": q.damping_ratio(),
-            "suspension_damping_n_s_per_m": q.suspension_damping_n_s_per_m(),
-            "gain_peaks": peaks.iter().map(|x| x.json("gain_m_per_m")).collect::<Vec<_>>(),
-            "at_resonance": {"frequency_hz": SECTION_4_3_RESONANCE_HZ, "exact_gain_m_per_m": x1, "measured_gain_m_per_m": m1},
-            "beyond_resonance": {"frequencies_hz": beyond_f, "exact_mean_gain_m_per_m": xm, "measured_mean_gain_m_per_m": mm},
-        }));
+        damping_json.push(Case43 {
+            case: r.case.name.clone(),
+            damping_ratio: q.damping_ratio(),
+            suspension_damping_n_s_per_m: q.suspension_damping_n_s_per_m(),
+            gain_peaks: reports(&peaks, "gain_m_per_m"),
+            at_resonance: AtResonance {
+                frequency_hz: SECTION_4_3_RESONANCE_HZ,
+                exact_gain_m_per_m: x1,
+                measured_gain_m_per_m: m1,
+            },
+            beyond_resonance: BeyondResonance {
+                frequencies_hz: beyond_f.clone(),
+                exact_mean_gain_m_per_m: xm,
+                measured_mean_gain_m_per_m: mm,
+            },
+        });
     }
     let pct = |i: usize| DAMPING_RATIOS[i] * 100.0;
     c.md.push('\n');
@@ -605,25 +619,121 @@ pub(super) fn report(
         }
     }
     write(&out.join("report.md"), &c.md)?;
-    let summary = json!({
-        "output_folder": out.display().to_string(),
-        "wall_s": run.wall_s,
-        "simulated_steps": run.total_steps,
-        "recorded_bytes": run.recorded_bytes,
-        "full_recordings": run.full,
-        "recordings_kept": true,
-        "worst_relative_gain_error": worst,
-        "section_4_1": {"parameters": params_json(&p), "gain_peaks": base_peaks.iter().map(|x| x.json("gain_m_per_m")).collect::<Vec<_>>(), "exact_gain_at_0_hz_m_per_m": g0, "lowest_frequency_hz": first.0, "measured_gain_at_lowest_frequency_m_per_m": first.1, "highest_frequency_hz": last.0, "measured_gain_at_highest_frequency_m_per_m": last.1},
-        "section_4_2": family_json,
-        "section_4_3": damping_json,
-        "section_4_4": {"runs": rows_4_4, "summary": s44},
-        "verdicts": c.list,
-        "plot_layout_problems": problems,
-        "report": out.join("report.md").display().to_string(),
-    });
-    write(
-        &out.join("study.json"),
-        &serde_json::to_string_pretty(&summary).unwrap_or_default(),
-    )?;
+    let summary = StudySummary {
+        output_folder: out.display().to_string(),
+        wall_s: run.wall_s,
+        simulated_steps: run.total_steps,
+        recorded_bytes: run.recorded_bytes,
+        full_recordings: run.full,
+        recordings_kept: true,
+        worst_relative_gain_error: worst,
+        section_4_1: Section41 {
+            parameters: CaseParams::of(&p),
+            gain_peaks: reports(&base_peaks, "gain_m_per_m"),
+            exact_gain_at_0_hz_m_per_m: g0,
+            lowest_frequency_hz: first.0,
+            measured_gain_at_lowest_frequency_m_per_m: first.1,
+            highest_frequency_hz: last.0,
+            measured_gain_at_highest_frequency_m_per_m: last.1,
+        },
+        section_4_2: family_json,
+        section_4_3: damping_json,
+        section_4_4: Section44 {
+            runs: rows_4_4.to_vec(),
+            summary: s44,
+        },
+        verdicts: c.list,
+        plot_layout_problems: problems,
+        report: out.join("report.md").display().to_string(),
+    };
+    // Through a Value, whose map sorts the keys: the order every JSON document of this program
+    // has (INTERFACE.md's `--json`).
+    let text = serde_json::to_value(&summary)
+        .and_then(|v| serde_json::to_string_pretty(&v))
+        .unwrap_or_default();
+    write(&out.join("study.json"), &text)?;
     Ok(summary)
+}
+
+/// What `study` made, as `study.json` and `study --json` give it.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudySummary {
+    output_folder: String,
+    wall_s: f64,
+    simulated_steps: u64,
+    recorded_bytes: u64,
+    full_recordings: bool,
+    recordings_kept: bool,
+    /// The largest relative gain error of any output at any frequency of any case against the
+    /// closed form.
+    pub worst_relative_gain_error: f64,
+    section_4_1: Section41,
+    section_4_2: Vec<Case42>,
+    section_4_3: Vec<Case43>,
+    section_4_4: Section44,
+    verdicts: Vec<VerdictReport>,
+    plot_layout_problems: BTreeMap<String, Vec<String>>,
+    report: String,
+}
+
+/// 4.1: the base case's peaks and the ends of its measured curve.
+#[derive(Debug, Clone, Serialize)]
+struct Section41 {
+    parameters: CaseParams,
+    gain_peaks: Vec<LocatedReport>,
+    exact_gain_at_0_hz_m_per_m: f64,
+    lowest_frequency_hz: f64,
+    measured_gain_at_lowest_frequency_m_per_m: f64,
+    highest_frequency_hz: f64,
+    measured_gain_at_highest_frequency_m_per_m: f64,
+}
+
+/// A 4.2 case: its maxima of the gain, the paper's MSA and the RMS acceleration.
+#[derive(Debug, Clone, Serialize)]
+struct Case42 {
+    case: String,
+    file: Option<String>,
+    parameters: CaseParams,
+    frequencies_hz: Vec<f64>,
+    gain_peaks: Vec<LocatedReport>,
+    paper_msa_peaks: Vec<LocatedReport>,
+    rms_acceleration_peaks: Vec<LocatedReport>,
+}
+
+/// A 4.3 case: its peaks, its gain at resonance and its mean gain beyond.
+#[derive(Debug, Clone, Serialize)]
+struct Case43 {
+    case: String,
+    damping_ratio: f64,
+    suspension_damping_n_s_per_m: f64,
+    gain_peaks: Vec<LocatedReport>,
+    at_resonance: AtResonance,
+    beyond_resonance: BeyondResonance,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct AtResonance {
+    frequency_hz: f64,
+    exact_gain_m_per_m: f64,
+    measured_gain_m_per_m: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+struct BeyondResonance {
+    frequencies_hz: Vec<f64>,
+    exact_mean_gain_m_per_m: f64,
+    measured_mean_gain_m_per_m: Option<f64>,
+}
+
+/// 4.4: every run, and per stiffness ratio the optima.
+#[derive(Debug, Clone, Serialize)]
+struct Section44 {
+    runs: Vec<Run44>,
+    summary: BTreeMap<String, RatioSummary>,
+}
+
+/// Located extrema as `study.json` gives them, values keyed `exact_{unit_key}`,
+/// `measured_{unit_key}`.
+fn reports(located: &[Located], unit_key: &str) -> Vec<LocatedReport> {
+    located.iter().map(|x| x.report(unit_key)).collect()
 }

@@ -5,23 +5,59 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use serde_json::{json, Value};
+use serde::Serialize;
 
 use super::exact::{minimise_over_damping, params_4_4, startup_4_4, steady_4_4};
 use super::verdict::{argmin, Claims, Verdict};
-use super::{draw, Run, StudyError, SECTION_4_4_DAMPING_RATIOS};
+use super::{draw, Run, Run44, StudyError, SECTION_4_4_DAMPING_RATIOS};
 use crate::analysis::plot::{Curve, Marker, Plot, Scale};
 use crate::model::golden_section_max;
+
+/// One stiffness ratio's optima and largest values, in steady state and including the start-up,
+/// as `study.json` gives them.
+#[derive(Debug, Clone, Serialize)]
+pub(super) struct RatioSummary {
+    steady_optimum_damping_ratio: f64,
+    steady_optimum_interior: bool,
+    steady_optimum_acceleration_m_per_s2: f64,
+    steady_optimum_travel_m: f64,
+    steady_max_travel_m: f64,
+    steady_max_acceleration_m_per_s2: f64,
+    startup_optimum_damping_ratio: f64,
+    startup_optimum_interior: bool,
+    startup_optimum_acceleration_m_per_s2: f64,
+    startup_optimum_travel_m: f64,
+    startup_max_travel_m: f64,
+    startup_max_acceleration_m_per_s2: f64,
+}
+
+impl RatioSummary {
+    /// The largest travel [m] and acceleration [m/s^2]: in steady state over the damping range,
+    /// or including the start-up over the runs.
+    fn largest(&self, startup: bool) -> (f64, f64) {
+        if startup {
+            (
+                self.startup_max_travel_m,
+                self.startup_max_acceleration_m_per_s2,
+            )
+        } else {
+            (
+                self.steady_max_travel_m,
+                self.steady_max_acceleration_m_per_s2,
+            )
+        }
+    }
+}
 
 /// Writes section 4.4 of the report and its two plots; returns its summary for `study.json`.
 #[allow(clippy::approx_constant)] // the paper's tables, as printed
 pub(super) fn section_4_4(
     out: &Path,
-    rows_4_4: &[Value],
+    rows_4_4: &[Run44],
     run: &Run,
     c: &mut Claims,
     problems: &mut BTreeMap<String, Vec<String>>,
-) -> Result<serde_json::Map<String, Value>, StudyError> {
+) -> Result<BTreeMap<String, RatioSummary>, StudyError> {
     c.md.push_str("## 4.4 Sprung-mass acceleration against suspension travel, damping varied\n\nRoad 0.02 sin(3.14 t) (0.4997 Hz). Steady state: amplitudes from the sine fit of each recording beside the closed form; start-up: the largest |value| over the whole run from rest (no closed form: measured from the recordings, the optimum refined by golden-section search over runs simulated the same way).\n\n![4.4 steady state](4_4_steady.png)\n![4.4 including the start-up](4_4_startup.png)\n\n");
     c.md.push_str("| stiffness ratio | paper Ks | our Ks | paper RR | our RR | paper fn [Hz] | our fn [Hz] |\n|---|---|---|---|---|---|---|\n");
     for (ratio, pks, prr, pfn) in [
@@ -37,25 +73,21 @@ pub(super) fn section_4_4(
         ));
     }
     c.md.push_str("\n| ratio | damping | C [N s/m] | steady acc. amplitude, exact [m/s^2] | measured (error) | steady travel amplitude, exact [m] | measured (error) | start-up largest abs acc. [m/s^2] | start-up largest abs travel [m] |\n|---|---|---|---|---|---|---|---|---|\n");
-    let g = |v: &Value, k: &str| v.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN);
     for v in rows_4_4 {
         let (xa, ma) = (
-            g(v, "exact_acceleration_amplitude_m_per_s2"),
-            g(v, "steady_acceleration_amplitude_m_per_s2"),
+            v.exact_acceleration_amplitude_m_per_s2,
+            v.steady_acceleration_amplitude_m_per_s2,
         );
-        let (xt, mt) = (
-            g(v, "exact_travel_amplitude_m"),
-            g(v, "steady_travel_amplitude_m"),
-        );
+        let (xt, mt) = (v.exact_travel_amplitude_m, v.steady_travel_amplitude_m);
         c.md.push_str(&format!(
             "| {} | {:.0} % | {:.1} | {xa:.6} | {ma:.6} ({:.1e}) | {xt:.7} | {mt:.7} ({:.1e}) | {:.5} | {:.6} |\n",
-            g(v, "stiffness_ratio"),
-            100.0 * g(v, "damping_ratio"),
-            g(v, "suspension_damping_n_s_per_m"),
+            v.stiffness_ratio,
+            100.0 * v.damping_ratio,
+            v.suspension_damping_n_s_per_m,
             (ma - xa) / xa,
             (mt - xt) / xt,
-            g(v, "startup_max_acceleration_m_per_s2"),
-            g(v, "startup_max_travel_m")
+            v.startup_max_acceleration_m_per_s2,
+            v.startup_max_travel_m
         ));
     }
     let (z_lo, z_hi) = (
@@ -65,18 +97,18 @@ pub(super) fn section_4_4(
     let scan: Vec<f64> = (0..=600)
         .map(|i| z_lo * (z_hi / z_lo).powf(i as f64 / 600.0))
         .collect();
-    let mut s44 = serde_json::Map::new();
+    let mut s44 = BTreeMap::new();
     let mut steady_curves = Vec::new();
     let mut startup_curves = Vec::new();
     let mut steady_markers = Vec::new();
     let mut startup_markers = Vec::new();
     let mut findings = Vec::new();
     for (ci, ratio) in [5.0, 20.0].into_iter().enumerate() {
-        let runs: Vec<&Value> = rows_4_4
+        let runs: Vec<&Run44> = rows_4_4
             .iter()
-            .filter(|v| g(v, "stiffness_ratio") == ratio)
+            .filter(|v| v.stiffness_ratio == ratio)
             .collect();
-        let zetas: Vec<f64> = runs.iter().map(|v| g(v, "damping_ratio")).collect();
+        let zetas: Vec<f64> = runs.iter().map(|v| v.damping_ratio).collect();
         let labels: Vec<String> = zetas
             .iter()
             .map(|z| format!("{:.0} %", z * 100.0))
@@ -85,19 +117,14 @@ pub(super) fn section_4_4(
             .iter()
             .map(|v| {
                 (
-                    g(v, "steady_travel_amplitude_m"),
-                    g(v, "steady_acceleration_amplitude_m_per_s2"),
+                    v.steady_travel_amplitude_m,
+                    v.steady_acceleration_amplitude_m_per_s2,
                 )
             })
             .collect();
         let startup: Vec<(f64, f64)> = runs
             .iter()
-            .map(|v| {
-                (
-                    g(v, "startup_max_travel_m"),
-                    g(v, "startup_max_acceleration_m_per_s2"),
-                )
-            })
+            .map(|v| (v.startup_max_travel_m, v.startup_max_acceleration_m_per_s2))
             .collect();
         let exact = |z: f64| {
             params_4_4(ratio, z)
@@ -215,20 +242,23 @@ pub(super) fn section_4_4(
                 .map(|&z| if k == 0 { exact(z).0 } else { exact(z).1 })
                 .fold(0.0, f64::max)
         };
-        s44.insert(format!("ratio_{ratio:.0}"), json!({
-            "steady_optimum_damping_ratio": steady_z,
-            "steady_optimum_interior": steady_interior,
-            "steady_optimum_acceleration_m_per_s2": sa,
-            "steady_optimum_travel_m": st,
-            "steady_max_travel_m": steady_max(1),
-            "steady_max_acceleration_m_per_s2": steady_max(0),
-            "startup_optimum_damping_ratio": startup_z,
-            "startup_optimum_interior": startup_interior,
-            "startup_optimum_acceleration_m_per_s2": startup_a,
-            "startup_optimum_travel_m": startup_t,
-            "startup_max_travel_m": startup.iter().map(|x| x.0).fold(0.0, f64::max),
-            "startup_max_acceleration_m_per_s2": startup.iter().map(|x| x.1).fold(0.0, f64::max),
-        }));
+        s44.insert(
+            format!("ratio_{ratio:.0}"),
+            RatioSummary {
+                steady_optimum_damping_ratio: steady_z,
+                steady_optimum_interior: steady_interior,
+                steady_optimum_acceleration_m_per_s2: sa,
+                steady_optimum_travel_m: st,
+                steady_max_travel_m: steady_max(1),
+                steady_max_acceleration_m_per_s2: steady_max(0),
+                startup_optimum_damping_ratio: startup_z,
+                startup_optimum_interior: startup_interior,
+                startup_optimum_acceleration_m_per_s2: startup_a,
+                startup_optimum_travel_m: startup_t,
+                startup_max_travel_m: startup.iter().map(|x| x.0).fold(0.0, f64::max),
+                startup_max_acceleration_m_per_s2: startup.iter().map(|x| x.1).fold(0.0, f64::max),
+            },
+        );
         findings.push((
             steady_interior,
             steady_z,
@@ -240,8 +270,7 @@ pub(super) fn section_4_4(
             startup_above,
         ));
     }
-    let r5 = &s44["ratio_5"];
-    let r20 = &s44["ratio_20"];
+    let (r5, r20) = (&s44["ratio_5"], &s44["ratio_20"]);
     for (label, prefix, k) in [
         (
             "steady state (closed form, the recordings beside it in the table)",
@@ -255,7 +284,7 @@ pub(super) fn section_4_4(
         ),
     ] {
         c.md.push_str(&format!("\nConclusions, {label}:\n\n"));
-        let key = |s: &str| format!("{prefix}_{s}");
+        let ((travel5, acc5), (travel20, acc20)) = (r5.largest(k == 1), r20.largest(k == 1));
         let section = format!("4.4 {prefix}");
         let over = if k == 0 {
             "over 5 to 300 % on the closed form"
@@ -265,25 +294,14 @@ pub(super) fn section_4_4(
         c.claim(
             &section,
             "The largest suspension travel is much smaller for ratio 5 than for ratio 20",
-            Verdict::Holds(g(r5, &key("max_travel_m")) < g(r20, &key("max_travel_m"))),
-            &format!(
-                "{:.5} m against {:.5} m, {over}",
-                g(r5, &key("max_travel_m")),
-                g(r20, &key("max_travel_m"))
-            ),
+            Verdict::Holds(travel5 < travel20),
+            &format!("{travel5:.5} m against {travel20:.5} m, {over}"),
         );
         c.claim(
             &section,
             "The largest sprung-mass acceleration is larger for ratio 5",
-            Verdict::Holds(
-                g(r5, &key("max_acceleration_m_per_s2"))
-                    > g(r20, &key("max_acceleration_m_per_s2")),
-            ),
-            &format!(
-                "{:.4} against {:.4} m/s^2, {over}",
-                g(r5, &key("max_acceleration_m_per_s2")),
-                g(r20, &key("max_acceleration_m_per_s2"))
-            ),
+            Verdict::Holds(acc5 > acc20),
+            &format!("{acc5:.4} against {acc20:.4} m/s^2, {over}"),
         );
         let f = |i: usize| findings[i];
         let pick = |i: usize| {

@@ -1,7 +1,7 @@
 //! Verdicts on the paper's claims: taken on the exact values, each saying whether the measured
 //! values are fine enough to bear it out, written to the report and kept as data.
 
-use serde_json::{json, Value};
+use serde::Serialize;
 
 pub(super) fn verdict(holds: bool) -> &'static str {
     if holds {
@@ -100,7 +100,17 @@ pub(super) enum Verdict {
 /// The report's text and the same verdicts as data.
 pub(super) struct Claims {
     pub(super) md: String,
-    pub(super) list: Vec<Value>,
+    pub(super) list: Vec<VerdictReport>,
+}
+
+/// One verdict as `study.json` gives it.
+#[derive(Debug, Clone, Serialize)]
+pub(super) struct VerdictReport {
+    section: String,
+    claim: String,
+    /// `holds`, `does not hold`, `not applicable` or `cannot judge`.
+    verdict: &'static str,
+    detail: String,
 }
 
 impl Claims {
@@ -115,8 +125,12 @@ impl Claims {
         };
         self.md
             .push_str(&format!("- {claim}: {text} ({detail}).\n"));
-        self.list
-            .push(json!({"section": section, "claim": claim, "verdict": word, "detail": detail}));
+        self.list.push(VerdictReport {
+            section: section.into(),
+            claim: claim.into(),
+            verdict: word,
+            detail: detail.into(),
+        });
     }
 }
 

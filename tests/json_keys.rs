@@ -1,6 +1,7 @@
-//! The `--json` documents of `info` and `recover` keep their keys, nesting and order (sorted, as
-//! every `--json` document prints them): scripts read them by name (INTERFACE.md). The lists
-//! are those main printed before the documents became structs.
+//! The `--json` documents keep their keys, nesting and order (sorted, as every `--json` document
+//! prints them): scripts read them by name (INTERFACE.md). The lists are those main printed
+//! before the documents became structs. The CSV of `response` and `optimize`, read back by the
+//! csv crate's reader, holds the `--json` document's numbers.
 
 mod common;
 
@@ -366,5 +367,320 @@ fn metrics_json_keeps_its_keys_in_order() {
             ])
         );
         assert_eq!(keys(&row["metrics"]), keys(&d["analytic"]));
+    }
+}
+
+/// The keys of each output's object, which all outputs share but for the gain's unit suffix.
+fn output_keys(outputs: &serde_json::Value, keys_with: &dyn Fn(&str) -> Vec<String>) {
+    let o = outputs.as_object().unwrap();
+    assert_eq!(
+        o.keys().cloned().collect::<Vec<_>>(),
+        names(&[
+            "sprung_acceleration",
+            "sprung_displacement",
+            "suspension_travel",
+            "tire_deflection",
+            "unsprung_displacement",
+        ])
+    );
+    for (name, v) in o {
+        let suffix = if name == "sprung_acceleration" {
+            "per_s2"
+        } else {
+            "m_per_m"
+        };
+        assert_eq!(keys(v), keys_with(suffix), "{name}");
+    }
+}
+
+#[test]
+fn simulate_and_analyze_json_keep_their_keys_in_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let sine = dir.path().join("sine.mcap");
+    let (top, d) = document(&[
+        "simulate",
+        "--frequency",
+        "1,5",
+        "--out",
+        sine.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        top,
+        names(&[
+            "amplitude_m",
+            "cycles",
+            "dt_s",
+            "integrator",
+            "parameters",
+            "runs",
+            "simulated_s",
+            "suspension",
+            "wall_s",
+        ])
+    );
+    for run in d["runs"].as_array().unwrap() {
+        assert_eq!(
+            keys(run),
+            names(&["frequency_hz", "outputs", "settle_s", "steps", "window_s"])
+        );
+        output_keys(&run["outputs"], &|s| {
+            names(&[
+                &format!("analytic_gain_{s}"),
+                "analytic_phase_deg",
+                &format!("measured_gain_{s}"),
+                "measured_phase_deg",
+                "phase_error_deg",
+                "relative_gain_error",
+            ])
+        });
+    }
+
+    let (top, d) = document(&["analyze", sine.to_str().unwrap(), "--json"]);
+    let analysis_keys = names(&[
+        "closed_loop",
+        "dt_s",
+        "excluded",
+        "file",
+        "method",
+        "method_reason",
+        "notes",
+        "parameters",
+        "segments",
+        "spectra",
+        "states",
+        "summary",
+        "timing",
+        "topic",
+        "warnings",
+    ]);
+    assert_eq!(top, analysis_keys);
+    let segments = d["segments"].as_array().unwrap();
+    assert_eq!(segments.len(), 2);
+    for s in segments {
+        assert_eq!(
+            keys(s),
+            names(&[
+                "change_per_cycle",
+                "cycles",
+                "first_step",
+                "fit_first_step",
+                "fit_last_step",
+                "frequency_hz",
+                "half_window_spread",
+                "last_step",
+                "measured_frequency_hz",
+                "model_settle_s",
+                "outputs",
+                "settle_rule",
+                "settle_s",
+                "settled_by",
+                "warning",
+                "window_s",
+            ])
+        );
+        // A sine fit has no coherence: the key is left out, not null.
+        output_keys(&s["outputs"], &|s| {
+            names(&[
+                &format!("analytic_gain_{s}"),
+                "analytic_phase_deg",
+                &format!("gain_{s}"),
+                "phase_deg",
+                "phase_error_deg",
+                "relative_gain_error",
+            ])
+        });
+    }
+    for v in d["summary"].as_object().unwrap().values() {
+        assert_eq!(
+            keys(v),
+            names(&["estimates", "max_abs_relative_gain_error"])
+        );
+    }
+    assert_eq!(keys(&d["timing"]), names(&["analysis_s", "read_decode_s"]));
+    assert_eq!(
+        (&d["closed_loop"], &d["method"]),
+        (&serde_json::Value::Null, &serde_json::json!("stepped_sine"))
+    );
+
+    let chirp = dir.path().join("chirp.mcap");
+    ok(&[
+        "simulate-road",
+        "--road",
+        "chirp",
+        "--duration",
+        "30",
+        "--out",
+        chirp.to_str().unwrap(),
+    ]);
+    let (top, d) = document(&["analyze", chirp.to_str().unwrap(), "--json"]);
+    assert_eq!(top, analysis_keys);
+    let spectra = d["spectra"].as_array().unwrap();
+    assert_eq!(spectra.len(), 1);
+    assert_eq!(
+        keys(&spectra[0]),
+        names(&[
+            "averages",
+            "band_hz",
+            "bins_between_lines_left_out",
+            "first_step",
+            "frequency_hz",
+            "from_rest",
+            "last_step",
+            "outputs",
+            "parameters",
+            "resolution_hz",
+            "segment_s",
+            "skipped_s",
+        ])
+    );
+    output_keys(&spectra[0]["outputs"], &|s| {
+        names(&[
+            &format!("analytic_gain_{s}"),
+            "analytic_phase_deg",
+            "coherence",
+            &format!("gain_{s}"),
+            "phase_deg",
+            "relative_gain_error",
+        ])
+    });
+}
+
+#[test]
+fn simulate_iso8608_and_response_json_keep_their_keys_in_order() {
+    let (top, d) = document(&[
+        "simulate",
+        "--road",
+        "iso8608",
+        "--duration",
+        "10",
+        "--settle",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(
+        top,
+        names(&[
+            "dt_s",
+            "integrator",
+            "metrics",
+            "parameters",
+            "road",
+            "simulated_s",
+            "steps",
+            "suspension",
+            "wall_s",
+        ])
+    );
+    assert_eq!(
+        keys(&d["metrics"]),
+        names(&[
+            "comfort_rating",
+            "peak_dynamic_tire_load_ratio",
+            "peak_sprung_acceleration_m_per_s2",
+            "peak_working_space_m",
+            "rms_dynamic_tire_load_ratio",
+            "rms_sprung_acceleration_m_per_s2",
+            "rms_working_space_m",
+            "wk_rms_sprung_acceleration_m_per_s2",
+        ])
+    );
+
+    let (top, d) = document(&["response", "--json"]);
+    assert_eq!(top, names(&["frequency_hz", "outputs", "parameters"]));
+    output_keys(&d["outputs"], &|s| {
+        names(&[&format!("gain_{s}"), "peaks", "phase_deg"])
+    });
+    let peaks = d["outputs"]["sprung_acceleration"]["peaks"]
+        .as_array()
+        .unwrap();
+    assert!(!peaks.is_empty());
+    for p in peaks {
+        assert_eq!(keys(p), names(&["frequency_hz", "gain_per_s2", "kind"]));
+    }
+}
+
+/// The CSV of `response` and `optimize`, read back by the csv crate's reader: the header, and
+/// every number as Rust prints it (`0`, not `0.0`), equal to the `--json` document's.
+#[test]
+fn response_and_optimize_csv_read_back_as_their_json() {
+    let csv_of = |args: &[&str]| {
+        let text = ok(args).stdout;
+        let mut r = csv::Reader::from_reader(text.as_slice());
+        let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+        let rows: Vec<Vec<String>> = r
+            .records()
+            .map(|x| x.unwrap().iter().map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    let (header, rows) = csv_of(&["response", "--csv"]);
+    let (_, d) = document(&["response", "--json"]);
+    let outputs = [
+        ("sprung_displacement", "m_per_m"),
+        ("unsprung_displacement", "m_per_m"),
+        ("suspension_travel", "m_per_m"),
+        ("tire_deflection", "m_per_m"),
+        ("sprung_acceleration", "per_s2"),
+    ];
+    let mut want = names(&["frequency_hz"]);
+    for (o, s) in outputs {
+        want.push(format!("{o}_gain_{s}"));
+        want.push(format!("{o}_phase_deg"));
+    }
+    assert_eq!(header, want);
+    let grid = d["frequency_hz"].as_array().unwrap();
+    assert_eq!(rows.len(), grid.len());
+    assert_eq!(
+        rows[0][0], "0",
+        "the grid starts at 0, printed as Rust prints it"
+    );
+    let number = |s: &str| s.parse::<f64>().unwrap();
+    // serde_json's default parser is not correctly rounded: equal to its last digits.
+    let same = |a: f64, b: &serde_json::Value| {
+        let b = b.as_f64().unwrap();
+        a == b || (a - b).abs() <= 1e-15 * a.abs().max(b.abs())
+    };
+    for (i, row) in rows.iter().enumerate() {
+        assert!(same(number(&row[0]), &grid[i]), "row {i}");
+        for (k, (o, s)) in outputs.iter().enumerate() {
+            let out = &d["outputs"][o];
+            let gain = &out[format!("gain_{s}")][i];
+            assert!(same(number(&row[1 + 2 * k]), gain), "{o} row {i}");
+            assert!(
+                same(number(&row[2 + 2 * k]), &out["phase_deg"][i]),
+                "{o} row {i}"
+            );
+        }
+    }
+
+    let (header, rows) = csv_of(&["optimize", "--no-semi-active", "--csv"]);
+    let (_, d) = document(&["optimize", "--no-semi-active", "--json"]);
+    assert_eq!(
+        header,
+        names(&[
+            "suspension_stiffness_n_per_m",
+            "suspension_damping_n_s_per_m",
+            "natural_frequency_hz",
+            "damping_ratio",
+            "wk_rms_sprung_acceleration_m_per_s2",
+            "rms_dynamic_tire_load_ratio",
+            "rms_working_space_m",
+            "rms_sprung_acceleration_m_per_s2",
+        ])
+    );
+    let front = d["pareto_front"].as_array().unwrap();
+    assert_eq!(rows.len(), front.len());
+    for (row, design) in rows.iter().zip(front) {
+        for (field, key) in row.iter().zip(&header[..4]) {
+            assert!(same(number(field), &design[key]), "{key} {field}");
+            assert!(!field.ends_with(".0"), "{key} {field}: as Rust prints it");
+        }
+        for (field, key) in row[4..].iter().zip(&header[4..]) {
+            assert!(
+                same(number(field), &design["metrics"][key]),
+                "{key} {field}"
+            );
+        }
     }
 }

@@ -7,17 +7,23 @@ Run them with the environment of scripts/test-env:
 Fixtures:
 - `run_peer(script, *args, timeout_s=60, env=None) -> PeerResult`: runs a peer
   script (path relative to tests/py) in a fresh loopback-only network namespace
-  and returns its exit status, output and the JSON of its last stdout line. The
-  output is printed too, so pytest shows it when the test fails.
+  (with a /dev/shm of its own) and returns its exit status, output and the JSON of
+  its last stdout line. The output is printed too, so pytest shows it when the test
+  fails.
 - `run_in_netns(cmd, timeout_s=60, env=None) -> PeerResult`: the same for any command.
 - `node_binary -> Path`: the quarter-car binary (`QC_BIN`, default
   target/release/quarter-car); fails the test if it is not built.
 - `cyclone_types`: the Cyclone IDL module (qc_idl).
+- `realtime_lock`: held for the whole test, so that tests running SCHED_FIFO work (a spinning
+  or pinned real-time loop, a busy loop that starves a core) never run at the same time,
+  whatever pytest-xdist's workers or another test run on this machine are doing.
 """
 
+import fcntl
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 # One OpenBLAS thread, for the tests and every peer they start (set before NumPy loads): the
@@ -48,11 +54,14 @@ def pytest_sessionstart(session: pytest.Session) -> None:
     if problems:
         raise pytest.UsageError(
             "; ".join(problems) + ": run scripts/test-env, then source .test-env/env.sh")
-    probe = subprocess.run(["unshare", "-n", "true"], capture_output=True, text=True)
+    probe = subprocess.run(["unshare", "-n", "-m", "--propagation", "private",
+                            "mount", "-t", "tmpfs", "qc-shm", "/dev/shm"],
+                           capture_output=True, text=True)
     if probe.returncode != 0:
         raise pytest.UsageError(
-            "the peer tests run DDS only inside a private network namespace, and "
-            f"`unshare -n` failed here ({probe.stderr.strip()}): run them as root")
+            "the peer tests run DDS only inside private network and mount namespaces (a "
+            "/dev/shm of their own), and `unshare -n -m` with a tmpfs mount failed here "
+            f"({probe.stderr.strip()}): run them as root")
 
 
 @pytest.fixture
@@ -84,3 +93,18 @@ def node_binary() -> Path:
 @pytest.fixture(scope="session")
 def cyclone_types():
     return qc_peers.cyclone_types()
+
+
+@pytest.fixture
+def realtime_lock():
+    # A SCHED_FIFO loop that spins a whole period takes about 95 % of a core (the kernel's RT
+    # throttle), and one pinned to CPU 0 starves whatever else is pinned there: a test that
+    # measures a stall of its own on CPU 0 would see the other's too. An advisory lock on a
+    # file that every run on this machine shares keeps these tests one at a time.
+    path = Path(tempfile.gettempdir()) / "quarter-car-tests-realtime.lock"
+    with open(path, "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)

@@ -54,8 +54,13 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 TESTS_PY = Path(__file__).resolve().parent
 CYCLONE_XML = TESTS_PY / "cyclonedds.xml"
 
-#: Shell snippet that brings up loopback in the new namespace and execs the command.
-_NETNS_PRELUDE = 'ip link set lo up && exec "$@"'
+#: Shell snippet run in the new namespaces: a private /dev/shm, loopback up, then the command.
+#: Fast DDS (rclpy's RMW) moves data through shared-memory ports named by UDP port number
+#: (/dev/shm/fastrtps_port7413 ...), which a network namespace does not separate: two tests
+#: running side by side (pytest -n) would pick the same participant ids and ports and share
+#: those files. A tmpfs of its own per namespace keeps them apart, and goes with its last process
+#: (no fastrtps_* files left behind by a killed peer).
+_NETNS_PRELUDE = 'mount -t tmpfs -o mode=1777 qc-shm /dev/shm && ip link set lo up && exec "$@"'
 
 
 # --------------------------------------------------------------------------------------
@@ -129,12 +134,14 @@ def run_in_netns(
 ) -> PeerResult:
     """Run `cmd` in a fresh network namespace holding only loopback (needs root).
 
-    `unshare -n` gives the command its own namespace; `lo` is brought up inside and
-    the command exec'd. Nothing in it can reach another host, and parallel tests
-    cannot see each other. At the timeout the whole process group is killed (the
-    namespace goes with its last process). stdout/stderr are captured in full.
+    `unshare -n -m` gives the command its own network and mount namespaces; a private
+    /dev/shm is mounted, `lo` brought up inside and the command exec'd. Nothing in it
+    can reach another host, and parallel tests cannot see each other, over the network
+    or through Fast DDS's shared memory. At the timeout the whole process group is
+    killed (the namespaces go with their last process). stdout/stderr are captured in full.
     """
-    full = ["unshare", "-n", "bash", "-c", _NETNS_PRELUDE, "_", *map(str, cmd)]
+    full = ["unshare", "-n", "-m", "--propagation", "private", "bash", "-c", _NETNS_PRELUDE,
+            "_", *map(str, cmd)]
     t0 = time.monotonic()
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
         proc = subprocess.Popen(

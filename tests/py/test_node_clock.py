@@ -78,7 +78,7 @@ def test_road_source_switches_at_run_time():
     assert lo < hi
 
 
-def test_diagnostics_per_period_show_a_stall_once_beside_the_totals():
+def test_diagnostics_per_period_show_a_stall_once_beside_the_totals(realtime_lock):
     r = run("diag_stall")
     msgs = r["messages"]
     assert len(msgs) >= 8, len(msgs)  # 5.4 s at one per 0.5 s

@@ -76,7 +76,7 @@ def test_stopped_and_continued_node_stops_with_the_reason():
     assert r["report"]["steps"] > 1000  # the statistics are still printed
 
 
-def test_realtime_says_what_it_got_and_what_was_refused():
+def test_realtime_says_what_it_got_and_what_was_refused(realtime_lock):
     r = peer("realtime")
     root, no_caps = r["root"], r["no_caps"]
     assert root["rc"] == 0 and no_caps["rc"] == 0, "a refusal is not fatal"
@@ -86,7 +86,8 @@ def test_realtime_says_what_it_got_and_what_was_refused():
     assert no_caps["report"]["steps"] == 1000
 
 
-def test_realtime_with_a_whole_period_spin_warns_of_the_rt_throttle(run_in_netns, node_binary):
+def test_realtime_with_a_whole_period_spin_warns_of_the_rt_throttle(run_in_netns, node_binary,
+                                                                  realtime_lock):
     """`--spin` of a whole period never sleeps; under SCHED_FIFO the kernel's RT throttle then
     may stop the loop for the rest of each RT period once its runtime is used. The node says so
     at start, with the kernel's settings; without --realtime the same spin is not warned about.

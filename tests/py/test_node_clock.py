@@ -88,17 +88,23 @@ def test_diagnostics_per_period_show_a_stall_once_beside_the_totals(realtime_loc
                     "period_road_queue_max", "period_publish_latency_p99_us", "steps", "overruns"):
             assert key in v, key
     after = [v for t, v in msgs if t > r["stall_to"]]
-    # The stall (0.3 s at 1 kHz, about 300 ticks) falls in exactly one period ...
-    stalled = [i for i, v in enumerate(after) if v["period_missed_ticks"] >= 250]
-    assert len(stalled) == 1, [v["period_missed_ticks"] for v in after]
+    # The stall (0.3 s at 1 kHz, about 300 ticks) falls in one period: the one the loop caught
+    # up in, the first message after it or the second (the first may be the period before, in
+    # flight while the loop was starved) ...
+    stalled = [i for i, v in enumerate(after[:2]) if v["period_missed_ticks"] >= 250]
+    assert stalled, [v["period_missed_ticks"] for v in after]
     hit = after[stalled[0]]
     assert hit["period_overruns"] >= 1 and hit["period_wake_latency_max_us"] >= 250_000
-    # ... the later ones start again without it, while the totals keep it.
+    assert stalled[0] == 0 or after[0]["period_missed_ticks"] < 250, "counted in two periods"
+    # ... the later ones start again without it: each counts only its own missed ticks, exactly
+    # what the total grew by in it (a machine busy with other work may add stalls of its own,
+    # which is why no size is asserted for them), while the totals keep it.
     later = after[stalled[0] + 1:]
     assert len(later) >= 3
-    for v in later:
-        assert v["period_missed_ticks"] < 250 and v["period_wake_latency_max_us"] < 250_000, v
-        assert v["missed_ticks"] >= hit["missed_ticks"] and v["wake_latency_max_us"] >= 250_000
+    for a, b in zip([hit] + later, later):
+        assert b["period_missed_ticks"] == b["missed_ticks"] - a["missed_ticks"], (a, b)
+        assert b["wake_latency_max_us"] >= max(hit["period_wake_latency_max_us"],
+                                               b["period_wake_latency_max_us"]), b
     print("period overruns after the stall:", [v["period_overruns"] for v in later])
     # Each period's step count is the loop rate times its length (catch-up keeps every tick).
     for v in later[1:]:

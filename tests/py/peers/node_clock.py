@@ -243,7 +243,9 @@ def sim_switch(T, dp, out) -> None:
                     return len(rows)
 
             publish_clock(1000 * 10**9, 51)  # 1000.00 .. 1000.50 s: 500 steps
-            time.sleep(0.3)
+            # Every state of those steps, however late a loaded machine delivers them; then a
+            # pause with /clock stopped, in which none may come.
+            qc_peers.wait_until(lambda: count() >= 500, 15.0)
             out["after_sim"] = count()
             time.sleep(0.3)
             out["while_clock_stopped"] = count() - out["after_sim"]
@@ -259,11 +261,17 @@ def sim_switch(T, dp, out) -> None:
                 while not done.is_set():
                     publish_clock(t, 1)
                     t += 10_000_000
+
+            def sim2_count():
+                with lock:
+                    return sum(1 for _s, st, _t in rows if 1500 * 10**9 < st < 10**18)
             th = threading.Thread(target=clock_thread, daemon=True)
             th.start()
             time.sleep(0.2)
             out["set_true"] = set_sim_time(True)
-            time.sleep(0.5)
+            # /clock goes on until the node has stepped with it for a while (the test wants
+            # 200 states), not for a fixed time a busy machine may not give it.
+            qc_peers.wait_until(lambda: sim2_count() >= 300, 15.0)
             done.set()
             th.join()
             time.sleep(0.5)

@@ -131,7 +131,10 @@ def test_use_sim_time_switches_the_clock_at_run_time():
     assert all(st == 1000 * 10**9 + s * 1_000_000 for s, st in sim1)
     # use_sim_time false: the wall clock, at 1 kHz from where sim time left off
     assert wall[0][0] == 501 and 450 <= len(wall) <= 2000, len(wall)
-    assert all(abs(t - st) < 200_000_000 for _s, st, t in wall), "stamps not on the wall clock"
+    # on the wall clock: read between the peer's clock before the switch and after the switch
+    # back (how late a busy machine delivers them is not the node's to promise)
+    assert all(r["wall_from_ns"] <= st <= r["wall_to_ns"] for _s, st, _t in wall), \
+        ("stamps not on the wall clock", r["wall_from_ns"], wall[0], wall[-1], r["wall_to_ns"])
     assert all(b[1] - a[1] == 1_000_000 for a, b in zip(wall, wall[1:]))
     # true again: /clock time (from 2000 s), stepping with it, the step count going on
     offsets = {st - s * 1_000_000 for s, st in sim2}

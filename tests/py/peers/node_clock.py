@@ -249,6 +249,7 @@ def sim_switch(T, dp, out) -> None:
             out["after_sim"] = count()
             time.sleep(0.3)
             out["while_clock_stopped"] = count() - out["after_sim"]
+            out["wall_from_ns"] = time.time_ns()  # the wall-clock stamps come after this
             out["set_false"] = set_sim_time(False)
             time.sleep(0.6)
             out["set_true"] = None
@@ -269,6 +270,7 @@ def sim_switch(T, dp, out) -> None:
             th.start()
             time.sleep(0.2)
             out["set_true"] = set_sim_time(True)
+            out["wall_to_ns"] = time.time_ns()  # ... and before this (the switch back is done)
             # /clock goes on until the node has stepped with it for a while (the test wants
             # 200 states), not for a fixed time a busy machine may not give it.
             qc_peers.wait_until(lambda: sim2_count() >= 300, 15.0)

@@ -22,14 +22,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use quarter_car::model::{Params, SuspensionMode};
 use quarter_car::node::meters::Histogram;
 use quarter_car::node::os;
 use quarter_car::node::ring::ring;
 use quarter_car::node::rt::{self, ClockMode, LoopConfig, LoopIo};
-use quarter_car::node::sched::OverrunPolicy;
 use quarter_car::node::stats::Stats;
-use quarter_car::road::RoadSource;
 
 const PERIOD_NS: u64 = 1_000_000;
 
@@ -113,20 +110,8 @@ fn node_loop(seconds: u64, spin_us: u64, realtime: bool) -> Row {
         })
     };
     let cfg = LoopConfig {
-        period_ns: PERIOD_NS,
-        mode: ClockMode::Wall,
-        policy: OverrunPolicy::CatchUp,
-        publish_every: 1,
-        max_steps: Some(seconds * 1000),
-        params: Params::paper_base_case(),
-        suspension: SuspensionMode::Passive,
-        road: RoadSource::default(),
-        t0_ns: 0,
-        road_timeout_ns: 100_000_000,
-        command_timeout_ns: 50_000_000,
         spin_ns: spin_us * 1000,
-        stall: None,
-        start_paused: false,
+        ..LoopConfig::base_case(PERIOD_NS, ClockMode::Wall, Some(seconds * 1000))
     };
     let io = LoopIo {
         commands: cmd_rx,

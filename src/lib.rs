@@ -30,3 +30,4 @@ pub mod replay;
 pub mod road;
 pub mod sim;
 pub mod study;
+mod utc;

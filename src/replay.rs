@@ -8,11 +8,16 @@
 //! batch recording is re-run segment by segment through [`crate::sim::run_sine`]; samples are
 //! interpolated by the same [`SampledRoad`] the node uses.
 
+use std::path::PathBuf;
+
 use crate::model::{
-    Actuation, Integrator, Model, ModelError, Outputs, Params, RoadSpan, Suspension, SuspensionMode,
+    Actuation, Integrator, Model, ModelError, Outputs, Params, RoadSpan, Suspension,
+    SuspensionMode, SUSPENSION_MODE,
 };
+use crate::record::dynamic::LayoutError;
 use crate::record::metadata::{RoadReport, RunMetadata};
-use crate::road::{self, Road, RoadSource, SampleRejection, SampledRoad};
+use crate::record::RecordError;
+use crate::road::{self, Road, RoadError, RoadSource, SampleRejection, SampledRoad};
 use crate::sim::{self, SimError, SineRun};
 
 mod sim_control;
@@ -86,6 +91,156 @@ pub enum ReplayError {
     /// Nothing to replay.
     #[error("the road has {0} usable samples: at least 2 are needed")]
     TooFewSamples(usize),
+}
+
+/// Why [`read`] cannot make a replay of a recording. Each case names the file (or the topic)
+/// and what is missing or wrong there.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    /// The file cannot be read, or a record of it breaks its contract.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// The first parameter set breaks the model's rules.
+    #[error("{path}: the recorded parameter set is invalid: {error}")]
+    StartSet {
+        /// The file.
+        path: PathBuf,
+        /// The rule broken.
+        error: ModelError,
+    },
+    /// A later parameter set breaks the model's rules.
+    #[error("{path}: a recorded parameter set is invalid: {error}")]
+    LaterSet {
+        /// The file.
+        path: PathBuf,
+        /// The rule broken.
+        error: ModelError,
+    },
+    /// A batch run without its step.
+    #[error("{path}: no dt_s in its settings")]
+    NoStep {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A batch run without its road.
+    #[error("{path}: no road in its settings")]
+    NoRoad {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A batch run of an ISO 8608 road, which replay does not repeat.
+    #[error("{path}: an ISO 8608 run of simulate: replay repeats sine runs, road topics and node runs, not this (run simulate --road iso8608 again with the recorded settings: the road is seeded)")]
+    Iso8608Run {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A batch run of another road than sines.
+    #[error("{path}: a {road} road in a simulate run: replay repeats its sine runs only")]
+    NotSineRun {
+        /// The file.
+        path: PathBuf,
+        /// The road's source, as the metadata names it.
+        road: &'static str,
+    },
+    /// A batch run's settle that is neither seconds nor `auto`.
+    #[error("{path}: the recorded settle {settle:?} is neither seconds nor auto")]
+    Settle {
+        /// The file.
+        path: PathBuf,
+        /// The settle as recorded.
+        settle: String,
+    },
+    /// The road topic has no schema.
+    #[error("{path}: topic {topic} has no schema")]
+    NoSchema {
+        /// The file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+    },
+    /// The road topic is not ROS 2 CDR.
+    #[error(
+        "{path}: topic {topic} is {encoding}/{message_encoding}, not a ROS 2 (ros2msg, cdr) topic"
+    )]
+    NotRos2 {
+        /// The file.
+        path: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Its schema encoding.
+        encoding: String,
+        /// Its message encoding.
+        message_encoding: String,
+    },
+    /// The road topic's schema does not parse.
+    #[error("{path}: schema {schema}: {error}")]
+    Schema {
+        /// The file.
+        path: PathBuf,
+        /// The schema's name.
+        schema: String,
+        /// Why.
+        error: LayoutError,
+    },
+    /// The road field asked for is not a number of the road topic's messages.
+    #[error("--road-field {field}: {schema} on {topic}: {error}")]
+    RoadField {
+        /// The field asked for.
+        field: String,
+        /// The schema's name.
+        schema: String,
+        /// The topic.
+        topic: String,
+        /// Why.
+        error: LayoutError,
+    },
+    /// A road message whose field or stamp does not read.
+    #[error("{topic}: {error}")]
+    Message {
+        /// The topic.
+        topic: String,
+        /// Why.
+        error: LayoutError,
+    },
+    /// A road message's header stamp does not read.
+    #[error(transparent)]
+    Stamp(#[from] LayoutError),
+    /// A node run's road settings break the road's rules.
+    #[error("{path}: the recorded road settings: {error}")]
+    Road {
+        /// The file.
+        path: PathBuf,
+        /// The rule broken.
+        error: RoadError,
+    },
+    /// A node run without states.
+    #[error("{path}: no states to replay against")]
+    NoStates {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A node run's damper settings are not a damper.
+    #[error("{path}: the recorded damper settings: {error}")]
+    Damper {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        error: DamperError,
+    },
+}
+
+/// Why a node run's start-up parameters select no damper.
+#[derive(Debug, thiserror::Error)]
+pub enum DamperError {
+    /// `suspension_mode` is not text.
+    #[error("{SUSPENSION_MODE} = {0:?} is not a word")]
+    NotAWord(ros2_client::ParameterValue),
+    /// A damper setting breaks the model's rules.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// `suspension_mode` is no mode.
+    #[error("parameter {SUSPENSION_MODE} = {0:?} is invalid: it must be passive, skyhook, groundhook, active, semi_active or damper_in_loop")]
+    UnknownMode(String),
 }
 
 /// What a replay did.
@@ -361,12 +516,11 @@ pub fn read(
     rec: &crate::record::Recording,
     road_topic: Option<&str>,
     road_field: Option<&str>,
-) -> anyhow::Result<Recorded> {
+) -> Result<Recorded, ReadError> {
     use crate::record::dynamic::MessageLayout;
     use crate::sim::Settle;
-    use anyhow::{anyhow, bail};
 
-    let path = rec.path().display().to_string();
+    let path = || rec.path().to_path_buf();
     // The run settings count only when no road topic is named; then they must be readable.
     let meta = match road_topic {
         None => RunMetadata::of(rec)?,
@@ -376,10 +530,10 @@ pub fn read(
         .map(|(_, s)| s)
         .unwrap_or_default();
     let params = match sets.first() {
-        Some(t) => t
-            .message
-            .params()
-            .map_err(|e| anyhow!("{path}: the recorded parameter set is invalid: {e}"))?,
+        Some(t) => t.message.params().map_err(|error| ReadError::StartSet {
+            path: path(),
+            error,
+        })?,
         None => Params::paper_base_case(),
     };
     let mut node_parameters = None;
@@ -391,17 +545,23 @@ pub fn read(
         // A study's recordings are simulate's batch layout (all states or only fit windows).
         let dt_s = meta
             .dt_s
-            .ok_or_else(|| anyhow!("{path}: no dt_s in its settings"))?;
+            .ok_or_else(|| ReadError::NoStep { path: path() })?;
         let sines = match &meta.road {
             Some(RoadReport::Sine(s) | RoadReport::SteppedSine(s)) => s,
-            Some(RoadReport::Iso8608(_)) => bail!("{path}: an ISO 8608 run of simulate: replay repeats sine runs, road topics and node runs, not this (run simulate --road iso8608 again with the recorded settings: the road is seeded)"),
-            Some(other) => bail!("{path}: a {} road in a simulate run: replay repeats its sine runs only", other.source()),
-            None => bail!("{path}: no road in its settings"),
+            Some(RoadReport::Iso8608(_)) => return Err(ReadError::Iso8608Run { path: path() }),
+            Some(other) => {
+                return Err(ReadError::NotSineRun {
+                    path: path(),
+                    road: other.source(),
+                })
+            }
+            None => return Err(ReadError::NoRoad { path: path() }),
         };
         let settle = match sines.settle.as_str() {
             "auto" => Settle::Auto,
-            s => Settle::Seconds(s.parse().map_err(|_| {
-                anyhow!("{path}: the recorded settle {s:?} is neither seconds nor auto")
+            s => Settle::Seconds(s.parse().map_err(|_| ReadError::Settle {
+                path: path(),
+                settle: s.to_owned(),
             })?),
         };
         let template = SineRun {
@@ -426,37 +586,47 @@ pub fn read(
             Some(topic) => rec.channel_by_topic(topic)?,
             None => rec.find_channel(crate::record::schema::ROAD_PROFILE.name, None)?,
         };
-        let (schema_name, encoding, schema_data) = rec
-            .schema_of(channel.id)
-            .ok_or_else(|| anyhow!("{path}: topic {} has no schema", channel.topic))?;
+        let (schema_name, encoding, schema_data) =
+            rec.schema_of(channel.id)
+                .ok_or_else(|| ReadError::NoSchema {
+                    path: path(),
+                    topic: channel.topic.clone(),
+                })?;
         if encoding != "ros2msg" || channel.message_encoding != "cdr" {
-            bail!(
-                "{path}: topic {} is {encoding}/{}, not a ROS 2 (ros2msg, cdr) topic",
-                channel.topic,
-                channel.message_encoding
-            );
+            return Err(ReadError::NotRos2 {
+                path: path(),
+                topic: channel.topic.clone(),
+                encoding,
+                message_encoding: channel.message_encoding.clone(),
+            });
         }
         let layout = MessageLayout::parse(&schema_name, &String::from_utf8_lossy(&schema_data))
-            .map_err(|e| anyhow!("{path}: schema {schema_name}: {e}"))?;
+            .map_err(|error| ReadError::Schema {
+                path: path(),
+                schema: schema_name.clone(),
+                error,
+            })?;
         let field = road_field.unwrap_or("displacement");
-        layout.check_numeric(field).map_err(|e| {
-            anyhow!(
-                "--road-field {field}: {schema_name} on {}: {e}",
-                channel.topic
-            )
-        })?;
+        layout
+            .check_numeric(field)
+            .map_err(|error| ReadError::RoadField {
+                field: field.to_owned(),
+                schema: schema_name.clone(),
+                topic: channel.topic.clone(),
+                error,
+            })?;
         let mut samples = Vec::new();
         for (log_ns, _, data) in rec.raw_messages(channel.id)? {
             let r_m = layout
                 .read_f64(&data, field)
-                .map_err(|e| anyhow!("{}: {e}", channel.topic))?;
+                .map_err(|error| ReadError::Message {
+                    topic: channel.topic.clone(),
+                    error,
+                })?;
             let t_ns = if layout.has_header() {
-                let sec = layout
-                    .read_f64(&data, "header.stamp.sec")
-                    .map_err(|e| anyhow!("{e}"))?;
-                let nsec = layout
-                    .read_f64(&data, "header.stamp.nanosec")
-                    .map_err(|e| anyhow!("{e}"))?;
+                // A stamp that does not read says only why (the header is the schema's own).
+                let sec = layout.read_f64(&data, "header.stamp.sec")?;
+                let nsec = layout.read_f64(&data, "header.stamp.nanosec")?;
                 sec as i64 * 1_000_000_000 + nsec as i64
             } else {
                 log_ns as i64
@@ -486,13 +656,12 @@ pub fn read(
 /// defaults; a double may be given as an integer).
 fn recorded_damper(
     parameters: &std::collections::BTreeMap<String, ros2_client::ParameterValue>,
-) -> anyhow::Result<SuspensionMode> {
-    use crate::model::SUSPENSION_MODE;
+) -> Result<SuspensionMode, DamperError> {
     use ros2_client::ParameterValue;
     let word = match parameters.get(SUSPENSION_MODE) {
         Some(ParameterValue::String(s)) => s.as_str(),
         None => "passive",
-        Some(other) => anyhow::bail!("{SUSPENSION_MODE} = {other:?} is not a word"),
+        Some(other) => return Err(DamperError::NotAWord(other.clone())),
     };
     let value = |name: &str| match parameters.get(name) {
         Some(ParameterValue::Double(d)) => Some(*d),
@@ -500,11 +669,7 @@ fn recorded_damper(
         Some(_) => Some(f64::NAN),
         None => None,
     };
-    crate::model::damper_mode(word, value)?.ok_or_else(|| {
-        anyhow::anyhow!(
-            "parameter {SUSPENSION_MODE} = {word:?} is invalid: it must be passive, skyhook, groundhook, active, semi_active or damper_in_loop"
-        )
-    })
+    crate::model::damper_mode(word, value)?.ok_or_else(|| DamperError::UnknownMode(word.to_owned()))
 }
 
 /// The live node's run, as its recording tells it: road source and step from the metadata,
@@ -514,15 +679,17 @@ fn node_run(
     rec: &crate::record::Recording,
     meta: &crate::record::metadata::NodeRun,
     sets: &[crate::record::Timed<crate::msgs::SuspensionParams>],
-) -> anyhow::Result<(
-    ReplayRoad,
-    String,
-    std::collections::BTreeMap<String, ros2_client::ParameterValue>,
-)> {
-    use anyhow::{anyhow, bail};
+) -> Result<
+    (
+        ReplayRoad,
+        String,
+        std::collections::BTreeMap<String, ros2_client::ParameterValue>,
+    ),
+    ReadError,
+> {
     use ros2_client::ParameterValue;
     use serde_json::Value;
-    let path = rec.path().display().to_string();
+    let path = || rec.path().to_path_buf();
     let (period_ns, parameters) = (meta.period_ns, &meta.parameters);
     let to_value = |v: &Value| -> Option<ParameterValue> {
         Some(match v {
@@ -554,14 +721,17 @@ fn node_run(
     let road = RoadSource::from_parameters(|name| {
         map.get(name).and_then(crate::param_value::road_setting)
     })
-    .map_err(|e| anyhow!("{path}: the recorded road settings: {e}"))?;
+    .map_err(|error| ReadError::Road {
+        path: path(),
+        error,
+    })?;
     let (state_channel, states) = rec.states(None)?;
     let (Some(&first_step), Some(&first_stamp), Some(&last_step)) = (
         states.step.first(),
         states.stamp_ns.first(),
         states.step.last(),
     ) else {
-        bail!("{path}: no states to replay against");
+        return Err(ReadError::NoStates { path: path() });
     };
     let t0_ns = first_stamp - first_step as i64 * period_ns as i64;
     let lock_step = meta.clock == "lockstep";
@@ -589,10 +759,10 @@ fn node_run(
     };
     let mut param_changes = Vec::new();
     for t in sets.iter().skip(1) {
-        let set = t
-            .message
-            .params()
-            .map_err(|e| anyhow!("{path}: a recorded parameter set is invalid: {e}"))?;
+        let set = t.message.params().map_err(|error| ReadError::LaterSet {
+            path: path(),
+            error,
+        })?;
         param_changes.push((t.log_time_ns as i64, set));
     }
     let commands = crate::record::closed_loop::ClosedLoopRecording::read(rec)?
@@ -618,7 +788,8 @@ fn node_run(
                 .any(|p| not_replayed(&p.name))
         }) {
             log::warn!(
-                "{path}: the road or damper settings changed at {:.3} s; the replay uses the settings of the start throughout",
+                "{}: the road or damper settings changed at {:.3} s; the replay uses the settings of the start throughout",
+                rec.path().display(),
                 (e.log_time_ns as i64 - t0_ns) as f64 * 1e-9
             );
         }
@@ -628,8 +799,10 @@ fn node_run(
         _ => (crate::model::COMMAND_TIMEOUT_DEFAULT_S * 1e9) as i64,
     };
     let kind = road.kind();
-    let mode =
-        recorded_damper(&map).map_err(|e| anyhow!("{path}: the recorded damper settings: {e}"))?;
+    let mode = recorded_damper(&map).map_err(|error| ReadError::Damper {
+        path: path(),
+        error,
+    })?;
     let mut run = NodeRun {
         road,
         t0_ns,

@@ -14,9 +14,11 @@ use std::collections::BTreeMap;
 
 use ros2_client::parameters::{raw, ParameterValue};
 
-use crate::model::{damper_mode, Params, Shown, SuspensionMode, DAMPER_PARAMETERS, PARAM_NAMES};
+use crate::model::{
+    damper_mode, ModelError, Params, Shown, SuspensionMode, DAMPER_PARAMETERS, PARAM_NAMES,
+};
 use crate::param_value::road_setting;
-use crate::road::{RoadParameterDefault, RoadSource, ROAD_PARAMETERS};
+use crate::road::{RoadError, RoadParameterDefault, RoadSource, ROAD_PARAMETERS};
 
 pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
 
@@ -71,15 +73,134 @@ pub const PLAUSIBLE_RANGES: [(&str, f64, f64, &str); 12] = [
 /// sample [m].
 pub const ROAD_DISPLACEMENT_LIMIT_M: f64 = 10.0;
 
+/// Why a parameter update was refused. Each case names the parameter (its declared name, the
+/// ROS parameter of INTERFACE.md) and the value refused; the text is the reason a ROS client
+/// gets back, and a start-up refusal prefixes where the value was written.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    /// A physical or damper parameter broke the model's rule (or the set failed the caller's
+    /// check, e.g. an unstable step).
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A road parameter broke the road's rule.
+    #[error(transparent)]
+    Road(#[from] RoadError),
+    /// A number outside its [`PLAUSIBLE_RANGES`] entry.
+    #[error("parameter {name} = {} is out of range: it must be in [{}, {}] {unit}", Shown(*.value), Shown(*.low), Shown(*.high))]
+    OutOfRange {
+        /// The parameter.
+        name: &'static str,
+        /// The refused value.
+        value: f64,
+        /// The range's low end.
+        low: f64,
+        /// The range's high end.
+        high: f64,
+        /// The range's unit.
+        unit: &'static str,
+    },
+    /// `suspension_mode` is not one of the modes.
+    #[error("parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook, groundhook, active, semi_active or damper_in_loop", show(.value))]
+    UnknownMode {
+        /// The refused value.
+        value: ParameterValue,
+    },
+    /// A name this node does not declare.
+    #[error("unknown parameter {name} = {}{}", show(.value), Nearest(*.nearest, *.declared))]
+    Unknown {
+        /// The name given.
+        name: String,
+        /// The value given.
+        value: ParameterValue,
+        /// The nearest declared name and whether it is a near miss (a typo: at most two edits).
+        nearest: Option<(&'static str, bool)>,
+        /// How many parameters the node declares.
+        declared: usize,
+    },
+    /// A read-only parameter set after start-up.
+    #[error("parameter {name} = {} is read-only: set it at start-up", show(.value))]
+    ReadOnly {
+        /// The parameter.
+        name: &'static str,
+        /// The value given.
+        value: ParameterValue,
+    },
+    /// An integer for a double (or an element of a double array) that no double holds exactly.
+    #[error("parameter {name}{} = {value} (integer) is invalid: it has no exact double", Index(*.index))]
+    NoExactDouble {
+        /// The parameter.
+        name: &'static str,
+        /// The array element, when the value is an array.
+        index: Option<usize>,
+        /// The integer given.
+        value: i64,
+    },
+    /// A value of another type than the declared one.
+    #[error("parameter {name} = {} has the wrong type: it must be {expected}", show(.value))]
+    WrongType {
+        /// The parameter.
+        name: &'static str,
+        /// The value given.
+        value: ParameterValue,
+        /// The declared type, as a reason says it ("a double (or an integer)").
+        expected: &'static str,
+    },
+    /// `min_damping` set alone above `max_damping`.
+    #[error("parameter min_damping = {} is invalid: it must be at most max_damping = {}", Shown(*.min_n_s_per_m), Shown(*.max_n_s_per_m))]
+    MinAboveMax {
+        /// The refused `min_damping` [N s/m].
+        min_n_s_per_m: f64,
+        /// The `max_damping` it exceeds [N s/m].
+        max_n_s_per_m: f64,
+    },
+    /// `command_timeout` not a finite positive number.
+    #[error("parameter {COMMAND_TIMEOUT} = {} is invalid: it must be finite and greater than 0", show(.value))]
+    InvalidTimeout {
+        /// The refused value.
+        value: ParameterValue,
+    },
+}
+
+/// The tail of an unknown-name reason: the nearest declared name, as a question for a near miss.
+struct Nearest(Option<(&'static str, bool)>, usize);
+
+impl std::fmt::Display for Nearest {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Nearest(Some((near, true)), _) => write!(f, ": did you mean {near}?"),
+            Nearest(Some((near, false)), declared) => write!(
+                f,
+                ": the nearest of this node's {declared} parameters is {near}"
+            ),
+            Nearest(None, _) => Ok(()),
+        }
+    }
+}
+
+/// An array element's index as a reason writes it after the name (`[2]`), or nothing.
+struct Index(Option<usize>);
+
+impl std::fmt::Display for Index {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(k) => write!(f, "[{k}]"),
+            None => Ok(()),
+        }
+    }
+}
+
 /// The value of `name` refused when outside its [`PLAUSIBLE_RANGES`] entry.
-fn check_plausible(name: &str, value: f64) -> Result<(), String> {
+fn check_plausible(name: &str, value: f64) -> Result<(), ParamError> {
     match PLAUSIBLE_RANGES.iter().find(|(n, ..)| *n == name) {
-        Some((_, low, high, unit)) if !(*low..=*high).contains(&value) => Err(format!(
-            "parameter {name} = {} is out of range: it must be in [{}, {}] {unit}",
-            Shown(value),
-            Shown(*low),
-            Shown(*high)
-        )),
+        Some(&(name, low, high, unit)) if !(low..=high).contains(&value) => {
+            Err(ParamError::OutOfRange {
+                name,
+                value,
+                low,
+                high,
+                unit,
+            })
+        }
         _ => Ok(()),
     }
 }
@@ -245,7 +366,7 @@ impl ParamStore {
         Self::physical_of(&self.values).expect("the store holds only valid sets")
     }
 
-    fn physical_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<Params, String> {
+    fn physical_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<Params, ModelError> {
         let mut a = [0.0; 5];
         for (i, name) in PARAM_NAMES.iter().enumerate() {
             a[i] = match values.get(name) {
@@ -253,7 +374,7 @@ impl ParamStore {
                 _ => f64::NAN,
             };
         }
-        Params::from_array(a).map_err(|e| e.to_string())
+        Params::from_array(a)
     }
 
     /// The damper mode now.
@@ -263,7 +384,9 @@ impl ParamStore {
 
     /// The mode the values select. Every damper value is checked, whatever the mode, so a
     /// later switch finds valid values.
-    fn mode_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<SuspensionMode, String> {
+    fn mode_of(
+        values: &BTreeMap<&'static str, ParameterValue>,
+    ) -> Result<SuspensionMode, ParamError> {
         let word = match values.get(SUSPENSION_MODE) {
             Some(ParameterValue::String(s)) => s.as_str(),
             _ => "",
@@ -272,14 +395,12 @@ impl ParamStore {
             Some(ParameterValue::Double(d)) => Some(*d),
             _ => Some(f64::NAN),
         };
-        damper_mode(word, double)
-            .map_err(|e| e.to_string())?
-            .ok_or_else(|| {
-                format!(
-                    "parameter {SUSPENSION_MODE} = {} is invalid: it must be passive, skyhook, groundhook, active, semi_active or damper_in_loop",
-                    show(values.get(SUSPENSION_MODE).unwrap_or(&ParameterValue::NotSet))
-                )
-            })
+        damper_mode(word, double)?.ok_or_else(|| ParamError::UnknownMode {
+            value: values
+                .get(SUSPENSION_MODE)
+                .cloned()
+                .unwrap_or(ParameterValue::NotSet),
+        })
     }
 
     /// The road now.
@@ -287,9 +408,8 @@ impl ParamStore {
         Self::road_of(&self.values).expect("the store holds only valid roads")
     }
 
-    fn road_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<RoadSource, String> {
+    fn road_of(values: &BTreeMap<&'static str, ParameterValue>) -> Result<RoadSource, RoadError> {
         RoadSource::from_parameters(|name| values.get(name).and_then(road_setting))
-            .map_err(|e| e.to_string())
     }
 
     /// `command_timeout` [s].
@@ -320,7 +440,7 @@ impl ParamStore {
         name: &str,
         value: &ParameterValue,
         at_startup: bool,
-    ) -> Result<(&'static str, ParameterValue), String> {
+    ) -> Result<(&'static str, ParameterValue), ParamError> {
         let d = self.decl(name).ok_or_else(|| {
             // The nearest name, once: a near miss (a typo) as a question. Never the list of
             // every name (a file of 20 k unknown keys printed it 20 k times: 12 MB).
@@ -328,34 +448,32 @@ impl ParamStore {
                 .decls
                 .iter()
                 .map(|d| (strsim::damerau_levenshtein(name, d.name), d.name))
-                .min();
-            match nearest {
-                Some((distance, near)) if distance <= 2 => format!(
-                    "unknown parameter {name} = {}: did you mean {near}?",
-                    show(value)
-                ),
-                Some((_, near)) => format!(
-                    "unknown parameter {name} = {}: the nearest of this node's {} parameters is {near}",
-                    show(value),
-                    self.decls.len()
-                ),
-                None => format!("unknown parameter {name} = {}", show(value)),
+                .min()
+                .map(|(distance, near)| (near, distance <= 2));
+            ParamError::Unknown {
+                name: name.to_owned(),
+                value: value.clone(),
+                nearest,
+                declared: self.decls.len(),
             }
         })?;
+        let name = d.name;
         if d.read_only && !at_startup {
-            return Err(format!(
-                "parameter {name} = {} is read-only: set it at start-up",
-                show(value)
-            ));
+            return Err(ParamError::ReadOnly {
+                name,
+                value: value.clone(),
+            });
         }
         let stored = match (d.kind, value) {
             (Kind::Double, ParameterValue::Double(v)) => ParameterValue::Double(*v),
             (Kind::Double, ParameterValue::Integer(i)) => match exact_double(*i) {
                 Some(v) => ParameterValue::Double(v),
                 None => {
-                    return Err(format!(
-                        "parameter {name} = {i} (integer) is invalid: it has no exact double"
-                    ))
+                    return Err(ParamError::NoExactDouble {
+                        name,
+                        index: None,
+                        value: *i,
+                    })
                 }
             },
             (Kind::Integer, ParameterValue::Integer(i)) => ParameterValue::Integer(*i),
@@ -367,24 +485,27 @@ impl ParamStore {
             (Kind::DoubleArray, ParameterValue::IntegerArray(a)) => {
                 let mut out = Vec::with_capacity(a.len());
                 for (k, i) in a.iter().enumerate() {
-                    out.push(exact_double(*i).ok_or_else(|| {
-                        format!("parameter {name}[{k}] = {i} (integer) is invalid: it has no exact double")
+                    out.push(exact_double(*i).ok_or(ParamError::NoExactDouble {
+                        name,
+                        index: Some(k),
+                        value: *i,
                     })?);
                 }
                 ParameterValue::DoubleArray(out)
             }
             (kind, other) => {
-                let want = match kind {
+                let expected = match kind {
                     Kind::Double => "a double (or an integer)",
                     Kind::Integer => "an integer",
                     Kind::Str => "a string",
                     Kind::Bool => "a bool",
                     Kind::DoubleArray => "a double array",
                 };
-                return Err(format!(
-                    "parameter {name} = {} has the wrong type: it must be {want}",
-                    show(other)
-                ));
+                return Err(ParamError::WrongType {
+                    name,
+                    value: other.clone(),
+                    expected,
+                });
             }
         };
         Ok((d.name, stored))
@@ -397,8 +518,8 @@ impl ParamStore {
         &self,
         updates: &[(String, ParameterValue)],
         at_startup: bool,
-        check: &dyn Fn(&Params, &SuspensionMode) -> Result<(), String>,
-    ) -> Result<Change, String> {
+        check: &dyn Fn(&Params, &SuspensionMode) -> Result<(), ModelError>,
+    ) -> Result<Change, ParamError> {
         let mut values = self.values.clone();
         let mut touched_physical = false;
         let mut touched_mode = false;
@@ -430,11 +551,10 @@ impl ParamStore {
                 values.get("max_damping"),
             ) {
                 if min > max {
-                    return Err(format!(
-                        "parameter min_damping = {} is invalid: it must be at most max_damping = {}",
-                        Shown(*min),
-                        Shown(*max)
-                    ));
+                    return Err(ParamError::MinAboveMax {
+                        min_n_s_per_m: *min,
+                        max_n_s_per_m: *max,
+                    });
                 }
             }
             let m = Self::mode_of(&values)?;
@@ -460,12 +580,7 @@ impl ParamStore {
         };
         let command_timeout_s = match changed.iter().find(|(n, _)| n == COMMAND_TIMEOUT) {
             Some((_, ParameterValue::Double(t))) if t.is_finite() && *t > 0.0 => Some(*t),
-            Some((_, v)) => {
-                return Err(format!(
-                "parameter {COMMAND_TIMEOUT} = {} is invalid: it must be finite and greater than 0",
-                show(v)
-            ))
-            }
+            Some((_, v)) => return Err(ParamError::InvalidTimeout { value: v.clone() }),
             None => None,
         };
         Ok(Change {
@@ -532,12 +647,15 @@ impl Default for ParamStore {
 mod tests {
     use super::*;
 
-    fn ok(_: &Params, _: &SuspensionMode) -> Result<(), String> {
+    fn ok(_: &Params, _: &SuspensionMode) -> Result<(), ModelError> {
         Ok(())
     }
 
+    /// Sets one value; a refusal as the reason a ROS client reads.
     fn set(store: &mut ParamStore, name: &str, v: ParameterValue) -> Result<Change, String> {
-        let c = store.prepare(&[(name.to_string(), v)], false, &ok)?;
+        let c = store
+            .prepare(&[(name.to_string(), v)], false, &ok)
+            .map_err(|e| e.to_string())?;
         store.commit(&c);
         Ok(c)
     }
@@ -813,9 +931,12 @@ mod tests {
     #[test]
     fn the_check_hook_can_refuse() {
         let s = ParamStore::new();
-        let refuse = |p: &Params, _: &SuspensionMode| {
-            Err(format!("unstable with m2 = {}", p.sprung_mass_kg()))
+        let unstable = ModelError::UnstableStep {
+            dt_s: 1.0,
+            integrator: "exact",
+            max_stable_dt_s: 0.5,
         };
+        let refuse = |_: &Params, _: &SuspensionMode| Err(unstable.clone());
         let e = s
             .prepare(
                 &[("sprung_mass".into(), ParameterValue::Double(1.0))],
@@ -823,6 +944,6 @@ mod tests {
                 &refuse,
             )
             .unwrap_err();
-        assert!(e.contains("unstable"), "{e}");
+        assert_eq!(e, ParamError::Model(unstable));
     }
 }

@@ -83,17 +83,17 @@ pub enum ParamsFileError {
         message: String,
     },
     /// Valid YAML, but not the structure of a ROS 2 parameter file.
-    #[error("{origin}:{line}: {message}")]
+    #[error("{origin}:{line}: {fault}")]
     Structure {
         /// The file (or argument).
         origin: String,
         /// The line (1-based).
         line: usize,
         /// What is wrong.
-        message: String,
+        fault: StructureFault,
     },
     /// A parameter's value cannot be a ROS parameter value.
-    #[error("{origin}:{line}: parameter {parameter}: {message}")]
+    #[error("{origin}:{line}: parameter {parameter}: {fault}")]
     Value {
         /// The file (or argument).
         origin: String,
@@ -102,7 +102,110 @@ pub enum ParamsFileError {
         /// The full parameter name (nested keys joined with '.').
         parameter: String,
         /// What is wrong.
-        message: String,
+        fault: ValueFault,
+    },
+}
+
+/// How a file's YAML breaks the structure of a ROS 2 parameter file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StructureFault {
+    /// The top level is not a mapping of node names.
+    #[error("a parameter file must be a mapping from node names to `ros__parameters:`")]
+    NotNodeMap,
+    /// Collections nested deeper than [`MAX_DEPTH`].
+    #[error("nesting is deeper than {MAX_DEPTH} levels")]
+    TooDeep,
+    /// The text ends before a collection closes.
+    #[error("the YAML ends inside a collection")]
+    EndsInsideCollection,
+    /// An alias (`*name`), which rcl refuses too.
+    #[error("aliases (*name) are not supported, as in rcl")]
+    Alias,
+    /// A YAML event a parameter file never holds (as the YAML parser prints it).
+    #[error("unexpected YAML event {0}")]
+    UnexpectedEvent(String),
+    /// An empty key.
+    #[error("empty {0} key")]
+    EmptyKey(Key),
+    /// A collection as a key.
+    #[error("a {0} key must be plain text, not a collection")]
+    KeyNotText(Key),
+    /// `ros__parameters` at the top level.
+    #[error("`ros__parameters` has no node name above it")]
+    NoNodeName,
+    /// A node name (pattern) that is not a valid ROS name.
+    #[error("invalid node name {pattern:?}: {reason}")]
+    InvalidNodeName {
+        /// The node name, nested keys joined with '/'.
+        pattern: String,
+        /// Why it is invalid.
+        reason: super::names::NameError,
+    },
+    /// `ros__parameters` holds something else than a mapping.
+    #[error("`ros__parameters` must hold a mapping of parameter names to values")]
+    ParametersNotMap,
+    /// A node name holds a value instead of a mapping.
+    #[error("node name {0:?} must hold a mapping with `ros__parameters:` (a value cannot come before `ros__parameters`)")]
+    NodeNotMap(String),
+}
+
+/// Which kind of key a [`StructureFault`] is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Key {
+    /// A node name (or a namespace above one).
+    NodeName,
+    /// A parameter name (or a nested key of one).
+    ParameterName,
+}
+
+impl std::fmt::Display for Key {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Key::NodeName => "node name",
+            Key::ParameterName => "parameter name",
+        })
+    }
+}
+
+/// Why a parameter's value in a file (or a `-p` argument) cannot be a ROS parameter value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ValueFault {
+    /// Set twice for one node in one file.
+    #[error("set twice for node {node}, at lines {first_line} and {second_line} (a file sets each parameter once)")]
+    SetTwice {
+        /// The node name pattern, absolute.
+        node: String,
+        /// The line of the first setting.
+        first_line: usize,
+        /// The line of the second.
+        second_line: usize,
+    },
+    /// No value at all.
+    #[error("has no value")]
+    NoValue,
+    /// A `-p` value of several YAML documents.
+    #[error("holds more than one YAML document")]
+    SeveralDocuments,
+    /// A mapping as a value.
+    #[error("a value must be a scalar or a sequence, not a mapping")]
+    Mapping,
+    /// A sequence or mapping inside an array.
+    #[error(
+        "array elements must be scalars (nested sequences and mappings are not parameter values)"
+    )]
+    NestedElement,
+    /// `[]`: no element to type it by.
+    #[error("an empty array has no type (rcl rejects it too)")]
+    EmptyArray,
+    /// An array whose elements differ in type.
+    #[error("array elements must all have one type: {first} first, then {then} {value:?}")]
+    MixedArray {
+        /// The first element's type.
+        first: &'static str,
+        /// The type of the first element of another type.
+        then: &'static str,
+        /// That element.
+        value: ParameterValue,
     },
 }
 
@@ -205,13 +308,7 @@ impl ParameterOverrides {
                     style: ScalarStyle::Plain,
                     ..
                 } if text.is_empty() => {}
-                other => {
-                    return Err(structure(
-                        origin,
-                        other.line(),
-                        "a parameter file must be a mapping from node names to `ros__parameters:`",
-                    ))
-                }
+                other => return Err(structure(origin, other.line(), StructureFault::NotNodeMap)),
             }
         }
         // A parameter set twice for one node in one file is a mistake (which line was meant?),
@@ -227,12 +324,11 @@ impl ParameterOverrides {
                     origin,
                     line(&setting.origin),
                     name,
-                    &format!(
-                        "set twice for node {}, at lines {} and {} (a file sets each parameter once)",
-                        absolute(node),
-                        line(earlier),
-                        line(&setting.origin)
-                    ),
+                    ValueFault::SetTwice {
+                        node: absolute(node),
+                        first_line: line(earlier),
+                        second_line: line(&setting.origin),
+                    },
                 ));
             }
         }
@@ -356,12 +452,12 @@ pub fn parse_parameter_value(
     let documents = parse_yaml(yaml, origin)?;
     match documents.as_slice() {
         [value] => typed_value(value, parameter, origin),
-        [] => Err(value_error(origin, 1, parameter, "has no value")),
+        [] => Err(value_error(origin, 1, parameter, ValueFault::NoValue)),
         [_, second, ..] => Err(value_error(
             origin,
             second.line(),
             parameter,
-            "holds more than one YAML document",
+            ValueFault::SeveralDocuments,
         )),
     }
 }
@@ -423,11 +519,11 @@ fn parse_yaml(text: &str, origin: &str) -> Result<Vec<Yaml>, ParamsFileError> {
     ) -> Result<Yaml, ParamsFileError> {
         let line = first.1.start.line();
         if depth > MAX_DEPTH {
-            return Err(structure(origin, line, "nesting is deeper than 64 levels"));
+            return Err(structure(origin, line, StructureFault::TooDeep));
         }
         let pull = |next: &mut dyn FnMut()
             -> Result<Option<(Event<'a>, Span)>, ParamsFileError>| {
-            next()?.ok_or_else(|| structure(origin, line, "the YAML ends inside a collection"))
+            next()?.ok_or_else(|| structure(origin, line, StructureFault::EndsInsideCollection))
         };
         match first.0 {
             Event::Scalar(text, style, _, tag) => Ok(Yaml::Scalar {
@@ -460,15 +556,11 @@ fn parse_yaml(text: &str, origin: &str) -> Result<Vec<Yaml>, ParamsFileError> {
                     entries.push((key, value));
                 }
             }
-            Event::Alias(_) => Err(structure(
-                origin,
-                line,
-                "aliases (*name) are not supported, as in rcl",
-            )),
+            Event::Alias(_) => Err(structure(origin, line, StructureFault::Alias)),
             other => Err(structure(
                 origin,
                 line,
-                &format!("unexpected YAML event {other:?}"),
+                StructureFault::UnexpectedEvent(format!("{other:?}")),
             )),
         }
     }
@@ -493,20 +585,20 @@ fn parse_yaml(text: &str, origin: &str) -> Result<Vec<Yaml>, ParamsFileError> {
 // ---------------------------------------------------------------------------------------------
 // Parameter file structure
 
-fn structure(origin: &str, line: usize, message: &str) -> ParamsFileError {
+fn structure(origin: &str, line: usize, fault: StructureFault) -> ParamsFileError {
     ParamsFileError::Structure {
         origin: origin.to_owned(),
         line,
-        message: message.to_owned(),
+        fault,
     }
 }
 
-fn value_error(origin: &str, line: usize, parameter: &str, message: &str) -> ParamsFileError {
+fn value_error(origin: &str, line: usize, parameter: &str, fault: ValueFault) -> ParamsFileError {
     ParamsFileError::Value {
         origin: origin.to_owned(),
         line,
         parameter: parameter.to_owned(),
-        message: message.to_owned(),
+        fault,
     }
 }
 
@@ -518,14 +610,14 @@ fn absolute(name: &str) -> String {
     }
 }
 
-fn key_text<'y>(key: &'y Yaml, origin: &str, what: &str) -> Result<&'y str, ParamsFileError> {
+fn key_text<'y>(key: &'y Yaml, origin: &str, what: Key) -> Result<&'y str, ParamsFileError> {
     match key {
         Yaml::Scalar { text, .. } if !text.is_empty() => Ok(text),
-        Yaml::Scalar { line, .. } => Err(structure(origin, *line, &format!("empty {what} key"))),
+        Yaml::Scalar { line, .. } => Err(structure(origin, *line, StructureFault::EmptyKey(what))),
         other => Err(structure(
             origin,
             other.line(),
-            &format!("a {what} key must be plain text, not a collection"),
+            StructureFault::KeyNotText(what),
         )),
     }
 }
@@ -541,20 +633,19 @@ fn collect_nodes(
     out: &mut Collected,
 ) -> Result<(), ParamsFileError> {
     for (key, value) in entries {
-        let name = key_text(key, origin, "node name")?;
+        let name = key_text(key, origin, Key::NodeName)?;
         if name == PARAMS_KEY {
             if node_ns.is_empty() {
-                return Err(structure(
-                    origin,
-                    key.line(),
-                    "`ros__parameters` has no node name above it",
-                ));
+                return Err(structure(origin, key.line(), StructureFault::NoNodeName));
             }
             validate_node_pattern(node_ns).map_err(|reason| {
                 structure(
                     origin,
                     key.line(),
-                    &format!("invalid node name {node_ns:?}: {reason}"),
+                    StructureFault::InvalidNodeName {
+                        pattern: node_ns.to_owned(),
+                        reason,
+                    },
                 )
             })?;
             match value {
@@ -568,7 +659,7 @@ fn collect_nodes(
                     return Err(structure(
                         origin,
                         other.line(),
-                        "`ros__parameters` must hold a mapping of parameter names to values",
+                        StructureFault::ParametersNotMap,
                     ))
                 }
             }
@@ -584,7 +675,7 @@ fn collect_nodes(
                     return Err(structure(
                         origin,
                         other.line(),
-                        &format!("node name {nested:?} must hold a mapping with `ros__parameters:` (a value cannot come before `ros__parameters`)"),
+                        StructureFault::NodeNotMap(nested),
                     ))
                 }
             }
@@ -602,7 +693,7 @@ fn collect_params(
     out: &mut Collected,
 ) -> Result<(), ParamsFileError> {
     for (key_node, value) in entries {
-        let key = key_text(key_node, origin, "parameter name")?;
+        let key = key_text(key_node, origin, Key::ParameterName)?;
         let name = if prefix.is_empty() {
             key.to_owned()
         } else {
@@ -667,17 +758,12 @@ fn typed_value(
             ..
         } => {
             if *style == ScalarStyle::Plain && text.is_empty() {
-                return Err(value_error(origin, *line, parameter, "has no value"));
+                return Err(value_error(origin, *line, parameter, ValueFault::NoValue));
             }
             Ok(typed_scalar(text, *style, tag.as_ref()))
         }
         Yaml::Seq { items, line } => typed_array(items, *line, parameter, origin),
-        Yaml::Map { line, .. } => Err(value_error(
-            origin,
-            *line,
-            parameter,
-            "a value must be a scalar or a sequence, not a mapping",
-        )),
+        Yaml::Map { line, .. } => Err(value_error(origin, *line, parameter, ValueFault::Mapping)),
     }
 }
 
@@ -696,18 +782,13 @@ fn typed_array(
                     origin,
                     other.line(),
                     parameter,
-                    "array elements must be scalars (nested sequences and mappings are not parameter values)",
+                    ValueFault::NestedElement,
                 ))
             }
         }
     }
     let Some((first, _)) = typed.first() else {
-        return Err(value_error(
-            origin,
-            line,
-            parameter,
-            "an empty array has no type (rcl rejects it too)",
-        ));
+        return Err(value_error(origin, line, parameter, ValueFault::EmptyArray));
     };
     let kind = type_name(first);
     if let Some((other, other_line)) = typed.iter().find(|(v, _)| type_name(v) != kind) {
@@ -715,10 +796,11 @@ fn typed_array(
             origin,
             *other_line,
             parameter,
-            &format!(
-                "array elements must all have one type: {kind} first, then {} {other:?}",
-                type_name(other)
-            ),
+            ValueFault::MixedArray {
+                first: kind,
+                then: type_name(other),
+                value: other.clone(),
+            },
         ));
     }
     // Every element has the first's type (checked above): each keeps its value.

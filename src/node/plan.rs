@@ -2,13 +2,93 @@
 //! the replay, the ROS arguments and the node's identity, the start-up parameters, the clock,
 //! when to stop), and where `--record` writes with what metadata.
 
-use anyhow::{anyhow, bail, Context as _};
+use std::path::PathBuf;
+
 use ros2_client::parameters::ParameterValue;
 
-use super::params::{self, Change, ParamStore};
+use super::params::{self, Change, ParamError, ParamStore};
+use super::params_file::{Origin, ParamsFileError};
+use super::replay_feed::FeedError;
+use super::ros_args::RosArgsError;
 use super::rt::ClockMode;
 use super::{params_file, replay_feed, ros_args, RunArgs};
-use crate::model::{Integrator, Model, Params, SuspensionMode};
+use crate::model::{Integrator, Model, ModelError, Params, Shown, SuspensionMode};
+
+/// Why `run` cannot start with its arguments: each case names the option, the file or the
+/// parameter, and the value refused.
+#[derive(Debug, thiserror::Error)]
+pub enum PlanError {
+    /// `--rate` out of its range.
+    #[error("--rate {} Hz is invalid: it must be in (0, 1e6]", Shown(*.0))]
+    Rate(f64),
+    /// `--rate` given with a replay of another rate.
+    #[error("--rate {rate_hz} Hz: {} steps at {recorded_hz} Hz, and a replay runs at the recorded rate", .replay.display())]
+    RateOfReplay {
+        /// `--rate` [Hz].
+        rate_hz: f64,
+        /// The recording replayed.
+        replay: PathBuf,
+        /// Its rate [Hz].
+        recorded_hz: f64,
+    },
+    /// `--publish-rate` out of its range.
+    #[error(
+        "--publish-rate {publish_rate_hz} Hz is invalid: it must be in (0, rate = {rate_hz} Hz]"
+    )]
+    PublishRate {
+        /// `--publish-rate` [Hz].
+        publish_rate_hz: f64,
+        /// `--rate` [Hz].
+        rate_hz: f64,
+    },
+    /// `--diagnostics-period` out of its range.
+    #[error("--diagnostics-period {} s is invalid: it must be finite and at least {MIN_DIAGNOSTICS_PERIOD_S} s", Shown(*.0))]
+    DiagnosticsPeriod(f64),
+    /// `--road-timeout` out of its range.
+    #[error("--road-timeout {} s is invalid: it must be finite and at least 0", Shown(*.0))]
+    RoadTimeout(f64),
+    /// `--rt-priority` out of SCHED_FIFO's range.
+    #[error("--rt-priority {0} is invalid: it must be in 1-99 (SCHED_FIFO's priorities)")]
+    RtPriority(i32),
+    /// `--duration` not a finite number of seconds at least 0.
+    #[error("--duration {0} s is invalid")]
+    Duration(f64),
+    /// The ROS arguments do not parse, or name an invalid node.
+    #[error("--ros-args: {0}")]
+    RosArgs(RosArgsError),
+    /// Arguments after `--ros-args ... --`.
+    #[error(
+        "arguments after --ros-args ... --: {0:?}; put quarter-car's own options before --ros-args"
+    )]
+    AfterRosArgs(Vec<String>),
+    /// A parameter file or `-p` value that does not read.
+    #[error(transparent)]
+    ParamsFile(#[from] ParamsFileError),
+    /// The recording to replay.
+    #[error(transparent)]
+    Replay(#[from] FeedError),
+    /// The replayed run's start-up parameters, refused.
+    #[error("--replay: the recorded start-up parameters: {0}")]
+    RecordedParameters(ParamError),
+    /// The start-up parameters, refused.
+    #[error(transparent)]
+    Startup(#[from] StartupError),
+    /// A parameter the clock sets, refused.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The model of the start-up parameters.
+    #[error("start-up parameters")]
+    Checker(#[source] ModelError),
+    /// `--record`'s folder cannot be made.
+    #[error("--record {}: cannot create the folder", .path.display())]
+    RecordFolder {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
 
 /// Where `--record` writes: the path itself, or, for a folder (an existing one, or a path ending
 /// in `/`, created if missing), `<node>_<UTC start time>.mcap` inside it.
@@ -16,33 +96,23 @@ pub(super) fn record_path(
     requested: &std::path::Path,
     node: &str,
     now: std::time::SystemTime,
-) -> anyhow::Result<std::path::PathBuf> {
+) -> Result<PathBuf, PlanError> {
     let text = requested.to_string_lossy();
     if !(requested.is_dir() || text.ends_with('/')) {
         return Ok(requested.to_path_buf());
     }
-    std::fs::create_dir_all(requested)
-        .with_context(|| format!("--record {}: cannot create the folder", requested.display()))?;
+    std::fs::create_dir_all(requested).map_err(|source| PlanError::RecordFolder {
+        path: requested.to_path_buf(),
+        source,
+    })?;
     let secs = now
         .duration_since(std::time::UNIX_EPOCH)
         .map(|d| d.as_secs())
         .unwrap_or(0) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
+    let t = crate::utc::UtcDateTime::from_unix_s(secs);
     let name = format!(
-        "{node}_{year:04}{month:02}{day:02}T{:02}{:02}{:02}Z.mcap",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60
+        "{node}_{:04}{:02}{:02}T{:02}{:02}{:02}Z.mcap",
+        t.year, t.month, t.day, t.hour, t.minute, t.second
     );
     Ok(requested.join(name))
 }
@@ -69,14 +139,81 @@ pub(super) fn parameters_json(store: &ParamStore) -> serde_json::Map<String, ser
     out
 }
 
+/// Why the start-up parameters were refused, with where each refused value was written
+/// (file:line:column or the `-p` argument).
+#[derive(Debug, thiserror::Error)]
+pub enum StartupError {
+    /// One value refused on its own.
+    #[error("{origin}: {error}")]
+    One {
+        /// Where it was written.
+        origin: Origin,
+        /// Why it was refused.
+        error: ParamError,
+    },
+    /// Several values refused, each on its own: the first [`MAX_LISTED`] listed, the rest
+    /// counted.
+    #[error("{} start-up parameters refused:\n{}", .refused.len() + .not_listed, Listed(.refused, *.not_listed))]
+    Many {
+        /// The listed refusals, in the order the values were written.
+        refused: Vec<(Origin, ParamError)>,
+        /// How many more were refused.
+        not_listed: usize,
+    },
+    /// Every value accepted on its own, the set refused as a whole.
+    #[error("the start-up parameters ({}): {error}", Written(.written))]
+    Whole {
+        /// Each parameter of the set and where it was written, by name.
+        written: Vec<(String, Origin)>,
+        /// Why the set was refused.
+        error: ParamError,
+    },
+}
+
+/// At most this many refused start-up values are listed; the rest are counted.
+const MAX_LISTED: usize = 20;
+
+/// The lines of [`StartupError::Many`].
+struct Listed<'a>(&'a [(Origin, ParamError)], usize);
+
+impl std::fmt::Display for Listed<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, (origin, e)) in self.0.iter().enumerate() {
+            if k > 0 {
+                f.write_str("\n")?;
+            }
+            write!(f, "  {origin}: {e}")?;
+        }
+        if self.1 > 0 {
+            write!(f, "\n  ... and {} more refused", self.1)?;
+        }
+        Ok(())
+    }
+}
+
+/// The set of [`StartupError::Whole`]: `name at origin, ...`.
+struct Written<'a>(&'a [(String, Origin)]);
+
+impl std::fmt::Display for Written<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, (name, origin)) in self.0.iter().enumerate() {
+            if k > 0 {
+                f.write_str(", ")?;
+            }
+            write!(f, "{name} at {origin}")?;
+        }
+        Ok(())
+    }
+}
+
 /// The start-up parameters as one change, all or nothing. A refusal names where the refused
 /// value was written (file:line:column or the `-p` argument): every value refused on its own,
 /// else (a set refused only as a whole) where each value was written.
 pub(super) fn prepare_startup(
     store: &ParamStore,
     settings: &std::collections::BTreeMap<String, params_file::Setting>,
-    check: &dyn Fn(&Params, &SuspensionMode) -> Result<(), String>,
-) -> anyhow::Result<Change> {
+    check: &dyn Fn(&Params, &SuspensionMode) -> Result<(), ModelError>,
+) -> Result<Change, StartupError> {
     let updates: Vec<(String, ParameterValue)> = settings
         .iter()
         .map(|(n, s)| (n.clone(), s.value.clone()))
@@ -88,10 +225,9 @@ pub(super) fn prepare_startup(
     // Every value refused on its own, in the order they were written, so one run shows them all;
     // past the first MAX_LISTED only counted (an unknown name is known to be refused without
     // the message), so a file of 200 k unknown keys is a few lines, quickly.
-    const MAX_LISTED: usize = 20;
     let mut in_order: Vec<(&String, &params_file::Setting)> = settings.iter().collect();
     in_order.sort_by(|a, b| a.1.origin.cmp(&b.1.origin));
-    let mut refused: Vec<(&params_file::Origin, String)> = Vec::new();
+    let mut refused: Vec<(Origin, ParamError)> = Vec::new();
     let mut not_listed = 0usize;
     for (name, s) in in_order {
         if refused.len() == MAX_LISTED && store.get(name).is_none() {
@@ -100,38 +236,29 @@ pub(super) fn prepare_startup(
         }
         if let Err(e) = store.prepare(&[(name.clone(), s.value.clone())], true, check) {
             if refused.len() < MAX_LISTED {
-                refused.push((&s.origin, e));
+                refused.push((s.origin.clone(), e));
             } else {
                 not_listed += 1;
             }
         }
     }
-    match refused.as_slice() {
-        [] => {}
-        [(origin, e)] => bail!("{origin}: {e}"),
-        all => {
-            let mut lines: Vec<String> = all
-                .iter()
-                .map(|(origin, e)| format!("  {origin}: {e}"))
-                .collect();
-            if not_listed > 0 {
-                lines.push(format!("  ... and {not_listed} more refused"));
-            }
-            bail!(
-                "{} start-up parameters refused:\n{}",
-                all.len() + not_listed,
-                lines.join("\n")
-            )
-        }
+    if refused.len() == 1 && not_listed == 0 {
+        let (origin, error) = refused.remove(0);
+        return Err(StartupError::One { origin, error });
     }
-    let origins: Vec<String> = settings
-        .iter()
-        .map(|(n, s)| format!("{n} at {}", s.origin))
-        .collect();
-    bail!(
-        "the start-up parameters ({}): {whole_error}",
-        origins.join(", ")
-    )
+    if !refused.is_empty() {
+        return Err(StartupError::Many {
+            refused,
+            not_listed,
+        });
+    }
+    Err(StartupError::Whole {
+        written: settings
+            .iter()
+            .map(|(n, s)| (n.clone(), s.origin.clone()))
+            .collect(),
+        error: whole_error,
+    })
 }
 
 /// What `run` settles from its arguments before any DDS: the step period and publish divisor,
@@ -155,26 +282,17 @@ pub(super) struct RunPlan {
 }
 
 /// The options that have a range of their own, each refused outside it by name.
-fn check_options(args: &RunArgs) -> anyhow::Result<()> {
+fn check_options(args: &RunArgs) -> Result<(), PlanError> {
     let d = args.diagnostics_period_s;
     if !(d.is_finite() && d >= MIN_DIAGNOSTICS_PERIOD_S) {
-        bail!(
-            "--diagnostics-period {} s is invalid: it must be finite and at least {MIN_DIAGNOSTICS_PERIOD_S} s",
-            crate::model::Shown(d)
-        );
+        return Err(PlanError::DiagnosticsPeriod(d));
     }
     let t = args.road_timeout_s;
     if !(t.is_finite() && t >= 0.0) {
-        bail!(
-            "--road-timeout {} s is invalid: it must be finite and at least 0",
-            crate::model::Shown(t)
-        );
+        return Err(PlanError::RoadTimeout(t));
     }
     if !(1..=99).contains(&args.rt_priority) {
-        bail!(
-            "--rt-priority {} is invalid: it must be in 1-99 (SCHED_FIFO's priorities)",
-            args.rt_priority
-        );
+        return Err(PlanError::RtPriority(args.rt_priority));
     }
     Ok(())
 }
@@ -183,12 +301,9 @@ fn check_options(args: &RunArgs) -> anyhow::Result<()> {
 pub(super) const MIN_DIAGNOSTICS_PERIOD_S: f64 = 0.01;
 
 impl RunPlan {
-    pub(super) fn new(args: &RunArgs) -> anyhow::Result<Self> {
+    pub(super) fn new(args: &RunArgs) -> Result<Self, PlanError> {
         if !(args.rate_hz.is_finite() && args.rate_hz > 0.0 && args.rate_hz <= 1.0e6) {
-            bail!(
-                "--rate {} Hz is invalid: it must be in (0, 1e6]",
-                crate::model::Shown(args.rate_hz)
-            );
+            return Err(PlanError::Rate(args.rate_hz));
         }
         let period_ns = (1e9 / args.rate_hz).round() as u64;
         check_options(args)?;
@@ -206,15 +321,11 @@ impl RunPlan {
             Some(plan)
                 if plan.period_ns != period_ns && args.rate_hz != RunArgs::default().rate_hz =>
             {
-                bail!(
-                    "--rate {} Hz: {} steps at {} Hz, and a replay runs at the recorded rate",
-                    args.rate_hz,
-                    args.replay
-                        .as_ref()
-                        .map(|p| p.display().to_string())
-                        .unwrap_or_default(),
-                    1e9 / plan.period_ns as f64
-                )
+                return Err(PlanError::RateOfReplay {
+                    rate_hz: args.rate_hz,
+                    replay: args.replay.clone().unwrap_or_default(),
+                    recorded_hz: 1e9 / plan.period_ns as f64,
+                })
             }
             Some(plan) => plan.period_ns,
             None => period_ns,
@@ -224,10 +335,12 @@ impl RunPlan {
             Some(p) if p.is_finite() && p > 0.0 && p <= args.rate_hz => {
                 (args.rate_hz / p).round().max(1.0) as u64
             }
-            Some(p) => bail!(
-                "--publish-rate {p} Hz is invalid: it must be in (0, rate = {} Hz]",
-                args.rate_hz
-            ),
+            Some(p) => {
+                return Err(PlanError::PublishRate {
+                    publish_rate_hz: p,
+                    rate_hz: args.rate_hz,
+                })
+            }
         };
         // `--params-file F` is `--ros-args --params-file F`, read before the other ROS arguments so
         // that `-p` given there still wins, as in rcl.
@@ -240,26 +353,20 @@ impl RunPlan {
                 .chain(files)
                 .chain(args.ros_args.iter().cloned()),
         )
-        .map_err(|e| anyhow!("--ros-args: {e}"))?;
+        .map_err(PlanError::RosArgs)?;
         if !parsed.other_args.is_empty() {
-            bail!(
-                "arguments after --ros-args ... --: {:?}; put quarter-car's own options before --ros-args",
-                parsed.other_args
-            );
+            return Err(PlanError::AfterRosArgs(parsed.other_args));
         }
         let ros_args = parsed.ros;
         let identity = ros_args
             .node_identity("quarter_car", "/")
-            .map_err(|e| anyhow!("--ros-args: {e}"))?;
+            .map_err(PlanError::RosArgs)?;
         let startup_settings = ros_args.parameters_for(&identity)?;
 
         let mut store = ParamStore::new();
         let dt_s = period_ns as f64 * 1e-9;
         {
-            let check = |p: &Params, m: &SuspensionMode| {
-                m.check(p, dt_s, Integrator::Exact)
-                    .map_err(|e| e.to_string())
-            };
+            let check = |p: &Params, m: &SuspensionMode| m.check(p, dt_s, Integrator::Exact);
             if let Some(plan) = &replay {
                 // The recorded run's parameters first; the command line's win.
                 let known: Vec<(String, ParameterValue)> = plan
@@ -270,14 +377,14 @@ impl RunPlan {
                     .collect();
                 let recorded = store
                     .prepare(&known, true, &check)
-                    .map_err(|e| anyhow!("--replay: the recorded start-up parameters: {e}"))?;
+                    .map_err(PlanError::RecordedParameters)?;
                 store.commit(&recorded);
             }
             let startup = prepare_startup(&store, &startup_settings, &check)?;
             store.commit(&startup);
         }
         let checker =
-            Model::new(store.physical(), dt_s, Integrator::Exact).context("start-up parameters")?;
+            Model::new(store.physical(), dt_s, Integrator::Exact).map_err(PlanError::Checker)?;
         let mode = args.clock.unwrap_or(if store.use_sim_time() {
             ClockMode::Sim
         } else {
@@ -288,19 +395,17 @@ impl RunPlan {
             None => mode,
         };
         if mode == ClockMode::Sim && !store.use_sim_time() {
-            let c = store
-                .prepare(
-                    &[(params::USE_SIM_TIME.into(), ParameterValue::Boolean(true))],
-                    true,
-                    &|_, _| Ok(()),
-                )
-                .map_err(|e| anyhow!(e))?;
+            let c = store.prepare(
+                &[(params::USE_SIM_TIME.into(), ParameterValue::Boolean(true))],
+                true,
+                &|_, _| Ok(()),
+            )?;
             store.commit(&c);
         }
         let max_steps = match (args.steps, args.duration_s) {
             (Some(n), _) => Some(n),
             (None, Some(d)) if d.is_finite() && d >= 0.0 => Some((d / dt_s).round() as u64),
-            (None, Some(d)) => bail!("--duration {d} s is invalid"),
+            (None, Some(d)) => return Err(PlanError::Duration(d)),
             (None, None) => None,
         };
         let max_steps = max_steps.or(replay.as_ref().map(|plan| plan.steps));

@@ -35,14 +35,71 @@ use std::sync::Arc;
 use std::thread::Thread;
 use std::time::{Duration, Instant};
 
-use anyhow::bail;
 use ros2_client::ParameterValue;
 
 use super::actuator::CommandIn;
 use super::ring::Producer;
 use super::rt::{ClockMode, Input, Replayed};
 use crate::model::{Params, SuspensionMode, PARAM_NAMES};
-use crate::replay::{NodeRun, ReplayRoad};
+use crate::record::RecordError;
+use crate::replay::{NodeRun, ReadError, ReplayError, ReplayRoad};
+
+/// Why a recording cannot be replayed by the node.
+#[derive(Debug, thiserror::Error)]
+pub enum FeedError {
+    /// The file cannot be read.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// The file holds no replay (as batch replay says it).
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// A lock-step run the node cannot repeat.
+    #[error("{path}: {why}")]
+    LockStep {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why not.
+        why: LockStepRefusal,
+    },
+    /// A road topic of fewer than two samples.
+    #[error("{path}: {}", ReplayError::TooFewSamples(*.samples))]
+    TooFewSamples {
+        /// The file.
+        path: std::path::PathBuf,
+        /// The samples it holds.
+        samples: usize,
+    },
+    /// A road of no samples at all.
+    #[error("{description}: no samples")]
+    NoSamples {
+        /// The road, as the plan describes it.
+        description: String,
+    },
+    /// A clock the replay cannot run on.
+    #[error("--replay runs on --clock wall (the recorded rate) or fast; {} is not possible: the steps follow the recording", format!("{:?}", .0).to_lowercase())]
+    Clock(ClockMode),
+}
+
+/// Why the node cannot repeat a lock-step run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum LockStepRefusal {
+    /// An open-loop run whose damper changed at run time.
+    #[error("a lock-step run whose damper changed at run time ({mode} from step {from_step}): --replay repeats the damper changes of a lock-step run only when it is a closed loop throughout")]
+    DamperChanged {
+        /// The mode it changed to.
+        mode: &'static str,
+        /// The first step run with it.
+        from_step: u64,
+    },
+    /// A closed-loop run that switched to an open-loop damper.
+    #[error("a lock-step run switched out of the closed loop ({mode} from step {from_step}): the open lock-step steps on road samples the recording does not hold as they came, so --replay cannot repeat it")]
+    LeftClosedLoop {
+        /// The mode it changed to.
+        mode: &'static str,
+        /// The first step run with it.
+        from_step: u64,
+    },
+}
 
 /// A replay, ready to run.
 pub struct Plan {
@@ -96,7 +153,7 @@ impl Plan {
         topic: Option<&str>,
         field: Option<&str>,
         period_ns: u64,
-    ) -> anyhow::Result<Plan> {
+    ) -> Result<Plan, FeedError> {
         let rec = crate::record::Recording::open(path)?;
         let recorded = crate::replay::read(&rec, topic, field)?;
         let name = path.display();
@@ -112,8 +169,13 @@ impl Plan {
             ReplayRoad::LockStep(run) => {
                 let parameters = node_parameters(recorded.node_parameters);
                 let sim_events = crate::record::sim_events::read(&rec)?;
-                let plan = Self::lock_step(run, parameters, recorded.description)
-                    .map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+                let plan =
+                    Self::lock_step(run, parameters, recorded.description).map_err(|why| {
+                        FeedError::LockStep {
+                            path: path.to_path_buf(),
+                            why,
+                        }
+                    })?;
                 Ok(Plan { sim_events, ..plan })
             }
             ReplayRoad::BatchSine { template, .. } => {
@@ -133,10 +195,10 @@ impl Plan {
             }
             ReplayRoad::Samples(samples) => {
                 if samples.len() < 2 {
-                    bail!(
-                        "{name}: {}",
-                        crate::replay::ReplayError::TooFewSamples(samples.len())
-                    );
+                    return Err(FeedError::TooFewSamples {
+                        path: path.to_path_buf(),
+                        samples: samples.len(),
+                    });
                 }
                 let samples: Vec<(i64, f64)> = samples
                     .iter()
@@ -149,14 +211,11 @@ impl Plan {
 
     /// The clock the replay runs on, given the one asked for: lock-step for a lock-step
     /// recording (paced by the feeder), else `wall` or `fast`.
-    pub fn clock(&self, asked: ClockMode) -> anyhow::Result<ClockMode> {
+    pub fn clock(&self, asked: ClockMode) -> Result<ClockMode, FeedError> {
         match (self.lock_step, asked) {
             (true, _) => Ok(ClockMode::LockStep),
             (false, ClockMode::Wall | ClockMode::Fast) => Ok(asked),
-            (false, other) => bail!(
-                "--replay runs on --clock wall (the recorded rate) or fast; {} is not possible: the steps follow the recording",
-                format!("{other:?}").to_lowercase()
-            ),
+            (false, other) => Err(FeedError::Clock(other)),
         }
     }
 
@@ -251,7 +310,7 @@ impl Plan {
         run: NodeRun,
         parameters: Vec<(String, ParameterValue)>,
         description: String,
-    ) -> anyhow::Result<Plan> {
+    ) -> Result<Plan, LockStepRefusal> {
         let p = run.period_ns as i64;
         // In lock-step a set first used by state n is stamped n p (the loop has no time base).
         let param_changes: Vec<(u64, Params)> = run
@@ -289,11 +348,10 @@ impl Plan {
             .collect();
         let items = tagged.into_iter().map(|(_, i)| i).collect();
         if let Some(m) = run.mode_changes.first() {
-            bail!(
-                "a lock-step run whose damper changed at run time ({} from step {}): --replay repeats the damper changes of a lock-step run only when it is a closed loop throughout",
-                m.mode.name(),
-                m.from_step
-            );
+            return Err(LockStepRefusal::DamperChanged {
+                mode: m.mode.name(),
+                from_step: m.from_step,
+            });
         }
         Ok(Plan {
             period_ns: run.period_ns,
@@ -322,18 +380,17 @@ impl Plan {
         parameters: Vec<(String, ParameterValue)>,
         param_changes: Vec<(u64, Params)>,
         description: String,
-    ) -> anyhow::Result<Plan> {
+    ) -> Result<Plan, LockStepRefusal> {
         let topic_road = run.road.sampled().is_some();
         let open = run
             .mode_changes
             .iter()
             .find(|m| !matches!(m.mode, SuspensionMode::ClosedLoop(_)));
         if let Some(m) = open {
-            bail!(
-                "a lock-step run switched out of the closed loop ({} from step {}): the open lock-step steps on road samples the recording does not hold as they came, so --replay cannot repeat it",
-                m.mode.name(),
-                m.from_step
-            );
+            return Err(LockStepRefusal::LeftClosedLoop {
+                mode: m.mode.name(),
+                from_step: m.from_step,
+            });
         }
         // The loop's step count when each command was taken: the latest state stamped at or
         // before its log_time.
@@ -419,10 +476,10 @@ impl Plan {
         period_ns: u64,
         params: &Params,
         description: String,
-    ) -> anyhow::Result<Plan> {
+    ) -> Result<Plan, FeedError> {
         let p = period_ns as i64;
         let Some(&(last_ns, _)) = samples.last() else {
-            bail!("{description}: no samples")
+            return Err(FeedError::NoSamples { description });
         };
         let mut items: Vec<Input> = samples
             .iter()
@@ -713,7 +770,6 @@ mod tests {
     fn the_fed_loop_is_batch_replay_bit_for_bit() {
         use super::super::ring::ring;
         use super::super::rt::{self, LoopConfig};
-        use super::super::sched::OverrunPolicy;
         use super::super::stats::Stats;
 
         let p = 1_000_000i64;
@@ -767,20 +823,8 @@ mod tests {
         let io = rt::test_io(commands, inputs, samples_tx, &stats);
         let stop = Arc::clone(&io.stop);
         let cfg = LoopConfig {
-            period_ns: p as u64,
-            mode: ClockMode::Fast,
-            policy: OverrunPolicy::CatchUp,
-            publish_every: 1,
-            max_steps: Some(plan.steps),
-            params: Params::paper_base_case(),
-            suspension: crate::model::SuspensionMode::Passive,
             road,
-            t0_ns: 0,
-            road_timeout_ns: 100_000_000,
-            command_timeout_ns: 50_000_000,
-            spin_ns: 0,
-            stall: None,
-            start_paused: false,
+            ..LoopConfig::base_case(p as u64, ClockMode::Fast, Some(plan.steps))
         };
         let mut the_loop = rt::build(cfg, io).unwrap();
         plan.feeder.fill(&mut in_tx);

@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 
-use super::{RecordError, Recording, StateSeries};
+use super::{RecordError, Recording, StateSeries, Unusable};
 use crate::model::{damper_mode, ClosedLoop, SuspensionMode, DAMPER_PARAMETERS, SUSPENSION_MODE};
 
 /// The name of the metadata records that say which damper ran from which step.
@@ -98,7 +98,7 @@ pub struct ClosedLoopRecording {
     pub timeout_changes: Vec<(u64, i64)>,
 }
 
-fn invalid(rec: &Recording, reason: String) -> RecordError {
+fn invalid(rec: &Recording, reason: Unusable) -> RecordError {
     RecordError::Invalid {
         path: rec.path().to_path_buf(),
         reason,
@@ -118,17 +118,26 @@ pub fn read_modes(rec: &Recording) -> Result<(Vec<ModePeriod>, bool), RecordErro
     let mut modes = Vec::new();
     let mut with_settings = !records.is_empty();
     for r in &records {
-        let get = |key: &str| {
+        let get = |key: &'static str| {
             r.get(key).ok_or_else(|| {
-                invalid(rec, format!("a {MODE_RECORD} metadata record has no {key}"))
+                invalid(
+                    rec,
+                    Unusable::RecordKeyMissing {
+                        record: MODE_RECORD,
+                        key,
+                    },
+                )
             })
         };
         let word = get("mode")?;
-        let number = |key: &str| -> Result<i128, RecordError> {
+        let number = |key: &'static str| -> Result<i128, RecordError> {
             get(key)?.parse().map_err(|_| {
                 invalid(
                     rec,
-                    format!("a {MODE_RECORD} metadata record's {key} is not a whole number"),
+                    Unusable::RecordKeyNotWhole {
+                        record: MODE_RECORD,
+                        key,
+                    },
                 )
             })
         };
@@ -141,16 +150,24 @@ pub fn read_modes(rec: &Recording) -> Result<(Vec<ModePeriod>, bool), RecordErro
             None => start_value(name),
         };
         let mode = damper_mode(word, value)
-            .map_err(|e| {
+            .map_err(|error| {
                 invalid(
                     rec,
-                    format!("the {MODE_RECORD} {word:?} from step {from_step}: {e}"),
+                    Unusable::RecordedMode {
+                        record: MODE_RECORD,
+                        mode: word.clone(),
+                        from_step,
+                        error,
+                    },
                 )
             })?
             .ok_or_else(|| {
                 invalid(
                     rec,
-                    format!("a {MODE_RECORD} metadata record names the unknown mode {word:?}"),
+                    Unusable::UnknownMode {
+                        record: MODE_RECORD,
+                        mode: word.clone(),
+                    },
                 )
             })?;
         modes.push(ModePeriod {
@@ -169,11 +186,14 @@ pub fn read_modes(rec: &Recording) -> Result<(Vec<ModePeriod>, bool), RecordErro
 pub fn read_timeouts(rec: &Recording) -> Result<Vec<(u64, i64)>, RecordError> {
     let mut out = Vec::new();
     for r in rec.metadata_records(TIMEOUT_RECORD)? {
-        let number = |key: &str| -> Result<i64, RecordError> {
+        let number = |key: &'static str| -> Result<i64, RecordError> {
             r.get(key).and_then(|v| v.parse().ok()).ok_or_else(|| {
                 invalid(
                     rec,
-                    format!("a {TIMEOUT_RECORD} metadata record has no whole number {key}"),
+                    Unusable::RecordNoWholeNumber {
+                        record: TIMEOUT_RECORD,
+                        key,
+                    },
                 )
             })
         };

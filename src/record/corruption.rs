@@ -152,6 +152,18 @@ fn crc_text(checked: Checked, stored: u32, computed: u32) -> String {
     format!("{what} CRC does not match (stored 0x{stored:08x}, computed 0x{computed:08x}){after}")
 }
 
+/// What is wrong inside an MCAP file, as [`super::RecordError::Invalid`] carries it: opaque
+/// outside `record`, its text names the offsets, sizes, CRCs and opcodes found.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(transparent)]
+pub struct Damage(pub(crate) Corruption);
+
+impl From<Corruption> for Damage {
+    fn from(c: Corruption) -> Self {
+        Damage(c)
+    }
+}
+
 impl From<Bad> for Corruption {
     fn from(bad: Bad) -> Self {
         Corruption::At(Box::new(bad))

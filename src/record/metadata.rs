@@ -613,7 +613,7 @@ impl RunMetadata {
         match all.get(NAME) {
             Some(m) => Self::from_map(m).map_err(|e| super::RecordError::Invalid {
                 path: recording.path().to_path_buf(),
-                reason: e.to_string(),
+                reason: e.into(),
             }),
             None => Ok(Self::default()),
         }

@@ -11,6 +11,7 @@
 
 pub mod closed_loop;
 mod corruption;
+pub use corruption::Damage;
 pub mod dynamic;
 mod live;
 pub mod metadata;
@@ -111,8 +112,161 @@ pub enum RecordError {
         /// The file.
         path: PathBuf,
         /// What is wrong.
-        reason: String,
+        reason: Unusable,
     },
+}
+
+/// Why a file is not a usable recording, with what was found.
+#[derive(Debug, thiserror::Error)]
+pub enum Unusable {
+    /// A file of 0 bytes.
+    #[error("the file is empty")]
+    Empty,
+    /// Not MCAP, or a chunk or message that does not decode.
+    #[error(transparent)]
+    Damaged(Damage),
+    /// The layout stops before a complete summary.
+    #[error("the file is truncated or corrupt at byte {offset}: {damage}: there is no complete summary; `quarter-car recover IN OUT` rewrites every complete chunk into a valid file")]
+    Truncated {
+        /// Where the layout stops [bytes].
+        offset: u64,
+        /// What is wrong there.
+        damage: Damage,
+    },
+    /// A CRC of the data does not match.
+    #[error("the file is corrupt at byte {offset}: {damage}; `quarter-car recover IN OUT` keeps every chunk whose own CRC matches")]
+    DataCorrupt {
+        /// The damaged record or chunk [bytes].
+        offset: u64,
+        /// What is wrong there.
+        damage: Damage,
+    },
+    /// The summary section does not parse.
+    #[error("the summary section is unreadable: {0}")]
+    SummaryUnreadable(ReadFault),
+    /// No summary section.
+    #[error("the file has no summary section (no index); `quarter-car recover IN OUT` rewrites it into an indexed file")]
+    NoSummary,
+    /// The summary's indexes disagree with the records.
+    #[error("the summary does not match the file at byte {offset}: {damage}; `quarter-car recover IN OUT` rebuilds it")]
+    SummaryMismatch {
+        /// Where they disagree [bytes].
+        offset: u64,
+        /// How.
+        damage: Damage,
+    },
+    /// A metadata record an index points at does not parse.
+    #[error("the metadata record at byte {offset} is corrupt ({fault})")]
+    MetadataRecord {
+        /// The record [bytes].
+        offset: u64,
+        /// The reader's failure.
+        fault: ReadFault,
+    },
+    /// A chunk's message indexes do not parse.
+    #[error("the message indexes of the chunk at byte {offset} are corrupt ({fault})")]
+    MessageIndexes {
+        /// The chunk [bytes].
+        offset: u64,
+        /// The reader's failure.
+        fault: ReadFault,
+    },
+    /// The topic asked for has another message type.
+    #[error("topic {topic} has type {found}, not {expected}")]
+    WrongType {
+        /// The topic.
+        topic: String,
+        /// Its schema name.
+        found: String,
+        /// The schema name asked for.
+        expected: String,
+    },
+    /// A state topic without a message.
+    #[error("topic {topic} ({schema}) holds no states: nothing to analyse")]
+    NoStates {
+        /// The topic.
+        topic: String,
+        /// Its schema name.
+        schema: String,
+    },
+    /// `recover` found no whole chunk with a message.
+    #[error("nothing to recover: no whole chunk holds a message ({}; {chunks_left_out} chunks left out)", .first_fault.as_deref().unwrap_or("the file holds no message"))]
+    NothingToRecover {
+        /// Where the layout stopped, else the first chunk left out and why.
+        first_fault: Option<String>,
+        /// How many chunks were left out.
+        chunks_left_out: usize,
+    },
+    /// The `quarter_car` metadata breaks the contract.
+    #[error(transparent)]
+    Metadata(#[from] metadata::MetadataError),
+    /// A node's run-time change record (`suspension_mode`, `command_timeout`) lacks a key.
+    #[error("a {record} metadata record has no {key}")]
+    RecordKeyMissing {
+        /// The record's name.
+        record: &'static str,
+        /// The key.
+        key: &'static str,
+    },
+    /// A run-time change record's key is not a whole number.
+    #[error("a {record} metadata record's {key} is not a whole number")]
+    RecordKeyNotWhole {
+        /// The record's name.
+        record: &'static str,
+        /// The key.
+        key: &'static str,
+    },
+    /// A run-time change record lacks a key or holds no whole number there.
+    #[error("a {record} metadata record has no whole number {key}")]
+    RecordNoWholeNumber {
+        /// The record's name.
+        record: &'static str,
+        /// The key.
+        key: &'static str,
+    },
+    /// A recorded damper change whose settings break the model's rules.
+    #[error("the {record} {mode:?} from step {from_step}: {error}")]
+    RecordedMode {
+        /// The record's name.
+        record: &'static str,
+        /// The mode's word.
+        mode: String,
+        /// Its `from_step`.
+        from_step: i128,
+        /// The rule broken.
+        error: crate::model::ModelError,
+    },
+    /// A recorded damper change to a mode this program does not know.
+    #[error("a {record} metadata record names the unknown mode {mode:?}")]
+    UnknownMode {
+        /// The record's name.
+        record: &'static str,
+        /// The mode's word.
+        mode: String,
+    },
+}
+
+/// How the mcap crate failed on a record: an error it returned, or a panic caught.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadFault {
+    /// A panic of the mcap crate, caught.
+    #[error(transparent)]
+    Panicked(Damage),
+    /// An error it returned.
+    #[error(transparent)]
+    Mcap(mcap::McapError),
+}
+
+impl From<corruption::Corruption> for ReadFault {
+    fn from(c: corruption::Corruption) -> Self {
+        ReadFault::Panicked(Damage(c))
+    }
+}
+
+impl From<mcap::McapError> for ReadFault {
+    fn from(e: mcap::McapError) -> Self {
+        ReadFault::Mcap(e)
+    }
 }
 
 /// What `read` gave, or `None` when the file has no topic of what it asked for. Every other
@@ -177,7 +331,7 @@ fn map_regular(path: &Path) -> Result<memmap2::Mmap, RecordError> {
     if file.metadata().map_err(io)?.len() == 0 {
         return Err(RecordError::Invalid {
             path: path.to_path_buf(),
-            reason: "the file is empty".into(),
+            reason: Unusable::Empty,
         });
     }
     // Safety of the mapping: recordings are not modified while read (a writer still appending

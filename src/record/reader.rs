@@ -9,7 +9,7 @@ use serde::de::DeserializeOwned;
 use super::corruption::Corruption;
 use super::scan;
 use super::schema;
-use super::RecordError;
+use super::{ReadFault, RecordError, Unusable};
 use crate::msgs::{QuarterCarState, RoadProfile, SuspensionParams};
 
 /// A complete (indexed) MCAP file, mapped into memory.
@@ -216,7 +216,7 @@ impl Recording {
     /// with a pointer to `quarter-car recover`, a corrupt one with the first bad record's
     /// offset, something else than MCAP as such.
     pub fn open(path: &Path) -> Result<Self, RecordError> {
-        let invalid = |reason: String| RecordError::Invalid {
+        let invalid = |reason: Unusable| RecordError::Invalid {
             path: path.to_path_buf(),
             reason,
         };
@@ -224,11 +224,12 @@ impl Recording {
         let layout = scan::scan(&data);
         if let Some(bad) = &layout.stopped {
             if bad.offset == 0 {
-                return Err(invalid(bad.reason.to_string()));
+                return Err(invalid(Unusable::Damaged(bad.reason.clone().into())));
             }
-            return Err(invalid(format!(
-                "the file is truncated or corrupt {bad}: there is no complete summary; `quarter-car recover IN OUT` rewrites every complete chunk into a valid file"
-            )));
+            return Err(invalid(Unusable::Truncated {
+                offset: bad.offset,
+                damage: bad.reason.clone().into(),
+            }));
         }
         if let Some(bad) = &layout.data_crc_mismatch {
             // Name the damaged chunk when it is one (the first in file order).
@@ -237,25 +238,23 @@ impl Recording {
                 .iter()
                 .find_map(|c| scan::decompress(&data, c).err());
             let bad = chunk.as_ref().unwrap_or(bad);
-            return Err(invalid(format!(
-                "the file is corrupt {bad}; `quarter-car recover IN OUT` keeps every chunk whose own CRC matches"
-            )));
+            return Err(invalid(Unusable::DataCorrupt {
+                offset: bad.offset,
+                damage: bad.reason.clone().into(),
+            }));
         }
         let summary = match scan::contain("the summary", || mcap::Summary::read(&data))
-            .map_err(|e| invalid(format!("the summary section is unreadable: {e}")))?
+            .map_err(|e| invalid(Unusable::SummaryUnreadable(e.into())))?
         {
             Ok(Some(summary)) => summary,
-            Ok(None) => {
-                return Err(invalid(
-                    "the file has no summary section (no index); `quarter-car recover IN OUT` rewrites it into an indexed file".into(),
-                ))
-            }
-            Err(e) => return Err(invalid(format!("the summary section is unreadable: {e}"))),
+            Ok(None) => return Err(invalid(Unusable::NoSummary)),
+            Err(e) => return Err(invalid(Unusable::SummaryUnreadable(e.into()))),
         };
         check_summary(&summary, &layout).map_err(|bad| {
-            invalid(format!(
-                "the summary does not match the file {bad}; `quarter-car recover IN OUT` rebuilds it"
-            ))
+            invalid(Unusable::SummaryMismatch {
+                offset: bad.offset,
+                damage: bad.reason.into(),
+            })
         })?;
         Ok(Self {
             path: path.to_path_buf(),
@@ -322,18 +321,18 @@ impl Recording {
         &self,
         index: &mcap::records::MetadataIndex,
     ) -> Result<mcap::records::Metadata, RecordError> {
-        let invalid = |e: &dyn std::fmt::Display| RecordError::Invalid {
+        let invalid = |fault: ReadFault| RecordError::Invalid {
             path: self.path.clone(),
-            reason: format!(
-                "the metadata record at byte {} is corrupt ({e})",
-                index.offset
-            ),
+            reason: Unusable::MetadataRecord {
+                offset: index.offset,
+                fault,
+            },
         };
         scan::contain("a metadata record", || {
             mcap::read::metadata(&self.data, index)
         })
-        .map_err(|e| invalid(&e))?
-        .map_err(|e| invalid(&e))
+        .map_err(|e| invalid(e.into()))?
+        .map_err(|e| invalid(e.into()))
     }
 
     /// Every metadata record, by name (a later record of the same name wins).
@@ -380,10 +379,11 @@ impl Recording {
             Some(c) if c.schema_name == schema_name => Ok(c.clone()),
             Some(c) => Err(RecordError::Invalid {
                 path: self.path.clone(),
-                reason: format!(
-                    "topic {} has type {}, not {schema_name}",
-                    c.topic, c.schema_name
-                ),
+                reason: Unusable::WrongType {
+                    topic: c.topic.clone(),
+                    found: c.schema_name.clone(),
+                    expected: schema_name.to_owned(),
+                },
             }),
             None => {
                 let have: Vec<String> = channels
@@ -520,7 +520,7 @@ impl Recording {
             .collect::<Result<Vec<_>, Corruption>>()
             .map_err(|reason| RecordError::Invalid {
                 path: self.path.clone(),
-                reason: reason.to_string(),
+                reason: Unusable::Damaged(reason.into()),
             })
     }
 
@@ -549,10 +549,6 @@ impl Recording {
     /// message indexes beside each chunk when the file has them (nothing decompressed), else
     /// one pass over the file, without decoding.
     pub fn channel_time_bounds_ns(&self) -> Result<BTreeMap<u16, (u64, u64)>, RecordError> {
-        let invalid = |reason: String| RecordError::Invalid {
-            path: self.path.clone(),
-            reason,
-        };
         let mut bounds: BTreeMap<u16, (u64, u64)> = BTreeMap::new();
         let mut widen = |channel_id: u16, t: u64| {
             bounds
@@ -574,17 +570,18 @@ impl Recording {
                 .iter()
                 .filter(|c| !c.message_index_offsets.is_empty())
             {
-                let corrupt = |e: &dyn std::fmt::Display| {
-                    invalid(format!(
-                        "the message indexes of the chunk at byte {} are corrupt ({e})",
-                        chunk.chunk_start_offset
-                    ))
+                let corrupt = |fault: ReadFault| RecordError::Invalid {
+                    path: self.path.clone(),
+                    reason: Unusable::MessageIndexes {
+                        offset: chunk.chunk_start_offset,
+                        fault,
+                    },
                 };
                 let indexes = scan::contain("a message index", || {
                     self.summary.read_message_indexes(&self.data, chunk)
                 })
-                .map_err(|e| corrupt(&e))?
-                .map_err(|e| corrupt(&e))?;
+                .map_err(|e| corrupt(e.into()))?
+                .map_err(|e| corrupt(e.into()))?;
                 for (channel, entries) in indexes {
                     for entry in entries {
                         widen(channel.id, entry.log_time);

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use super::corruption::Corruption;
 use super::scan;
-use super::{ChannelId, Overwrite, RecordError, Recorder};
+use super::{ChannelId, Overwrite, RecordError, Recorder, Unusable};
 
 const SCHEMA: u8 = 0x03;
 const CHANNEL: u8 = 0x04;
@@ -142,14 +142,14 @@ fn recover_to(
     input: &Path,
     output: Option<(&Path, Overwrite)>,
 ) -> Result<RecoverReport, RecordError> {
-    let invalid = |reason: String| RecordError::Invalid {
+    let invalid = |reason: Unusable| RecordError::Invalid {
         path: input.to_path_buf(),
         reason,
     };
     let data = super::map_regular(input)?;
     let layout = scan::scan(&data);
     if let Some(bad) = layout.stopped.as_ref().filter(|b| b.offset == 0) {
-        return Err(invalid(bad.reason.to_string()));
+        return Err(invalid(Unusable::Damaged(bad.reason.clone().into())));
     }
     let stopped_at = layout.stopped.as_ref().map(|b| b.to_string());
 
@@ -247,14 +247,12 @@ fn recover_to(
         Ok(())
     })?;
     if messages == 0 {
-        let why = stopped_at
-            .clone()
-            .or_else(|| chunks_dropped.first().cloned())
-            .unwrap_or_else(|| "the file holds no message".into());
-        return Err(invalid(format!(
-            "nothing to recover: no whole chunk holds a message ({why}; {} chunks left out)",
-            chunks_dropped.len()
-        )));
+        return Err(invalid(Unusable::NothingToRecover {
+            first_fault: stopped_at
+                .clone()
+                .or_else(|| chunks_dropped.first().cloned()),
+            chunks_left_out: chunks_dropped.len(),
+        }));
     }
 
     let Some((output, overwrite)) = output else {

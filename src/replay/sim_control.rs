@@ -12,7 +12,7 @@
 
 use super::NodeRun;
 use crate::record::sim_events::{self, SimReset};
-use crate::record::{schema, ChannelSummary, Recording, StateSeries};
+use crate::record::{schema, ChannelSummary, RecordError, Recording, StateSeries};
 
 /// Sets `run.resets` from the recorded events and, where the states' time base jumps, moves
 /// the inputs' times onto one continuous time line (`run.t0_ns + step * period`).
@@ -22,7 +22,7 @@ pub(super) fn place(
     state_channel: &ChannelSummary,
     states: &StateSeries,
     lock_step: bool,
-) -> anyhow::Result<()> {
+) -> Result<(), RecordError> {
     let events = sim_events::read(rec)?;
     run.resets = sim_events::resets(&events);
     let p = run.period_ns as i64;
@@ -40,9 +40,9 @@ pub(super) fn place(
     if !jumps {
         return Ok(());
     }
-    let taken_at = |schema_name: &str| -> anyhow::Result<Vec<u64>> {
+    let taken_at = |schema_name: &str| -> Result<Vec<u64>, RecordError> {
         match crate::record::optional(rec.find_channel(schema_name, None))? {
-            Some(c) => Ok(sim_events::steps_taken_before(rec, state_channel.id, c.id)?),
+            Some(c) => sim_events::steps_taken_before(rec, state_channel.id, c.id),
             None => Ok(Vec::new()),
         }
     };

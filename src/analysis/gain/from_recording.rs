@@ -30,10 +30,10 @@ pub fn load(
     if series.is_empty() {
         return Err(crate::record::RecordError::Invalid {
             path: recording.path().to_path_buf(),
-            reason: format!(
-                "topic {} ({}) holds no states: nothing to analyse",
-                channel.topic, channel.schema_name
-            ),
+            reason: crate::record::Unusable::NoStates {
+                topic: channel.topic.clone(),
+                schema: channel.schema_name.clone(),
+            },
         });
     }
     let mut notes = Vec::new();

@@ -6,6 +6,7 @@ use crate::msgs::Clock;
 use crate::node::params::{self, Change};
 use crate::node::rt::{ClockMode, Input};
 
+use super::parameters::{ClockRefusal, Refused};
 use super::*;
 
 impl Ros {
@@ -28,7 +29,7 @@ impl Ros {
 
     /// The clock a change of `use_sim_time` switches to (wall or sim), if it switches; refused
     /// under lock-step and fast, whose steps follow road samples or nothing.
-    pub(super) fn clock_switch(&self, change: &Change) -> Result<Option<ClockMode>, String> {
+    pub(super) fn clock_switch(&self, change: &Change) -> Result<Option<ClockMode>, Refused> {
         let Some((_, value)) = change
             .changed
             .iter()
@@ -41,19 +42,19 @@ impl Ros {
         } else {
             ClockMode::Wall
         };
+        let refused = |why| Refused::ClockSwitch {
+            value: value.clone(),
+            why,
+        };
         if self.fleet_car.is_some() && want != self.mode {
-            return Err(format!("parameter use_sim_time = {} is refused: the node is a car of a fleet (run --cars), stepped on the wall clock", params::show(value)));
+            return Err(refused(ClockRefusal::FleetCar));
         }
         if self.replaying && want != self.mode {
-            return Err(format!("parameter use_sim_time = {} is refused: the node replays a recording, whose steps follow it", params::show(value)));
+            return Err(refused(ClockRefusal::Replaying));
         }
         match self.mode {
             ClockMode::Wall | ClockMode::Sim => Ok((want != self.mode).then_some(want)),
-            other => Err(format!(
-                "parameter use_sim_time = {} is refused: the node runs --clock {}, which no clock drives",
-                params::show(value),
-                clap::ValueEnum::to_possible_value(&other).map_or_else(String::new, |v| v.get_name().to_owned())
-            )),
+            other => Err(refused(ClockRefusal::NoClock(other))),
         }
     }
 }

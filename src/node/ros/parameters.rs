@@ -8,22 +8,84 @@ use ros2_client::rcl_interfaces as rcl;
 
 use crate::model::{Integrator, Params, SuspensionMode};
 use crate::msgs::SuspensionParams;
-use crate::node::params::{self, Change};
+use crate::node::params::{self, Change, ParamError};
 use crate::node::rt::{ClockMode, Command};
 use crate::node::services;
 
 use super::*;
 
+/// Why the ROS thread refused a parameter update: the store's reason, or the node's state. The
+/// text is the reason a ROS client gets back.
+#[derive(Debug, thiserror::Error)]
+pub(super) enum Refused {
+    /// The store refused the value or the set.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The loop has no room for the change's commands now.
+    #[error("the loop's command queue is full: try again")]
+    QueueFull,
+    /// A `use_sim_time` change this node cannot make.
+    #[error("parameter use_sim_time = {} is refused: {why}", params::show(.value))]
+    ClockSwitch {
+        /// The value asked for.
+        value: ParameterValue,
+        /// Why the clock cannot switch.
+        why: ClockRefusal,
+    },
+}
+
+/// Why `use_sim_time` cannot switch the clock.
+#[derive(Debug, Clone, Copy)]
+pub(super) enum ClockRefusal {
+    /// The node is a car of a fleet, which steps on the wall clock.
+    FleetCar,
+    /// The node replays a recording.
+    Replaying,
+    /// The node runs a clock mode no clock drives (lock-step, fast).
+    NoClock(ClockMode),
+}
+
+impl std::fmt::Display for ClockRefusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ClockRefusal::FleetCar => {
+                f.write_str("the node is a car of a fleet (run --cars), stepped on the wall clock")
+            }
+            ClockRefusal::Replaying => {
+                f.write_str("the node replays a recording, whose steps follow it")
+            }
+            ClockRefusal::NoClock(mode) => write!(
+                f,
+                "the node runs --clock {}, which no clock drives",
+                clap::ValueEnum::to_possible_value(mode)
+                    .map_or_else(String::new, |v| v.get_name().to_owned())
+            ),
+        }
+    }
+}
+
+/// The five physical parameters as updates, from the five numbers in [`PARAM_NAMES`] order (a
+/// `suspension_params` message, a replayed set).
+///
+/// [`PARAM_NAMES`]: crate::model::PARAM_NAMES
+fn physical_updates(values: [f64; 5]) -> Vec<(String, ParameterValue)> {
+    crate::model::PARAM_NAMES
+        .iter()
+        .zip(values)
+        .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
+        .collect()
+}
+
 impl Ros {
     /// Applies an accepted change: to the loop, to the store, and on /parameter_events.
-    pub(super) fn apply(&mut self, change: Change) -> Result<(), String> {
+    pub(super) fn apply(&mut self, change: Change) -> Result<(), Refused> {
         let clock = self.clock_switch(&change)?;
         let needed = change.params.is_some() as usize
             + change.road.is_some() as usize
             + clock.is_some() as usize
             + change.command_timeout_s.is_some() as usize;
         if self.commands.capacity() - self.commands.len() < needed {
-            return Err("the loop's command queue is full: try again".into());
+            return Err(Refused::QueueFull);
         }
         if let Some(mode) = clock {
             let _ = self.commands.try_push(Command::Clock(mode));
@@ -153,11 +215,7 @@ impl Ros {
 
     /// A replayed parameter set the loop has taken in: into the store, on /parameter_events.
     pub(super) fn announce_replayed(&mut self, p: Params) {
-        let updates: Vec<(String, ParameterValue)> = crate::model::PARAM_NAMES
-            .iter()
-            .zip(p.to_array())
-            .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
-            .collect();
+        let updates = physical_updates(p.to_array());
         if self.announce_replayed_updates(&updates, "replay_params", "parameter set") {
             let _ = self.checker.set_params(p);
         }
@@ -170,20 +228,18 @@ impl Ros {
         &mut self,
         updates: &[(String, ParameterValue)],
         from_topic: bool,
-    ) -> Result<(), String> {
+    ) -> Result<(), Refused> {
         let dt_s = self.checker.dt_s();
-        let check = |p: &Params, m: &SuspensionMode| {
-            m.check(p, dt_s, Integrator::Exact)
-                .map_err(|e| e.to_string())
-        };
+        let check = |p: &Params, m: &SuspensionMode| m.check(p, dt_s, Integrator::Exact);
         let result = self
             .store
             .prepare(updates, false, &check)
+            .map_err(Refused::from)
             .and_then(|c| self.apply(c));
         if let Err(reason) = &result {
             self.stats.params_rejected.inc();
             if from_topic {
-                let reason = reason.clone();
+                let reason = reason.to_string();
                 self.report_once("suspension_params", || {
                     format!("suspension_params message rejected, nothing changed: {reason}")
                 });
@@ -198,12 +254,7 @@ impl Ros {
     }
 
     pub(super) fn on_suspension_params(&mut self, msg: SuspensionParams) {
-        let updates: Vec<(String, ParameterValue)> = crate::model::PARAM_NAMES
-            .iter()
-            .zip(msg.to_array())
-            .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
-            .collect();
-        let _ = self.try_set(&updates, true);
+        let _ = self.try_set(&physical_updates(msg.to_array()), true);
     }
 
     pub(super) fn value(&self, name: &str) -> raw::ParameterValue {
@@ -215,7 +266,7 @@ impl Ros {
     }
 }
 
-pub(super) fn result(r: Result<(), String>) -> raw::SetParametersResult {
+pub(super) fn result(r: Result<(), Refused>) -> raw::SetParametersResult {
     match r {
         Ok(()) => raw::SetParametersResult {
             successful: true,
@@ -223,7 +274,7 @@ pub(super) fn result(r: Result<(), String>) -> raw::SetParametersResult {
         },
         Err(reason) => raw::SetParametersResult {
             successful: false,
-            reason,
+            reason: reason.to_string(),
         },
     }
 }

@@ -205,6 +205,31 @@ pub struct LoopConfig {
     pub start_paused: bool,
 }
 
+impl LoopConfig {
+    /// The paper's base case, passive, on the default road (a 0.02 m 1 Hz sine), stepping every
+    /// `period_ns` in `mode` for `max_steps` steps, with `run`'s defaults otherwise (catch up
+    /// after an overrun, every step published, road timeout 0.1 s, command timeout 0.05 s, no
+    /// spin, not paused): what tests and benchmarks start from, changing what they measure.
+    pub fn base_case(period_ns: u64, mode: ClockMode, max_steps: Option<u64>) -> Self {
+        LoopConfig {
+            period_ns,
+            mode,
+            policy: OverrunPolicy::CatchUp,
+            publish_every: 1,
+            max_steps,
+            params: Params::paper_base_case(),
+            suspension: SuspensionMode::Passive,
+            road: RoadSource::default(),
+            t0_ns: 0,
+            road_timeout_ns: 100_000_000,
+            command_timeout_ns: (crate::model::COMMAND_TIMEOUT_DEFAULT_S * 1e9) as i64,
+            spin_ns: 0,
+            stall: None,
+            start_paused: false,
+        }
+    }
+}
+
 /// The loop's queues and shared flags.
 pub struct LoopIo {
     /// Commands in.
@@ -582,22 +607,7 @@ mod tests {
     }
 
     fn cfg(mode: ClockMode, steps: u64) -> LoopConfig {
-        LoopConfig {
-            period_ns: 1_000_000,
-            mode,
-            policy: OverrunPolicy::CatchUp,
-            publish_every: 1,
-            max_steps: Some(steps),
-            params: Params::paper_base_case(),
-            suspension: SuspensionMode::Passive,
-            road: RoadSource::default(),
-            t0_ns: 0,
-            road_timeout_ns: 100_000_000,
-            command_timeout_ns: 50_000_000,
-            spin_ns: 0,
-            stall: None,
-            start_paused: false,
-        }
+        LoopConfig::base_case(1_000_000, mode, Some(steps))
     }
 
     fn drain(c: &mut Consumer<Sample>) -> Vec<Sample> {

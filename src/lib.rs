@@ -32,3 +32,4 @@ pub mod report;
 pub mod road;
 pub mod sim;
 pub mod study;
+mod utc;

@@ -124,19 +124,24 @@ pub struct TopicGrant {
 }
 
 /// Services the node serves, private names (each in both service mappings, which share the DDS
-/// topic names): the `rcl_interfaces` parameter services and the `simulation_interfaces` ones.
-const NODE_SERVICES: [&str; 11] = [
+/// topic names): the `rcl_interfaces` parameter services below and these `simulation_interfaces` ones.
+const SIMULATION_SERVICES: [&str; 5] = [
+    "get_simulator_features",
+    "get_simulation_state",
+    "set_simulation_state",
+    "reset_simulation",
+    "step_simulation",
+];
+
+/// The `rcl_interfaces` parameter services: the node serves them, a [`Role::Driver`] may call
+/// them.
+const PARAMETER_SERVICES: [&str; 6] = [
     "describe_parameters",
     "get_parameter_types",
     "get_parameters",
     "list_parameters",
     "set_parameters",
     "set_parameters_atomically",
-    "get_simulator_features",
-    "get_simulation_state",
-    "set_simulation_state",
-    "reset_simulation",
-    "step_simulation",
 ];
 
 /// The services of the node's action `~/simulate_steps`.
@@ -156,7 +161,7 @@ pub fn node_topics(fqn: &str) -> TopicGrant {
     for n in ["rt/diagnostics", "rt/parameter_events", "rt/rosout"] {
         g.publish.push(n.into());
     }
-    for s in NODE_SERVICES {
+    for s in PARAMETER_SERVICES.iter().chain(&SIMULATION_SERVICES) {
         g.subscribe.push(format!("rq{fqn}/{s}Request"));
         g.publish.push(format!("rr{fqn}/{s}Reply"));
     }
@@ -197,22 +202,12 @@ pub fn state_reader_topics(peer: &str, node: &str) -> TopicGrant {
     g
 }
 
-/// The parameter services a [`Role::Driver`] may call.
-const DRIVER_SERVICES: [&str; 6] = [
-    "describe_parameters",
-    "get_parameter_types",
-    "get_parameters",
-    "list_parameters",
-    "set_parameters",
-    "set_parameters_atomically",
-];
-
 /// A peer (enclave `peer`) that drives `node`: what a state reader may, plus writing the node's
 /// road and calling its parameter services (requests published, replies subscribed).
 pub fn driver_topics(peer: &str, node: &str) -> TopicGrant {
     let mut g = state_reader_topics(peer, node);
     g.publish.push(format!("rt{node}/road_profile"));
-    for s in DRIVER_SERVICES {
+    for s in PARAMETER_SERVICES {
         g.publish.push(format!("rq{node}/{s}Request"));
         g.subscribe.push(format!("rr{node}/{s}Reply"));
     }

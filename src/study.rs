@@ -39,6 +39,7 @@ use serde::Serialize;
 use crate::analysis::gain::{self, Analysis, Options};
 use crate::analysis::plot::{Layout, Plot};
 use crate::model::{Integrator, Params};
+use crate::record::metadata::ParamSet;
 use crate::record::Recording;
 use crate::sim::{self, Settle, SineRun};
 
@@ -140,14 +141,11 @@ struct CaseResult {
     analysis: Analysis,
 }
 
-/// A case's parameter set as `study.json` gives it.
+/// A case's parameter set as `study.json` gives it: the recorded set and figures derived from it.
 #[derive(Debug, Clone, Copy, Serialize)]
 struct CaseParams {
-    sprung_mass_kg: f64,
-    unsprung_mass_kg: f64,
-    suspension_stiffness_n_per_m: f64,
-    suspension_damping_n_s_per_m: f64,
-    tire_stiffness_n_per_m: f64,
+    #[serde(flatten)]
+    set: ParamSet,
     natural_frequency_hz: f64,
     damping_ratio: f64,
     ride_rate_n_per_m: f64,
@@ -157,11 +155,7 @@ struct CaseParams {
 impl CaseParams {
     fn of(p: &Params) -> Self {
         Self {
-            sprung_mass_kg: p.sprung_mass_kg(),
-            unsprung_mass_kg: p.unsprung_mass_kg(),
-            suspension_stiffness_n_per_m: p.suspension_stiffness_n_per_m(),
-            suspension_damping_n_s_per_m: p.suspension_damping_n_s_per_m(),
-            tire_stiffness_n_per_m: p.tire_stiffness_n_per_m(),
+            set: ParamSet::of(p),
             natural_frequency_hz: p.natural_frequency_hz(),
             damping_ratio: p.damping_ratio(),
             ride_rate_n_per_m: p.ride_rate_n_per_m(),

@@ -70,9 +70,9 @@ pub enum PlanError {
     /// The replayed run's start-up parameters, refused.
     #[error("--replay: the recorded start-up parameters: {0}")]
     RecordedParameters(ParamError),
-    /// The start-up parameters, refused.
+    /// The start-up parameters, refused (boxed: the list of refusals is the largest case).
     #[error(transparent)]
-    Startup(#[from] StartupError),
+    Startup(Box<StartupError>),
     /// A parameter the clock sets, refused.
     #[error(transparent)]
     Param(#[from] ParamError),
@@ -88,6 +88,12 @@ pub enum PlanError {
         #[source]
         source: std::io::Error,
     },
+}
+
+impl From<StartupError> for PlanError {
+    fn from(e: StartupError) -> Self {
+        PlanError::Startup(Box::new(e))
+    }
 }
 
 /// Where `--record` writes: the path itself, or, for a folder (an existing one, or a path ending

@@ -99,10 +99,7 @@ pub struct ClosedLoopRecording {
 }
 
 fn invalid(rec: &Recording, reason: Unusable) -> RecordError {
-    RecordError::Invalid {
-        path: rec.path().to_path_buf(),
-        reason,
-    }
+    RecordError::invalid(rec.path(), reason)
 }
 
 /// The damper at the start and after each change, as a node recording's `suspension_mode`

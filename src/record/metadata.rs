@@ -611,10 +611,9 @@ impl RunMetadata {
     pub fn of(recording: &super::Recording) -> Result<Self, super::RecordError> {
         let all = recording.metadata()?;
         match all.get(NAME) {
-            Some(m) => Self::from_map(m).map_err(|e| super::RecordError::Invalid {
-                path: recording.path().to_path_buf(),
-                reason: e.into(),
-            }),
+            Some(m) => {
+                Self::from_map(m).map_err(|e| super::RecordError::invalid(recording.path(), e))
+            }
             None => Ok(Self::default()),
         }
     }

@@ -111,8 +111,8 @@ pub enum RecordError {
     Invalid {
         /// The file.
         path: PathBuf,
-        /// What is wrong.
-        reason: Unusable,
+        /// What is wrong (boxed: the error is returned by every reader, and most are fine).
+        reason: Box<Unusable>,
     },
 }
 
@@ -329,10 +329,7 @@ fn map_regular(path: &Path) -> Result<memmap2::Mmap, RecordError> {
     }
     let file = std::fs::File::open(path).map_err(io)?;
     if file.metadata().map_err(io)?.len() == 0 {
-        return Err(RecordError::Invalid {
-            path: path.to_path_buf(),
-            reason: Unusable::Empty,
-        });
+        return Err(RecordError::invalid(path, Unusable::Empty));
     }
     // Safety of the mapping: recordings are not modified while read (a writer still appending
     // leaves no footer, which the scan refuses).
@@ -340,6 +337,14 @@ fn map_regular(path: &Path) -> Result<memmap2::Mmap, RecordError> {
 }
 
 impl RecordError {
+    /// [`RecordError::Invalid`]: `path` is not a usable recording, for `reason`.
+    pub fn invalid(path: &Path, reason: impl Into<Unusable>) -> Self {
+        RecordError::Invalid {
+            path: path.to_path_buf(),
+            reason: Box::new(reason.into()),
+        }
+    }
+
     fn mcap(path: &Path, e: mcap::McapError) -> Self {
         match e {
             mcap::McapError::Io(source) => RecordError::Io {

@@ -216,10 +216,7 @@ impl Recording {
     /// with a pointer to `quarter-car recover`, a corrupt one with the first bad record's
     /// offset, something else than MCAP as such.
     pub fn open(path: &Path) -> Result<Self, RecordError> {
-        let invalid = |reason: Unusable| RecordError::Invalid {
-            path: path.to_path_buf(),
-            reason,
-        };
+        let invalid = |reason: Unusable| RecordError::invalid(path, reason);
         let data = super::map_regular(path)?;
         let layout = scan::scan(&data);
         if let Some(bad) = &layout.stopped {
@@ -321,12 +318,14 @@ impl Recording {
         &self,
         index: &mcap::records::MetadataIndex,
     ) -> Result<mcap::records::Metadata, RecordError> {
-        let invalid = |fault: ReadFault| RecordError::Invalid {
-            path: self.path.clone(),
-            reason: Unusable::MetadataRecord {
-                offset: index.offset,
-                fault,
-            },
+        let invalid = |fault: ReadFault| {
+            RecordError::invalid(
+                &self.path,
+                Unusable::MetadataRecord {
+                    offset: index.offset,
+                    fault,
+                },
+            )
         };
         scan::contain("a metadata record", || {
             mcap::read::metadata(&self.data, index)
@@ -377,14 +376,14 @@ impl Recording {
         };
         match found {
             Some(c) if c.schema_name == schema_name => Ok(c.clone()),
-            Some(c) => Err(RecordError::Invalid {
-                path: self.path.clone(),
-                reason: Unusable::WrongType {
+            Some(c) => Err(RecordError::invalid(
+                &self.path,
+                Unusable::WrongType {
                     topic: c.topic.clone(),
                     found: c.schema_name.clone(),
                     expected: schema_name.to_owned(),
                 },
-            }),
+            )),
             None => {
                 let have: Vec<String> = channels
                     .iter()
@@ -518,10 +517,7 @@ impl Recording {
         decoded
             .into_iter()
             .collect::<Result<Vec<_>, Corruption>>()
-            .map_err(|reason| RecordError::Invalid {
-                path: self.path.clone(),
-                reason: Unusable::Damaged(reason.into()),
-            })
+            .map_err(|reason| RecordError::invalid(&self.path, Unusable::Damaged(reason.into())))
     }
 
     /// Every message of every channel mapped by `f`, in file order (the order written).
@@ -570,12 +566,14 @@ impl Recording {
                 .iter()
                 .filter(|c| !c.message_index_offsets.is_empty())
             {
-                let corrupt = |fault: ReadFault| RecordError::Invalid {
-                    path: self.path.clone(),
-                    reason: Unusable::MessageIndexes {
-                        offset: chunk.chunk_start_offset,
-                        fault,
-                    },
+                let corrupt = |fault: ReadFault| {
+                    RecordError::invalid(
+                        &self.path,
+                        Unusable::MessageIndexes {
+                            offset: chunk.chunk_start_offset,
+                            fault,
+                        },
+                    )
                 };
                 let indexes = scan::contain("a message index", || {
                     self.summary.read_message_indexes(&self.data, chunk)

@@ -142,10 +142,7 @@ fn recover_to(
     input: &Path,
     output: Option<(&Path, Overwrite)>,
 ) -> Result<RecoverReport, RecordError> {
-    let invalid = |reason: Unusable| RecordError::Invalid {
-        path: input.to_path_buf(),
-        reason,
-    };
+    let invalid = |reason: Unusable| RecordError::invalid(input, reason);
     let data = super::map_regular(input)?;
     let layout = scan::scan(&data);
     if let Some(bad) = layout.stopped.as_ref().filter(|b| b.offset == 0) {

@@ -28,13 +28,13 @@ pub fn load(
 ) -> Result<Input, crate::record::RecordError> {
     let (channel, series) = recording.states(topic)?;
     if series.is_empty() {
-        return Err(crate::record::RecordError::Invalid {
-            path: recording.path().to_path_buf(),
-            reason: crate::record::Unusable::NoStates {
+        return Err(crate::record::RecordError::invalid(
+            recording.path(),
+            crate::record::Unusable::NoStates {
                 topic: channel.topic.clone(),
                 schema: channel.schema_name.clone(),
             },
-        });
+        ));
     }
     let mut notes = Vec::new();
     // The metadata only hints: a file whose metadata breaks the contract is still analysed.

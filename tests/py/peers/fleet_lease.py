@@ -10,7 +10,7 @@ DDS entities. `quarter-car run --cars CARS` then runs; Cyclone reads car 1's and
 and those of the last LATE_S apart (a reader the node dropped gets none there).
 Prints one JSON line: states per car, when the first came, and how often rustdds (RUST_LOG
 rustdds::discovery=info) declared a participant lost or rediscovered one. NODE_LOG, if given,
-gets the node's whole stderr.
+gets the node's whole stderr; QC_NODE_RUST_LOG adds to the node's RUST_LOG.
 """
 
 import os
@@ -48,7 +48,8 @@ def main() -> None:
     dp = qc_peers.cyclone_participant()
     readers = {k: qc_peers.cyclone_reader(dp, f"/car{k}/quarter_car/state", T.QuarterCarState,
                                           qc_peers.ros_qos(depth=1000)) for k in watched}
-    env = dict(os.environ, RUST_LOG="quarter_car=info,rustdds::discovery=info")
+    env = dict(os.environ, RUST_LOG="quarter_car=info,rustdds::discovery=info,"
+               + os.environ.get("QC_NODE_RUST_LOG", ""))
     node = qc_peers.NodeProcess("run", "--cars", str(cars), "--json", env=env)
     t0 = time.monotonic()
     steps: dict = {k: [] for k in watched}

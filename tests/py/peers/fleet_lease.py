@@ -31,7 +31,8 @@ def lease_config(lease_s: float, folder: Path) -> Path:
     text = qc_peers.CYCLONE_XML.read_text()
     discovery = "<Discovery>"
     assert discovery in text, "tests/py/cyclonedds.xml has no <Discovery> element"
-    text = text.replace(discovery, f"{discovery}\n      <LeaseDuration>{lease_s}s</LeaseDuration>", 1)
+    lease = f"\n      <LeaseDuration>{lease_s}s</LeaseDuration>"
+    text = text.replace(discovery, discovery + lease, 1)
     path = folder / "cyclonedds-lease.xml"
     path.write_text(text)
     return path

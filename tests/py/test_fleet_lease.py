@@ -1,8 +1,9 @@
 """A peer whose participant lease runs out while a 100-car fleet starts is rediscovered.
 
 `quarter-car run --cars 100` creates some 5000 DDS entities before its cars run; while it does,
-rustdds's discovery can miss a short lease of a peer that was already there (on main: Cyclone
-DDS with a 1 s lease, lost in every run tried at 100 cars, never at 30). Cyclone re-sends
+rustdds's discovery can miss a short lease of a peer that was already there (main, Cyclone DDS
+with a 1-2 s lease: lost in 2 of 3 runs at 100 cars, never in 3 at 30; a run without a loss
+passes either way). Cyclone re-sends
 the same SPDP sample, which rustdds used to take as a life sign of a participant it no longer
 knew: its readers then got nothing for the rest of the run. Now the lost participant is
 rediscovered from that life sign, with the readers it had (vendor/rustdds/PATCHED.md, change 7).

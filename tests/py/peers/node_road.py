@@ -2,7 +2,7 @@
 road through road_profile, with good and bad input, while watching its state stream.
 
 Phases, with the node on `road_source:=topic`:
-  follow  8 s  a sine road r = A sin(2 pi f t), samples every 2 ms, sent 50 ms ahead
+  follow  8 s  a sine road r = A sin(2 pi f t), samples every 2 ms, sent 200 ms ahead
   bad     1.5 s the same, plus NaN, infinite, out-of-order and far-future samples
   flood   2 s  samples as fast as this process can write them (target >= 20 kHz)
   after   1 s  the sine again
@@ -29,7 +29,9 @@ import node_ref  # noqa: E402
 A_M = 0.01
 F_HZ = 2.0
 PERIOD_NS = 2_000_000
-LEAD_NS = 50_000_000
+# Sent this far ahead of their stamps: a busy host can hold this Python peer back by tens of
+# milliseconds, and a sample that arrives after its step is a stale road, not a test of the node.
+LEAD_NS = 200_000_000
 
 
 def flood(last_stamp: int, t0: int, seconds: float) -> None:

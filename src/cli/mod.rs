@@ -91,7 +91,7 @@ pub fn dispatch(command: Command, ros_args: Vec<String>) -> Result<()> {
     match command {
         Command::Run(mut a) => {
             a.ros_args.extend(ros_args);
-            quarter_car::node::run(a)
+            Ok(quarter_car::node::run(a)?)
         }
         Command::Design(a) => design::run(&a),
         Command::Response(a) => response::run(&a),

@@ -4,7 +4,6 @@
 
 use std::net::Ipv4Addr;
 
-use anyhow::{anyhow, bail, Context as _};
 use ros2_client::dds::{Context, Node, Publisher, ServiceMapping, Subscription};
 use ros2_client::node_options::NodeOptions;
 use ros2_client::parameters::raw;
@@ -12,6 +11,7 @@ use ros2_client::qos::{Durability, History, QosProfile, WhenFull};
 use ros2_client::{Name, NodeName};
 use rustdds::mio1;
 
+use super::error::EndpointError;
 use super::plan::RunPlan;
 use super::rt::{ClockMode, SimSync};
 use super::{services, sim_control, sim_services};
@@ -24,15 +24,23 @@ use crate::msgs::{
 pub(super) const ROAD_READER_DEPTH: usize = 1000;
 
 /// The ROS domain from `ROS_DOMAIN_ID` (default 0).
-pub(super) fn domain_id() -> anyhow::Result<u16> {
-    match std::env::var("ROS_DOMAIN_ID") {
-        Ok(s) if !s.trim().is_empty() => {
+pub(super) fn domain_id() -> Result<u16, EndpointError> {
+    domain_from(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+}
+
+/// The domain `ROS_DOMAIN_ID` holds (`None`: unset).
+fn domain_from(var: Option<&str>) -> Result<u16, EndpointError> {
+    match var {
+        Some(s) if !s.trim().is_empty() => {
             let d: u16 = s
                 .trim()
                 .parse()
-                .with_context(|| format!("ROS_DOMAIN_ID={s:?} is not a domain number"))?;
+                .map_err(|source| EndpointError::DomainText {
+                    text: s.to_string(),
+                    source,
+                })?;
             if d > 232 {
-                bail!("ROS_DOMAIN_ID={d} is out of range (0-232)");
+                return Err(EndpointError::DomainRange(d));
             }
             Ok(d)
         }
@@ -54,8 +62,12 @@ pub(super) fn topic_qos() -> QosProfile {
         .history(History::KeepLast { depth: 10 })
 }
 
-pub(super) fn name(full: &str) -> anyhow::Result<Name> {
-    Name::parse(full).map_err(|e| anyhow!("bad ROS name {full:?}: {e:?}"))
+/// The ROS name of the resolved topic name `full`.
+pub(super) fn name(full: &str) -> Result<Name, EndpointError> {
+    Name::parse(full).map_err(|error| EndpointError::TopicName {
+        name: full.to_string(),
+        error,
+    })
 }
 
 /// The node on its own DDS participant with every topic, writer, reader and service server it
@@ -169,10 +181,13 @@ impl Fired {
 }
 
 /// The node's name and namespace from its plan.
-fn node_name(plan: &RunPlan) -> anyhow::Result<NodeName> {
+fn node_name(plan: &RunPlan) -> Result<NodeName, EndpointError> {
     let (namespace, node_base) = (&plan.identity.namespace, &plan.identity.name);
-    NodeName::new(namespace, node_base)
-        .map_err(|e| anyhow!("node name {node_base:?} in namespace {namespace:?}: {e:?}"))
+    NodeName::new(namespace, node_base).map_err(|error| EndpointError::NodeName {
+        name: node_base.clone(),
+        namespace: namespace.clone(),
+        error,
+    })
 }
 
 /// A DDS participant of its own, so that ROS_DOMAIN_ID and the loopback-only setting hold, and
@@ -180,7 +195,7 @@ fn node_name(plan: &RunPlan) -> anyhow::Result<NodeName> {
 pub(super) fn participant(
     security_name: &str,
     plan: &RunPlan,
-) -> anyhow::Result<(rustdds::DomainParticipant, Context)> {
+) -> Result<(rustdds::DomainParticipant, Context), EndpointError> {
     let domain = domain_id()?;
     let mut builder = rustdds::DomainParticipantBuilder::new(domain);
     if localhost_only() {
@@ -190,14 +205,14 @@ pub(super) fn participant(
     builder = super::security::configure(builder, security_name, enclave)?;
     let participant = builder
         .build()
-        .map_err(|e| anyhow!("creating the DDS participant on domain {domain}: {e:?}"))?;
-    let context = Context::from_domain_participant(participant.clone())
-        .map_err(|e| anyhow!("ROS context: {e:?}"))?;
+        .map_err(|error| EndpointError::Participant { domain, error })?;
+    let context =
+        Context::from_domain_participant(participant.clone()).map_err(EndpointError::Context)?;
     Ok((participant, context))
 }
 
 impl Endpoints {
-    pub(super) fn create(plan: &RunPlan) -> anyhow::Result<Self> {
+    pub(super) fn create(plan: &RunPlan) -> Result<Self, EndpointError> {
         let node_name = node_name(plan)?;
         let (participant, context) = participant(&node_name.fully_qualified_name(), plan)?;
         Self::on_context(&context, participant, plan)
@@ -209,7 +224,7 @@ impl Endpoints {
         context: &Context,
         participant: rustdds::DomainParticipant,
         plan: &RunPlan,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, EndpointError> {
         let (ros_args, identity) = (&plan.ros_args, &plan.identity);
         let node_base = &identity.name;
         let (domain, loopback) = (domain_id()?, localhost_only());
@@ -220,27 +235,36 @@ impl Endpoints {
                     .enable_rosout(true)
                     .start_parameter_services(false),
             )
-            .map_err(|e| anyhow!("creating the node: {e}"))?;
+            .map_err(EndpointError::Node)?;
         let fqn = node.fully_qualified_name();
-        let resolve = |n: &str| -> anyhow::Result<String> {
+        let resolve = |n: &'static str| -> Result<String, EndpointError> {
             ros_args
                 .resolve_topic_name(n, identity)
-                .map_err(|e| anyhow!("topic {n}: {e}"))
+                .map_err(|source| EndpointError::TopicResolve { name: n, source })
         };
 
         let qos = topic_qos();
         let state_name = resolve("~/state")?;
         let state_topic = node
             .create_topic(&name(&state_name)?, QuarterCarState::type_name(), &qos)
-            .map_err(|e| anyhow!("topic {state_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Topic {
+                name: state_name.clone(),
+                error,
+            })?;
         let state_qos = qos.clone().reliability_reliable(WhenFull::Fail);
         let state_pub: Publisher<QuarterCarState> = node
             .create_publisher(&state_topic, Some(state_qos))
-            .map_err(|e| anyhow!("publisher {state_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Publisher {
+                name: state_name.clone(),
+                error,
+            })?;
         let road_name = resolve("~/road_profile")?;
         let road_topic = node
             .create_topic(&name(&road_name)?, RoadProfile::type_name(), &qos)
-            .map_err(|e| anyhow!("topic {road_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Topic {
+                name: road_name.clone(),
+                error,
+            })?;
         // The topic's QoS is the contract's (reliable, volatile, keep-last 10); the node's own
         // reader keeps more (history depth is local, so every writer still matches): a stall of the
         // ROS thread (tens of ms on a loaded machine) must not lose samples inside DDS, uncounted.
@@ -249,48 +273,78 @@ impl Endpoints {
         });
         let mut road_sub: Subscription<RoadProfile> = node
             .create_subscription(&road_topic, Some(road_reader_qos))
-            .map_err(|e| anyhow!("subscription {road_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Subscription {
+                name: road_name.clone(),
+                error,
+            })?;
         let sp_name = resolve("~/suspension_params")?;
         let sp_topic = node
             .create_topic(&name(&sp_name)?, SuspensionParams::type_name(), &qos)
-            .map_err(|e| anyhow!("topic {sp_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Topic {
+                name: sp_name.clone(),
+                error,
+            })?;
         let mut sp_sub: Subscription<SuspensionParams> = node
             .create_subscription(&sp_topic, None)
-            .map_err(|e| anyhow!("subscription {sp_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Subscription {
+                name: sp_name.clone(),
+                error,
+            })?;
         // Like the road's reader, the node's own actuator reader keeps more than the contract's
         // keep-last 10, so a stall of the ROS thread loses no command uncounted inside DDS.
         let actuator_name = resolve("~/actuator_command")?;
         let actuator_topic = node
             .create_topic(&name(&actuator_name)?, ActuatorCommand::type_name(), &qos)
-            .map_err(|e| anyhow!("topic {actuator_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Topic {
+                name: actuator_name.clone(),
+                error,
+            })?;
         let actuator_reader_qos = qos.clone().history(History::KeepLast {
             depth: ROAD_READER_DEPTH,
         });
         let mut actuator_sub: Subscription<ActuatorCommand> = node
             .create_subscription(&actuator_topic, Some(actuator_reader_qos))
-            .map_err(|e| anyhow!("subscription {actuator_name}: {e:?}"))?;
+            .map_err(|error| EndpointError::Subscription {
+                name: actuator_name.clone(),
+                error,
+            })?;
         let clock_qos = QosProfile::subscription_default().history(History::KeepLast { depth: 10 });
         let clock_topic = node
             .create_topic(&name("/clock")?, Clock::type_name(), &clock_qos)
-            .map_err(|e| anyhow!("topic /clock: {e:?}"))?;
+            .map_err(|error| EndpointError::Topic {
+                name: "/clock".into(),
+                error,
+            })?;
         let mut clock_sub: Subscription<Clock> = node
             .create_subscription(&clock_topic, None)
-            .map_err(|e| anyhow!("subscription /clock: {e:?}"))?;
+            .map_err(|error| EndpointError::Subscription {
+                name: "/clock".into(),
+                error,
+            })?;
         let diag_topic = node
             .create_topic(&name("/diagnostics")?, DiagnosticArray::type_name(), &qos)
-            .map_err(|e| anyhow!("topic /diagnostics: {e:?}"))?;
+            .map_err(|error| EndpointError::Topic {
+                name: "/diagnostics".into(),
+                error,
+            })?;
         let diag_pub: Publisher<DiagnosticArray> = node
             .create_publisher(&diag_topic, None)
-            .map_err(|e| anyhow!("publisher /diagnostics: {e:?}"))?;
+            .map_err(|error| EndpointError::Publisher {
+                name: "/diagnostics".into(),
+                error,
+            })?;
         let events_topic = context.get_parameter_events_topic();
         let events: Publisher<raw::ParameterEvent> = node
             .create_publisher(&events_topic, None)
-            .map_err(|e| anyhow!("publisher /parameter_events: {e:?}"))?;
+            .map_err(|error| EndpointError::Publisher {
+                name: "/parameter_events".into(),
+                error,
+            })?;
         // The parameter services go with the node's name and namespace and follow service rules.
-        let resolve_service = |n: &str| -> anyhow::Result<String> {
+        let resolve_service = |n: &'static str| -> Result<String, EndpointError> {
             ros_args
                 .resolve_service_name(&format!("~/{n}"), identity)
-                .map_err(|e| anyhow!("service ~/{n}: {e}"))
+                .map_err(|source| EndpointError::ServiceResolve { name: n, source })
         };
         let mut fastrtps =
             services::ParamServers::new(&mut node, &resolve_service, ServiceMapping::Enhanced)?;
@@ -307,8 +361,8 @@ impl Endpoints {
         let control = sim_control::SimControl::new(plan.paused, owns_time, clock_name);
         let mut sim = sim_services::SimServices::new(&mut node, &resolve_service, control)?;
 
-        let poll = mio1::Poll::new().context("mio poll")?;
-        let sim_first_token = {
+        let poll = mio1::Poll::new().map_err(EndpointError::Poll)?;
+        let registered = (|| -> std::io::Result<usize> {
             use mio1::{Interest, Token};
             let reg = poll.registry();
             reg.register(&mut road_sub, Token(ROAD_TOKEN), Interest::READABLE)?;
@@ -318,8 +372,9 @@ impl Endpoints {
             let next = fastrtps.register(reg, PARAMS_FIRST_TOKEN)?;
             let next = cyclone.register(reg, next)?;
             sim.register(reg, next)?;
-            next
-        };
+            Ok(next)
+        })();
+        let sim_first_token = registered.map_err(EndpointError::Register)?;
         Ok(Self {
             node,
             state_pub,
@@ -351,5 +406,28 @@ impl Endpoints {
                 get_parameters_name,
             },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ros_domain_id_is_a_number_in_ros_2s_range() {
+        assert_eq!(domain_from(None).unwrap(), 0);
+        assert_eq!(domain_from(Some(" ")).unwrap(), 0);
+        assert_eq!(domain_from(Some(" 7 ")).unwrap(), 7);
+        assert_eq!(domain_from(Some("232")).unwrap(), 232);
+        let e = domain_from(Some("233")).unwrap_err();
+        assert_eq!(e.to_string(), "ROS_DOMAIN_ID=233 is out of range (0-232)");
+        let e = domain_from(Some("seven")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "ROS_DOMAIN_ID=\"seven\" is not a domain number"
+        );
+        // The parser's reason follows as the cause, as `main` prints it.
+        let cause = std::error::Error::source(&e).unwrap().to_string();
+        assert_eq!(cause, "invalid digit found in string");
     }
 }

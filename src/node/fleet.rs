@@ -14,17 +14,16 @@
 //! every car. `--record run.mcap` writes `run.car1.mcap` ... `run.carN.mcap`, each a recording
 //! of one node that every reader and `analyze` takes as it is.
 
-use anyhow::{bail, Context as _};
-
 use std::sync::atomic::AtomicBool;
 use std::sync::mpsc;
 use std::sync::Arc;
 
 use super::endpoints::{self, Endpoints};
+use super::error::{NodeThread, RunError};
 use super::plan::{record_path, RunPlan};
 use super::ring::Consumer;
 use super::rt::{self, ClockMode, FleetCar, Sample};
-use super::workers::{fleet_publisher_loop, PublisherPart};
+use super::workers::{fleet_publisher_loop, spawning, PublisherPart};
 use super::{os, report_end, run_started, RunArgs};
 
 /// What a car hands to the fleet's shared threads (each car thread holds a clone; the threads
@@ -48,13 +47,13 @@ struct Shared {
 
 /// Spawns the fleet's loop (with `--realtime`/`--cpu` as the single node's loop gets them)
 /// and publisher threads.
-fn spawn_shared(args: &RunArgs, plan: &RunPlan) -> anyhow::Result<(Shared, FleetLink)> {
+fn spawn_shared(args: &RunArgs, plan: &RunPlan) -> Result<(Shared, FleetLink), RunError> {
     let n = args.cars;
     let (pub_tx, pub_rx) = mpsc::channel();
     let publisher = std::thread::Builder::new()
         .name("qc-publish".into())
         .spawn(move || fleet_publisher_loop(pub_rx, n))
-        .context("spawning the fleet's publisher thread")?;
+        .map_err(spawning(NodeThread::FleetPublisher))?;
     let (loop_tx, loop_rx) = mpsc::channel();
     let publisher_thread = publisher.thread().clone();
     let stop = Arc::new(AtomicBool::new(false));
@@ -81,7 +80,7 @@ fn spawn_shared(args: &RunArgs, plan: &RunPlan) -> anyhow::Result<(Shared, Fleet
                 &publisher_thread,
             );
         })
-        .context("spawning the fleet's loop thread")?;
+        .map_err(spawning(NodeThread::FleetLoop))?;
     let link = FleetLink {
         car: 0,
         loops: loop_tx,
@@ -96,6 +95,15 @@ fn spawn_shared(args: &RunArgs, plan: &RunPlan) -> anyhow::Result<(Shared, Fleet
         },
         link,
     ))
+}
+
+/// `error` of car `car` of `cars`.
+fn car_error(car: usize, cars: usize, error: RunError) -> RunError {
+    RunError::Car {
+        car,
+        cars,
+        source: Box::new(error),
+    }
 }
 
 /// The most cars one process runs (each car costs a node's DDS entities and three threads).
@@ -133,26 +141,21 @@ fn car_args(
 
 /// Runs the fleet until SIGINT/SIGTERM/SIGHUP, `--duration` or `--steps`; prints each car's
 /// statistics at exit, in car order.
-pub(super) fn run(args: RunArgs) -> anyhow::Result<()> {
+pub(super) fn run(args: RunArgs) -> Result<(), RunError> {
     let n = args.cars;
     if !(1..=MAX_CARS).contains(&n) {
-        bail!("--cars {n} is invalid: it must be in 1-{MAX_CARS}");
+        return Err(RunError::Cars(n));
     }
     if args.replay.is_some() {
-        bail!(
-            "--replay with --cars {n}: a replay drives one node; replay each car's recording \
-             (run.carK.mcap) with its own `quarter-car run --replay`"
-        );
+        return Err(RunError::FleetReplay(n));
     }
     // The options and the namespace the cars go under, checked once.
     let base = RunPlan::new(&args)?;
     if base.mode != ClockMode::Wall {
-        bail!(
-            "--cars {n} steps every car on the wall clock: --clock {} (or use_sim_time) is not \
-             carried by a fleet; run such cars as separate nodes",
-            clap::ValueEnum::to_possible_value(&base.mode)
-                .map_or_else(String::new, |v| v.get_name().to_owned())
-        );
+        return Err(RunError::FleetClock {
+            cars: n,
+            clock: base.mode,
+        });
     }
     let namespace = base.identity.namespace.clone();
     // A folder is resolved once, so that every car's file has the same start time.
@@ -167,20 +170,20 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<()> {
     let mut cars = Vec::with_capacity(n);
     for k in 1..=n {
         let a = car_args(&args, &namespace, k, record.as_deref());
-        let plan = RunPlan::new(&a).with_context(|| format!("car {k} of {n}"))?;
+        let plan = RunPlan::new(&a).map_err(|e| car_error(k, n, e.into()))?;
         if plan.mode != ClockMode::Wall {
-            bail!("car {k} of {n}: its parameters set use_sim_time, and a fleet steps every car on the wall clock");
+            return Err(RunError::CarSimTime { car: k, cars: n });
         }
         cars.push((a, plan));
     }
-    os::install_signal_handlers().context("installing SIGINT/SIGTERM handlers")?;
+    os::install_signal_handlers().map_err(RunError::Signals)?;
     // One participant: DDS security, if on, chooses the enclave by the first car's name.
     let first = cars[0].1.identity.fully_qualified_name();
     let (participant, context) = endpoints::participant(&first, &cars[0].1)?;
     let mut started = Vec::with_capacity(n);
     for (k, (a, plan)) in cars.into_iter().enumerate() {
         let ep = Endpoints::on_context(&context, participant.clone(), &plan)
-            .with_context(|| format!("car {} of {n}", k + 1))?;
+            .map_err(|e| car_error(k + 1, n, e.into()))?;
         started.push((a, plan, ep));
     }
     let (shared, link) = spawn_shared(&args, &base)?;
@@ -212,7 +215,10 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<()> {
                 for t in threads {
                     let _ = t.join();
                 }
-                return Err(e).context(format!("spawning the thread of car {}", k + 1));
+                return Err(RunError::SpawnCar {
+                    car: k + 1,
+                    source: e,
+                });
             }
         }
     }
@@ -232,11 +238,11 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<()> {
         let outcome = match t {
             Ok((a, Ok(ended))) => report_end(ended, &a),
             Ok((_, Err(e))) => Err(e),
-            Err(_) => Err(anyhow::anyhow!("the thread panicked")),
+            Err(_) => Err(RunError::Panicked),
         };
         if let Err(e) = outcome {
-            let e = e.context(format!("car {} of {n}", k + 1));
-            eprintln!("quarter-car run: {e:#}");
+            let e = car_error(k + 1, n, e);
+            eprintln!("quarter-car run: {}", e.one_line());
             first_error.get_or_insert(e);
         }
     }

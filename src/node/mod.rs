@@ -71,6 +71,7 @@ pub mod sim_services;
 pub mod stats;
 
 mod endpoints;
+pub mod error;
 mod fleet;
 mod plan;
 mod report;
@@ -81,14 +82,11 @@ use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Duration;
 
-use anyhow::{anyhow, bail, Context as _};
-
 use endpoints::{Endpoints, Polled};
+pub use error::{EndpointError, NodeThread, RunError};
 use plan::RunPlan;
 use report::print_exit_report;
-use ros::{
-    log_start, now_ns, ros_thread, wait_for_subscriber, ReplayedParams, Ros, DDS_LOST, INPUT_QUEUE,
-};
+use ros::{log_start, now_ns, ros_thread, wait_for_subscriber, ReplayedParams, Ros, INPUT_QUEUE};
 use rt::{ClockMode, Command, Input, LoopConfig, LoopIo, Sample};
 use sched::OverrunPolicy;
 use stats::Stats;
@@ -283,12 +281,12 @@ const GARBAGE_QUEUE: usize = 16;
 
 /// Runs the node until SIGINT/SIGTERM/SIGHUP, `--duration` or `--steps`; prints the statistics at
 /// exit.
-pub fn run(args: RunArgs) -> anyhow::Result<()> {
+pub fn run(args: RunArgs) -> Result<(), RunError> {
     if args.cars != 1 {
         return fleet::run(args);
     }
     let plan = RunPlan::new(&args)?;
-    os::install_signal_handlers().context("installing SIGINT/SIGTERM handlers")?;
+    os::install_signal_handlers().map_err(RunError::Signals)?;
     let endpoints = Endpoints::create(&plan)?;
     let ended = run_started(&args, plan, endpoints, None)?;
     report_end(ended, &args)
@@ -313,7 +311,7 @@ fn run_started(
     plan: RunPlan,
     endpoints: Endpoints,
     fleet: Option<&fleet::FleetLink>,
-) -> anyhow::Result<Ended> {
+) -> Result<Ended, RunError> {
     let clock = plan.mode;
     let mut node = start(args, plan, endpoints, fleet)?;
     let diag_period = Duration::from_secs_f64(args.diagnostics_period_s); // checked by the plan
@@ -341,7 +339,7 @@ fn run_started(
 }
 
 /// Prints the statistics at exit; an error when DDS was lost or the recording failed.
-fn report_end(ended: Ended, args: &RunArgs) -> anyhow::Result<()> {
+fn report_end(ended: Ended, args: &RunArgs) -> Result<(), RunError> {
     let record_failed = ended
         .record_extra
         .iter()
@@ -356,11 +354,11 @@ fn report_end(ended: Ended, args: &RunArgs) -> anyhow::Result<()> {
         ended.record_extra,
     );
     if ended.dds_lost {
-        bail!("{DDS_LOST}");
+        return Err(RunError::DdsLost);
     }
-    if let Some(e) = record_failed {
+    if let Some(reason) = record_failed {
         // The run went on, but its recording is not what was asked for: not a success.
-        bail!("the recording failed ({e}): it holds the record_states_written states of the statistics; `quarter-car recover` makes it a valid file");
+        return Err(RunError::RecordingFailed { reason });
     }
     Ok(())
 }
@@ -389,7 +387,7 @@ fn start(
     plan: RunPlan,
     ep: Endpoints,
     fleet: Option<&fleet::FleetLink>,
-) -> anyhow::Result<Started> {
+) -> Result<Started, RunError> {
     // Queues and threads.
     let stats = Arc::new(Stats::default());
     let (cmd_tx, cmd_rx) = ring::ring::<Command>(COMMAND_QUEUE);
@@ -472,7 +470,7 @@ fn start(
             };
             f.publishers
                 .send((part, sample_rx))
-                .map_err(|_| anyhow!("the fleet's publisher thread has ended"))?;
+                .map_err(|_| RunError::FleetThreadEnded(NodeThread::FleetPublisher))?;
             // The fleet's loop wakes the publisher once a period for all cars; a car's own
             // wake-up goes to the loop thread, which never parks (a no-op).
             (None, f.loop_thread.clone())
@@ -506,7 +504,7 @@ fn start(
         stats: Arc::clone(&stats),
         sim: Arc::clone(&ep.polled.sim_sync),
     };
-    let the_loop = rt::build(cfg, io).map_err(|e| anyhow!("the loop: {e}"))?;
+    let the_loop = rt::build(cfg, io).map_err(RunError::Loop)?;
     let mut replay = plan.replay;
     if let (Some(plan), Some(queue)) = (replay.as_mut(), feed_inputs.as_mut()) {
         plan.feeder.fill(queue); // the first steps' inputs are there before the loop starts
@@ -519,7 +517,7 @@ fn start(
         };
         f.loops
             .send(car)
-            .map_err(|_| anyhow!("the fleet's loop thread has ended"))?;
+            .map_err(|_| RunError::FleetThreadEnded(NodeThread::FleetLoop))?;
         os::nice_this_thread(5);
         return Ok(Started {
             ros,

@@ -268,15 +268,26 @@ mod files {
     }
 }
 
+/// Why [`configure`] refuses to build the participant.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ConfigureError {
+    /// Under Enforce, the enclave is not usable.
+    #[error("DDS security (ROS_SECURITY_STRATEGY=Enforce): {0}")]
+    Enforced(#[source] SecurityError),
+    /// Security is on, and this program was built without it.
+    #[error("{}", SecurityError::NotBuilt)]
+    NotBuilt,
+}
+
 /// Applies the variables to the participant about to be built: DDS Security with the enclave's
 /// files, or nothing (logging why under Permissive). An error under Enforce, before any traffic.
 pub fn configure(
     builder: rustdds::DomainParticipantBuilder,
     node_fqn: &str,
     cli_enclave: Option<&str>,
-) -> anyhow::Result<rustdds::DomainParticipantBuilder> {
+) -> Result<rustdds::DomainParticipantBuilder, ConfigureError> {
     let decided = decide(|k| std::env::var(k).ok(), node_fqn, cli_enclave)
-        .map_err(|e| anyhow::anyhow!("DDS security (ROS_SECURITY_STRATEGY=Enforce): {e}"))?;
+        .map_err(ConfigureError::Enforced)?;
     match decided {
         Security::Off => {
             if let Some(e) = cli_enclave {
@@ -295,7 +306,7 @@ pub fn configure(
             Ok(builder)
         }
         #[cfg(not(feature = "security"))]
-        Security::On { .. } => Err(SecurityError::NotBuilt.into()),
+        Security::On { .. } => Err(ConfigureError::NotBuilt),
         #[cfg(feature = "security")]
         Security::On { enclave, dir } => {
             log::info!(

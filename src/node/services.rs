@@ -24,6 +24,8 @@ use ros2_client::rcl_interfaces::{
 use ros2_client::request_id::RmwRequestId;
 use ros2_client::{Name, ServiceTypeName};
 
+use super::error::EndpointError;
+
 /// Answers parameter requests (the node's parameter logic).
 pub trait ParamHandler {
     /// GetParameters.
@@ -190,7 +192,7 @@ impl<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + '
         full: &str,
         pkg: &str,
         ty: &str,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, EndpointError> {
         Self::with_qos(node, mapping, full, pkg, ty, service_qos())
     }
 
@@ -202,18 +204,24 @@ impl<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + '
         pkg: &str,
         ty: &str,
         qos: QosProfile,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, EndpointError> {
         Ok(Self {
             server: node
                 .create_server(
                     mapping,
-                    &Name::parse(full)
-                        .map_err(|e| anyhow::anyhow!("service name {full}: {e:?}"))?,
+                    &Name::parse(full).map_err(|error| EndpointError::ServiceName {
+                        name: full.to_string(),
+                        error,
+                    })?,
                     &ServiceTypeName::new(pkg, ty),
                     qos.clone(),
                     qos,
                 )
-                .map_err(|e| anyhow::anyhow!("creating service {full} ({mapping:?}): {e:?}"))?,
+                .map_err(|error| EndpointError::Service {
+                    name: full.to_string(),
+                    mapping,
+                    error,
+                })?,
             held: Held::new(mapping, full),
         })
     }
@@ -353,9 +361,9 @@ impl ParamServers {
     /// node's remapping applied, as rcl does for every service.
     pub fn new(
         node: &mut Node,
-        resolve: &dyn Fn(&str) -> anyhow::Result<String>,
+        resolve: &dyn Fn(&'static str) -> Result<String, EndpointError>,
         mapping: ServiceMapping,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, EndpointError> {
         macro_rules! server {
             ($name:literal, $ty:literal) => {
                 One::with_qos(

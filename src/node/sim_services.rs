@@ -30,6 +30,7 @@ use ros2_client::qos::{Durability, History};
 use ros2_client::request_id::RmwRequestId;
 use ros2_client::{ActionTypeName, Name};
 
+use super::error::EndpointError;
 use super::ring::Producer;
 use super::rt::{Command, SimSync};
 use super::services::{service_qos, Held, One, Readers};
@@ -80,9 +81,9 @@ struct Servers {
 impl Servers {
     fn new(
         node: &mut Node,
-        resolve: &dyn Fn(&str) -> anyhow::Result<String>,
+        resolve: &dyn Fn(&'static str) -> Result<String, EndpointError>,
         mapping: ServiceMapping,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, EndpointError> {
         macro_rules! one {
             ($name:literal, $ty:literal) => {
                 One::new(node, mapping, &resolve($name)?, PACKAGE, $ty)?
@@ -199,15 +200,18 @@ impl SimServices {
     /// name from its private name (`step_simulation` -> `/quarter_car/step_simulation`).
     pub fn new(
         node: &mut Node,
-        resolve: &dyn Fn(&str) -> anyhow::Result<String>,
+        resolve: &dyn Fn(&'static str) -> Result<String, EndpointError>,
         control: SimControl,
-    ) -> anyhow::Result<Self> {
+    ) -> Result<Self, EndpointError> {
         let servers = [
             Servers::new(node, resolve, ServiceMapping::Enhanced)?,
             Servers::new(node, resolve, ServiceMapping::Cyclone)?,
         ];
         let full = resolve("simulate_steps")?;
-        let name = Name::parse(&full).map_err(|e| anyhow::anyhow!("action name {full}: {e:?}"))?;
+        let name = Name::parse(&full).map_err(|error| EndpointError::ActionName {
+            name: full.clone(),
+            error,
+        })?;
         let qos = service_qos();
         // rcl_action's defaults: the status topic is transient local, depth 1.
         let status_qos = qos
@@ -227,7 +231,10 @@ impl SimServices {
                     status_publisher: status_qos,
                 },
             )
-            .map_err(|e| anyhow::anyhow!("creating action {full}: {e:?}"))?;
+            .map_err(|error| EndpointError::Action {
+                name: full.clone(),
+                error,
+            })?;
         let base = format!("{full}/_action/");
         Ok(Self {
             control,

@@ -6,12 +6,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use anyhow::Context as _;
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::dds::Publisher;
 use ros2_client::log::LogLevel;
 
 use super::endpoints::Resolved;
+use super::error::{NodeThread, RunError};
 use super::plan::{parameters_json, record_path, RunPlan};
 use super::ros::{Announce, ReplayedParams, Ros};
 use super::rt::{self, Input, Sample};
@@ -182,6 +182,11 @@ pub(super) struct Recorder {
     pub(super) loop_done: Arc<AtomicBool>,
 }
 
+/// The error of a refused spawn of `thread`.
+pub(super) fn spawning(thread: NodeThread) -> impl FnOnce(std::io::Error) -> RunError {
+    move |source| RunError::Spawn { thread, source }
+}
+
 pub(super) type RecordQueue = ring::Producer<crate::record::RecordItem>;
 
 /// Creates the `--record` file, whose metadata says how the run was configured, and spawns its
@@ -191,7 +196,7 @@ pub(super) fn spawn_recorder(
     args: &RunArgs,
     plan: &RunPlan,
     ep: &Resolved,
-) -> anyhow::Result<(Recorder, RecordQueue, RecordQueue)> {
+) -> Result<(Recorder, RecordQueue, RecordQueue), RunError> {
     let (node_base, fqn, mode) = (&ep.node_base, &ep.fqn, plan.mode);
     let path = &record_path(requested, node_base, std::time::SystemTime::now())?;
     let topics = crate::record::LiveTopics {
@@ -218,11 +223,16 @@ pub(super) fn spawn_recorder(
     .to_map();
     log::info!("{fqn}: recording to {}", path.display());
     if let Some(input) = &args.replay {
-        crate::record::refuse_own_input(path, &[input]).context("--record")?;
+        crate::record::refuse_own_input(path, &[input]).map_err(RunError::RecordOwnInput)?;
     }
     let overwrite = crate::record::Overwrite::from_force(args.force);
-    let live = crate::record::LiveRecording::create(path, &topics, meta, overwrite)
-        .with_context(|| format!("--record {}", path.display()))?;
+    let live =
+        crate::record::LiveRecording::create(path, &topics, meta, overwrite).map_err(|source| {
+            RunError::Record {
+                path: path.clone(),
+                source,
+            }
+        })?;
     let (ltx, lrx) = ring::ring::<crate::record::RecordItem>(RECORD_QUEUE);
     let (rtx, rrx) = ring::ring::<crate::record::RecordItem>(RECORD_ROS_QUEUE);
     let loop_done = Arc::new(AtomicBool::new(false));
@@ -233,7 +243,7 @@ pub(super) fn spawn_recorder(
             os::nice_this_thread(10);
             record_loop(live, lrx, rrx, done)
         })
-        .context("spawning the recorder thread")?;
+        .map_err(spawning(NodeThread::Recorder))?;
     Ok((Recorder { thread, loop_done }, ltx, rtx))
 }
 
@@ -247,14 +257,14 @@ pub(super) fn spawn_publisher(
     loop_done: &Arc<AtomicBool>,
     fast: bool,
     sim: &Arc<rt::SimSync>,
-) -> anyhow::Result<std::thread::JoinHandle<()>> {
+) -> Result<std::thread::JoinHandle<()>, RunError> {
     let stats = Arc::clone(stats);
     let loop_done = Arc::clone(loop_done);
     let sim = Arc::clone(sim);
     std::thread::Builder::new()
         .name("qc-publish".into())
         .spawn(move || publisher_loop(state_pub, samples, frame, stats, loop_done, fast, sim))
-        .context("spawning the publisher thread")
+        .map_err(spawning(NodeThread::Publisher))
 }
 
 /// The loop thread, and what it was granted and refused of `--realtime` / `--cpu` (sent once,
@@ -272,7 +282,7 @@ pub(super) fn spawn_loop(
     mut the_loop: rt::Loop,
     args: &RunArgs,
     loop_done: &Arc<AtomicBool>,
-) -> anyhow::Result<LoopThread> {
+) -> Result<LoopThread, RunError> {
     let (rt_tx, rt_rx) = std::sync::mpsc::channel::<os::RealtimeOutcome>();
     let realtime = args.realtime;
     let (rt_priority, cpu) = (args.rt_priority, args.cpu);
@@ -286,7 +296,7 @@ pub(super) fn spawn_loop(
             loop_done.store(true, Ordering::Release);
             the_loop
         })
-        .context("spawning the loop thread")?;
+        .map_err(spawning(NodeThread::Loop))?;
     Ok(LoopThread {
         handle,
         realtime: rt_rx,
@@ -302,7 +312,7 @@ pub(super) fn spawn_feeder(
     loop_thread: std::thread::Thread,
     stop: &Arc<AtomicBool>,
     paced: bool,
-) -> anyhow::Result<(std::thread::JoinHandle<()>, ReplayedParams)> {
+) -> Result<(std::thread::JoinHandle<()>, ReplayedParams), RunError> {
     ros.log(
         LogLevel::Info,
         &format!("replaying {}: {} steps", plan.description, plan.steps),
@@ -337,7 +347,7 @@ pub(super) fn spawn_feeder(
     let thread = std::thread::Builder::new()
         .name("qc-replay".into())
         .spawn(move || feeder.run(queue, loop_thread, stop, paced))
-        .context("spawning the replay feeder")?;
+        .map_err(spawning(NodeThread::ReplayFeeder))?;
     Ok((thread, replay_params))
 }
 

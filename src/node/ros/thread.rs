@@ -4,12 +4,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use anyhow::Context as _;
 use ros2_client::builtin_interfaces::Time;
 use ros2_client::log::LogLevel;
 use rustdds::mio1;
 
 use crate::node::endpoints::{Fired, Polled, Resolved};
+use crate::node::error::RunError;
 use crate::node::stats::{self};
 use crate::node::{os, ros_args, services, sim_services};
 
@@ -110,7 +110,7 @@ pub(in crate::node) fn ros_thread(
     loop_done: &AtomicBool,
     diag_period: Duration,
     loopback: bool,
-) -> anyhow::Result<RosThreadEnd> {
+) -> Result<RosThreadEnd, RunError> {
     let stats = Arc::clone(&ros.stats);
     let mut events = mio1::Events::with_capacity(64);
     let mut next_diag = Instant::now() + diag_period;
@@ -144,7 +144,7 @@ pub(in crate::node) fn ros_thread(
         match io.poll.poll(&mut events, Some(timeout)) {
             Ok(()) => {}
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e).context("polling DDS readers"),
+            Err(e) => return Err(RunError::Poll(e)),
         }
         // Only the readers and servers whose token fired are taken from: a take costs a
         // syscall even when empty, and some 30 of them on every wake were most of this

@@ -20,6 +20,16 @@ use crate::model::{
 use crate::param_value::road_setting;
 use crate::road::{RoadError, RoadParameterDefault, RoadSource, ROAD_PARAMETERS};
 
+/// The five physical parameters as updates, from the five numbers in [`PARAM_NAMES`] order (a
+/// `suspension_params` message, a replayed set, a replay's start-up parameters).
+pub(crate) fn physical_updates(values: [f64; 5]) -> Vec<(String, ParameterValue)> {
+    PARAM_NAMES
+        .iter()
+        .zip(values)
+        .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
+        .collect()
+}
+
 pub use crate::road::params::{ROAD_SOURCE, ROAD_TOPIC_MAX_LEAD};
 
 /// The built-in clock switch.

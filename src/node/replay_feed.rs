@@ -40,7 +40,7 @@ use ros2_client::ParameterValue;
 use super::actuator::CommandIn;
 use super::ring::Producer;
 use super::rt::{ClockMode, Input, Replayed};
-use crate::model::{Params, SuspensionMode, PARAM_NAMES};
+use crate::model::{Params, SuspensionMode};
 use crate::record::RecordError;
 use crate::replay::{NodeRun, ReadError, ReplayError, ReplayRoad};
 
@@ -134,14 +134,6 @@ pub struct Plan {
 /// `ceil(a / b)` for `b > 0`.
 fn ceil_div(a: i64, b: i64) -> i64 {
     a.div_euclid(b) + i64::from(a.rem_euclid(b) != 0)
-}
-
-fn params_as_parameters(p: &Params) -> Vec<(String, ParameterValue)> {
-    PARAM_NAMES
-        .iter()
-        .zip(p.to_array())
-        .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
-        .collect()
 }
 
 impl Plan {
@@ -507,7 +499,7 @@ impl Plan {
             "road_source".to_string(),
             ParameterValue::String("topic".into()),
         )];
-        parameters.extend(params_as_parameters(params));
+        parameters.extend(super::params::physical_updates(params.to_array()));
         Ok(Plan {
             period_ns,
             steps: (last_ns.max(0) / p) as u64,

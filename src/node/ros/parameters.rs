@@ -8,7 +8,7 @@ use ros2_client::rcl_interfaces as rcl;
 
 use crate::model::{Integrator, Params, SuspensionMode};
 use crate::msgs::SuspensionParams;
-use crate::node::params::{self, Change, ParamError};
+use crate::node::params::{self, physical_updates, Change, ParamError};
 use crate::node::rt::{ClockMode, Command};
 use crate::node::services;
 
@@ -62,18 +62,6 @@ impl std::fmt::Display for ClockRefusal {
             ),
         }
     }
-}
-
-/// The five physical parameters as updates, from the five numbers in [`PARAM_NAMES`] order (a
-/// `suspension_params` message, a replayed set).
-///
-/// [`PARAM_NAMES`]: crate::model::PARAM_NAMES
-fn physical_updates(values: [f64; 5]) -> Vec<(String, ParameterValue)> {
-    crate::model::PARAM_NAMES
-        .iter()
-        .zip(values)
-        .map(|(n, v)| (n.to_string(), ParameterValue::Double(v)))
-        .collect()
 }
 
 impl Ros {

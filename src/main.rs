@@ -18,16 +18,16 @@ fn main() -> std::process::ExitCode {
     match cli::dispatch(args.command, ros_args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            // One line per cause, no backtrace: a message a user can act on.
-            let message = e.to_string();
-            eprintln!("error: {message}");
-            for cause in e
-                .chain()
-                .skip(1)
-                .map(|c| c.to_string())
-                .filter(|c| !message.contains(c.as_str()))
-            {
-                eprintln!("  caused by: {cause}");
+            // One line per cause, no backtrace: a message a user can act on. A cause whose text
+            // a line above already holds (an error that writes its source inline) is left out.
+            let mut shown = e.to_string();
+            eprintln!("error: {shown}");
+            for cause in e.chain().skip(1).map(|c| c.to_string()) {
+                if !shown.contains(cause.as_str()) {
+                    eprintln!("  caused by: {cause}");
+                    shown.push('\n');
+                    shown.push_str(&cause);
+                }
             }
             std::process::ExitCode::FAILURE
         }

@@ -89,14 +89,19 @@ pub enum RunError {
     #[error("{DDS_LOST}")]
     DdsLost,
     /// The run went on, but its recording is not what was asked for.
-    #[error("the recording failed ({reason}): it holds the record_states_written states of the statistics; `quarter-car recover` makes it a valid file")]
+    #[error("the recording failed ({error}): it holds the record_states_written states of the statistics; `quarter-car recover` makes it a valid file")]
     RecordingFailed {
-        /// The recorder's first error, as it reported it.
-        reason: String,
+        /// The recorder's first error (written in the message, so not also a cause).
+        error: RecordError,
     },
     /// `--cars` out of its range.
-    #[error("--cars {0} is invalid: it must be in 1-{max}", max = super::fleet::MAX_CARS)]
-    Cars(usize),
+    #[error("--cars {cars} is invalid: it must be in 1-{max}")]
+    Cars {
+        /// `--cars`.
+        cars: usize,
+        /// The most cars a fleet runs.
+        max: usize,
+    },
     /// `--replay` with `--cars`.
     #[error(
         "--replay with --cars {0}: a replay drives one node; replay each car's recording \

@@ -144,7 +144,10 @@ fn car_args(
 pub(super) fn run(args: RunArgs) -> Result<(), RunError> {
     let n = args.cars;
     if !(1..=MAX_CARS).contains(&n) {
-        return Err(RunError::Cars(n));
+        return Err(RunError::Cars {
+            cars: n,
+            max: MAX_CARS,
+        });
     }
     if args.replay.is_some() {
         return Err(RunError::FleetReplay(n));

@@ -302,6 +302,8 @@ struct Ended {
     dds_lost: bool,
     /// The recording's figures for the report.
     record_extra: Vec<(String, serde_json::Value)>,
+    /// The recorder's first error: the run went on, but its recording failed.
+    record_error: Option<crate::record::RecordError>,
 }
 
 /// Starts the node on its endpoints, runs its ROS thread on the calling thread until the end
@@ -325,9 +327,9 @@ fn run_started(
         node.loopback,
     )?;
     let by_signal = os::stop_requested();
-    let record_extra = node
-        .threads
-        .stop(&mut node.ros, &node.stop, args.record.as_deref());
+    let (record_extra, record_error) =
+        node.threads
+            .stop(&mut node.ros, &node.stop, args.record.as_deref());
     Ok(Ended {
         ros: node.ros,
         clock,
@@ -335,16 +337,12 @@ fn run_started(
         by_signal,
         dds_lost: end.dds_lost,
         record_extra,
+        record_error,
     })
 }
 
 /// Prints the statistics at exit; an error when DDS was lost or the recording failed.
 fn report_end(ended: Ended, args: &RunArgs) -> Result<(), RunError> {
-    let record_failed = ended
-        .record_extra
-        .iter()
-        .find(|(k, _)| k == "record_error")
-        .map(|(_, v)| v.as_str().unwrap_or_default().to_string());
     print_exit_report(
         &ended.ros,
         args,
@@ -356,9 +354,9 @@ fn report_end(ended: Ended, args: &RunArgs) -> Result<(), RunError> {
     if ended.dds_lost {
         return Err(RunError::DdsLost);
     }
-    if let Some(reason) = record_failed {
+    if let Some(error) = ended.record_error {
         // The run went on, but its recording is not what was asked for: not a success.
-        return Err(RunError::RecordingFailed { reason });
+        return Err(RunError::RecordingFailed { error });
     }
     Ok(())
 }

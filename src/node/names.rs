@@ -5,14 +5,97 @@
 
 /// An invalid node name, namespace or topic name, with the rule it breaks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid {what} {name:?}: {reason}")]
+#[error("invalid {what} {name:?}: {rule}")]
 pub struct NameError {
-    /// `node name`, `namespace` or `topic name`.
-    pub what: &'static str,
+    /// Which kind of name.
+    pub what: NameKind,
     /// The name.
     pub name: String,
     /// The rule it breaks.
-    pub reason: String,
+    pub rule: NameRule,
+}
+
+/// Which kind of ROS name a [`NameError`] is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NameKind {
+    /// A node name (`quarter_car`).
+    NodeName,
+    /// A namespace (`/car1`).
+    Namespace,
+    /// A topic or service name, as written or fully qualified.
+    TopicName,
+}
+
+impl std::fmt::Display for NameKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NameKind::NodeName => "node name",
+            NameKind::Namespace => "namespace",
+            NameKind::TopicName => "topic name",
+        })
+    }
+}
+
+/// The rule of rmw's and rcl's name validation that a name breaks.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NameRule {
+    /// An empty name.
+    #[error("it must not be empty")]
+    Empty,
+    /// A node name's character at this byte is not a letter, digit or `_`.
+    #[error("character {0} is not a letter, digit or '_'")]
+    NodeNameCharacter(usize),
+    /// An absolute name's character at this byte is not a letter, digit, `_` or `/`.
+    #[error("character {0} is not a letter, digit, '_' or '/'")]
+    AbsoluteNameCharacter(usize),
+    /// A topic name's character at this byte is not allowed.
+    #[error("character {0} is not allowed in a name")]
+    TopicNameCharacter(usize),
+    /// A node name that starts with a digit.
+    #[error("it must not start with a digit")]
+    StartsWithDigit,
+    /// Longer than the limit [characters].
+    #[error("it is longer than {0} characters")]
+    TooLong(usize),
+    /// A namespace or full name that does not start with `/`.
+    #[error("it must be absolute (start with '/')")]
+    NotAbsolute,
+    /// A trailing `/`.
+    #[error("it must not end with '/'")]
+    EndsWithSlash,
+    /// `//`.
+    #[error("it must not contain '//'")]
+    DoubleSlash,
+    /// A token (between `/`) that starts with a digit.
+    #[error("a name token must not start with a digit")]
+    TokenStartsWithDigit,
+    /// `~` after the start.
+    #[error("'~' may only come first")]
+    TildeNotFirst,
+    /// `~` followed by something else than `/`.
+    #[error("'~' must be followed by '/'")]
+    TildeWithoutSlash,
+    /// `{` inside a substitution.
+    #[error("nested '{{'")]
+    NestedBrace,
+    /// `}` with no `{` open.
+    #[error("'}}' without '{{'")]
+    CloseWithoutOpen,
+    /// `{}`.
+    #[error("empty substitution {{}}")]
+    EmptySubstitution,
+    /// A substitution that starts with a digit.
+    #[error("a substitution must not start with a digit")]
+    SubstitutionStartsWithDigit,
+    /// `/` inside a substitution.
+    #[error("'/' inside a substitution")]
+    SlashInSubstitution,
+    /// `{` never closed.
+    #[error("'{{' without '}}'")]
+    OpenWithoutClose,
+    /// A substitution other than `{node}`, `{ns}` and `{namespace}`.
+    #[error("unknown substitution {{{0}}}")]
+    UnknownSubstitution(String),
 }
 
 /// The longest valid node name [characters] (rmw).
@@ -22,96 +105,76 @@ pub const TOPIC_NAME_MAX_LENGTH: usize = 247;
 /// The longest valid namespace [characters] (rmw: the topic limit less 2).
 pub const NAMESPACE_MAX_LENGTH: usize = TOPIC_NAME_MAX_LENGTH - 2;
 
-fn invalid(what: &'static str, name: &str, reason: impl Into<String>) -> NameError {
+fn invalid(what: NameKind, name: &str, rule: NameRule) -> NameError {
     NameError {
         what,
         name: name.to_owned(),
-        reason: reason.into(),
+        rule,
     }
 }
 
 /// A node name: non-empty, letters, digits and `_` only, not starting with a digit, at most
 /// 255 characters (rmw_validate_node_name).
 pub fn validate_node_name(name: &str) -> Result<(), NameError> {
-    const WHAT: &str = "node name";
+    const WHAT: NameKind = NameKind::NodeName;
     if name.is_empty() {
-        return Err(invalid(WHAT, name, "it must not be empty"));
+        return Err(invalid(WHAT, name, NameRule::Empty));
     }
     if let Some(i) = name
         .bytes()
         .position(|c| !(c.is_ascii_alphanumeric() || c == b'_'))
     {
-        return Err(invalid(
-            WHAT,
-            name,
-            format!("character {i} is not a letter, digit or '_'"),
-        ));
+        return Err(invalid(WHAT, name, NameRule::NodeNameCharacter(i)));
     }
     if name.as_bytes()[0].is_ascii_digit() {
-        return Err(invalid(WHAT, name, "it must not start with a digit"));
+        return Err(invalid(WHAT, name, NameRule::StartsWithDigit));
     }
     if name.len() > NODE_NAME_MAX_LENGTH {
-        return Err(invalid(
-            WHAT,
-            name,
-            format!("it is longer than {NODE_NAME_MAX_LENGTH} characters"),
-        ));
+        return Err(invalid(WHAT, name, NameRule::TooLong(NODE_NAME_MAX_LENGTH)));
     }
     Ok(())
 }
 
 /// Checks the tokens of an absolute name (shared by namespaces and full topic names).
 fn validate_absolute(
-    what: &'static str,
+    what: NameKind,
     name: &str,
     max_len: usize,
     allow_root: bool,
 ) -> Result<(), NameError> {
     if name.is_empty() {
-        return Err(invalid(what, name, "it must not be empty"));
+        return Err(invalid(what, name, NameRule::Empty));
     }
     if !name.starts_with('/') {
-        return Err(invalid(what, name, "it must be absolute (start with '/')"));
+        return Err(invalid(what, name, NameRule::NotAbsolute));
     }
     if name == "/" {
         return if allow_root {
             Ok(())
         } else {
-            Err(invalid(what, name, "it must not end with '/'"))
+            Err(invalid(what, name, NameRule::EndsWithSlash))
         };
     }
     if name.ends_with('/') {
-        return Err(invalid(what, name, "it must not end with '/'"));
+        return Err(invalid(what, name, NameRule::EndsWithSlash));
     }
     if let Some(i) = name
         .bytes()
         .position(|c| !(c.is_ascii_alphanumeric() || c == b'_' || c == b'/'))
     {
-        return Err(invalid(
-            what,
-            name,
-            format!("character {i} is not a letter, digit, '_' or '/'"),
-        ));
+        return Err(invalid(what, name, NameRule::AbsoluteNameCharacter(i)));
     }
     if name.contains("//") {
-        return Err(invalid(what, name, "it must not contain '//'"));
+        return Err(invalid(what, name, NameRule::DoubleSlash));
     }
     if name
         .split('/')
         .any(|t| t.as_bytes().first().is_some_and(u8::is_ascii_digit))
     {
-        return Err(invalid(
-            what,
-            name,
-            "a name token must not start with a digit",
-        ));
+        return Err(invalid(what, name, NameRule::TokenStartsWithDigit));
     }
     if name.len() > max_len {
-        return Err(invalid(
-            what,
-            name,
-            format!("it is longer than {max_len} characters"),
-        ));
+        return Err(invalid(what, name, NameRule::TooLong(max_len)));
     }
     Ok(())
 }
@@ -120,79 +183,67 @@ fn validate_absolute(
 /// digit) separated by single `/`, no trailing `/`, at most 245 characters
 /// (rmw_validate_namespace).
 pub fn validate_namespace(namespace: &str) -> Result<(), NameError> {
-    validate_absolute("namespace", namespace, NAMESPACE_MAX_LENGTH, true)
+    validate_absolute(NameKind::Namespace, namespace, NAMESPACE_MAX_LENGTH, true)
 }
 
 /// A fully qualified (expanded) topic or service name: as a namespace but not `/` alone, at
 /// most 247 characters (rmw_validate_full_topic_name).
 pub fn validate_full_topic_name(name: &str) -> Result<(), NameError> {
-    validate_absolute("topic name", name, TOPIC_NAME_MAX_LENGTH, false)
+    validate_absolute(NameKind::TopicName, name, TOPIC_NAME_MAX_LENGTH, false)
 }
 
 /// A topic or service name as written, before expansion (rcl_validate_topic_name): letters,
 /// digits, `_`, `/`, a leading `~` (alone or followed by `/`), `{substitutions}`; no `//`, no
 /// trailing `/`, no token starting with a digit.
 pub fn validate_topic_name(name: &str) -> Result<(), NameError> {
-    const WHAT: &str = "topic name";
+    const WHAT: NameKind = NameKind::TopicName;
     if name.is_empty() {
-        return Err(invalid(WHAT, name, "it must not be empty"));
+        return Err(invalid(WHAT, name, NameRule::Empty));
     }
     if name.ends_with('/') {
-        return Err(invalid(WHAT, name, "it must not end with '/'"));
+        return Err(invalid(WHAT, name, NameRule::EndsWithSlash));
     }
     let bytes = name.as_bytes();
     let mut in_substitution = None;
     for (i, &c) in bytes.iter().enumerate() {
         match c {
-            b'~' if i != 0 => return Err(invalid(WHAT, name, "'~' may only come first")),
+            b'~' if i != 0 => return Err(invalid(WHAT, name, NameRule::TildeNotFirst)),
             b'~' if bytes.len() > 1 && bytes[1] != b'/' => {
-                return Err(invalid(WHAT, name, "'~' must be followed by '/'"))
+                return Err(invalid(WHAT, name, NameRule::TildeWithoutSlash))
             }
             b'~' => {}
-            b'{' if in_substitution.is_some() => return Err(invalid(WHAT, name, "nested '{'")),
+            b'{' if in_substitution.is_some() => {
+                return Err(invalid(WHAT, name, NameRule::NestedBrace))
+            }
             b'{' => in_substitution = Some(i),
             b'}' => match in_substitution.take() {
-                None => return Err(invalid(WHAT, name, "'}' without '{'")),
+                None => return Err(invalid(WHAT, name, NameRule::CloseWithoutOpen)),
                 Some(start) if start + 1 == i => {
-                    return Err(invalid(WHAT, name, "empty substitution {}"))
+                    return Err(invalid(WHAT, name, NameRule::EmptySubstitution))
                 }
                 Some(start) if bytes[start + 1].is_ascii_digit() => {
-                    return Err(invalid(
-                        WHAT,
-                        name,
-                        "a substitution must not start with a digit",
-                    ))
+                    return Err(invalid(WHAT, name, NameRule::SubstitutionStartsWithDigit))
                 }
                 Some(_) => {}
             },
             b'/' if in_substitution.is_some() => {
-                return Err(invalid(WHAT, name, "'/' inside a substitution"))
+                return Err(invalid(WHAT, name, NameRule::SlashInSubstitution))
             }
             c if c.is_ascii_alphanumeric() || c == b'_' || c == b'/' => {}
-            _ => {
-                return Err(invalid(
-                    WHAT,
-                    name,
-                    format!("character {i} is not allowed in a name"),
-                ))
-            }
+            _ => return Err(invalid(WHAT, name, NameRule::TopicNameCharacter(i))),
         }
     }
     if in_substitution.is_some() {
-        return Err(invalid(WHAT, name, "'{' without '}'"));
+        return Err(invalid(WHAT, name, NameRule::OpenWithoutClose));
     }
     if name.contains("//") {
-        return Err(invalid(WHAT, name, "it must not contain '//'"));
+        return Err(invalid(WHAT, name, NameRule::DoubleSlash));
     }
     if name
         .split('/')
         .any(|t| t.as_bytes().first().is_some_and(u8::is_ascii_digit))
     {
-        return Err(invalid(
-            WHAT,
-            name,
-            "a name token must not start with a digit",
-        ));
+        return Err(invalid(WHAT, name, NameRule::TokenStartsWithDigit));
     }
     Ok(())
 }
@@ -219,7 +270,11 @@ pub fn expand_name(name: &str, node_name: &str, namespace: &str) -> Result<Strin
     };
     while let Some(start) = expanded.find('{') {
         let Some(length) = expanded[start..].find('}') else {
-            return Err(invalid("topic name", name, "'{' without '}'"));
+            return Err(invalid(
+                NameKind::TopicName,
+                name,
+                NameRule::OpenWithoutClose,
+            ));
         };
         let end = start + length;
         let key = &expanded[start + 1..end];
@@ -228,9 +283,9 @@ pub fn expand_name(name: &str, node_name: &str, namespace: &str) -> Result<Strin
             "ns" | "namespace" => namespace.to_owned(),
             _ => {
                 return Err(invalid(
-                    "topic name",
+                    NameKind::TopicName,
                     name,
-                    format!("unknown substitution {{{key}}}"),
+                    NameRule::UnknownSubstitution(key.to_owned()),
                 ))
             }
         };

@@ -56,7 +56,7 @@ use super::params_file::{
 
 /// What can go wrong parsing ROS arguments or resolving names. Each variant names the argument
 /// or the name.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum RosArgsError {
     /// A flag that takes a value came last.
     #[error("ROS argument {flag} needs a value after it")]
@@ -73,20 +73,20 @@ pub enum RosArgsError {
         argument: String,
     },
     /// A malformed `-r` rule.
-    #[error("invalid remap rule {argument:?}: {reason}")]
+    #[error("invalid remap rule {argument:?}: {fault}")]
     InvalidRemap {
         /// The rule as given.
         argument: String,
         /// What is wrong.
-        reason: String,
+        fault: RemapFault,
     },
     /// A malformed `-p` rule.
-    #[error("invalid parameter rule {argument:?}: {reason}")]
+    #[error("invalid parameter rule {argument:?}: {fault}")]
     InvalidParam {
         /// The rule as given.
         argument: String,
         /// What is wrong.
-        reason: String,
+        fault: ParamRuleFault,
     },
     /// A malformed `--log-level` value.
     #[error("invalid log level {argument:?}: expected [logger:=]level with level one of debug, info, warn, error, fatal, unset")]
@@ -97,6 +97,49 @@ pub enum RosArgsError {
     /// An invalid node name, namespace or topic name.
     #[error(transparent)]
     InvalidName(#[from] NameError),
+}
+
+/// What is wrong with a `-r from:=to` rule.
+#[derive(Debug, thiserror::Error)]
+pub enum RemapFault {
+    /// No `:=`.
+    #[error("expected from:=to")]
+    NoSeparator,
+    /// The `node:` prefix is not a node name.
+    #[error("node prefix: {0}")]
+    NodePrefix(NameError),
+    /// Nothing after `:=`.
+    #[error("the replacement is empty")]
+    EmptyReplacement,
+    /// `__ns:=` without a valid absolute namespace.
+    #[error("__ns needs an absolute namespace: {0}")]
+    Namespace(NameError),
+    /// The new node name, or the matched or replacing name, is not valid.
+    #[error(transparent)]
+    Name(NameError),
+    /// A `*` in the matched name.
+    #[error("wildcards in the matched name are not supported (nor by rcl)")]
+    Wildcard,
+    /// A `__name` other than `__ns`, `__node` and `__name`.
+    #[error("unknown special name {0:?}: expected __ns, __node or __name")]
+    UnknownSpecial(String),
+}
+
+/// What is wrong with a `-p name:=value` rule.
+#[derive(Debug, thiserror::Error)]
+pub enum ParamRuleFault {
+    /// No `:=`.
+    #[error("expected name:=value")]
+    NoSeparator,
+    /// The `node:` prefix is not a node name (pattern).
+    #[error("node prefix {0:?} is not a node name")]
+    NodePrefix(String),
+    /// The parameter name is not dot-separated tokens.
+    #[error("parameter name {0:?} must be tokens of letters, digits and '_' separated by '.'")]
+    Name(String),
+    /// The value is not a parameter value (positions are the value's: `value:1:3`).
+    #[error(transparent)]
+    Value(Box<ParamsFileError>),
 }
 
 /// The result of [`parse_ros_args`].
@@ -425,18 +468,18 @@ fn split_node_prefix(left: &str) -> (Option<&str>, &str) {
 }
 
 fn parse_remap_rule(rule: &str) -> Result<RemapRule, RosArgsError> {
-    let bad = |reason: String| RosArgsError::InvalidRemap {
+    let bad = |fault| RosArgsError::InvalidRemap {
         argument: rule.to_owned(),
-        reason,
+        fault,
     };
-    let (left, to) = split_rule(rule).ok_or_else(|| bad("expected from:=to".into()))?;
+    let (left, to) = split_rule(rule).ok_or_else(|| bad(RemapFault::NoSeparator))?;
     let (node, from) = split_node_prefix(left);
     if let Some(node) = node {
-        validate_node_name(node).map_err(|e| bad(format!("node prefix: {e}")))?;
+        validate_node_name(node).map_err(|e| bad(RemapFault::NodePrefix(e)))?;
     }
     let node = node.map(str::to_owned);
     if to.is_empty() {
-        return Err(bad("the replacement is empty".into()));
+        return Err(bad(RemapFault::EmptyReplacement));
     }
     let (kind, from) = if let Some(rest) = from.strip_prefix("rostopic://") {
         (RemapKind::Topic, rest)
@@ -445,8 +488,7 @@ fn parse_remap_rule(rule: &str) -> Result<RemapRule, RosArgsError> {
     } else {
         match from {
             "__ns" => {
-                validate_namespace(to)
-                    .map_err(|e| bad(format!("__ns needs an absolute namespace: {e}")))?;
+                validate_namespace(to).map_err(|e| bad(RemapFault::Namespace(e)))?;
                 return Ok(RemapRule {
                     node,
                     kind: RemapKind::Namespace,
@@ -455,7 +497,7 @@ fn parse_remap_rule(rule: &str) -> Result<RemapRule, RosArgsError> {
                 });
             }
             "__node" | "__name" => {
-                validate_node_name(to).map_err(|e| bad(e.to_string()))?;
+                validate_node_name(to).map_err(|e| bad(RemapFault::Name(e)))?;
                 return Ok(RemapRule {
                     node,
                     kind: RemapKind::NodeName,
@@ -467,17 +509,13 @@ fn parse_remap_rule(rule: &str) -> Result<RemapRule, RosArgsError> {
         }
     };
     if from.contains('*') {
-        return Err(bad(
-            "wildcards in the matched name are not supported (nor by rcl)".into(),
-        ));
+        return Err(bad(RemapFault::Wildcard));
     }
     if from.starts_with("__") {
-        return Err(bad(format!(
-            "unknown special name {from:?}: expected __ns, __node or __name"
-        )));
+        return Err(bad(RemapFault::UnknownSpecial(from.to_owned())));
     }
-    validate_topic_name(from).map_err(|e| bad(e.to_string()))?;
-    validate_topic_name(to).map_err(|e| bad(e.to_string()))?;
+    validate_topic_name(from).map_err(|e| bad(RemapFault::Name(e)))?;
+    validate_topic_name(to).map_err(|e| bad(RemapFault::Name(e)))?;
     Ok(RemapRule {
         node,
         kind,
@@ -487,11 +525,11 @@ fn parse_remap_rule(rule: &str) -> Result<RemapRule, RosArgsError> {
 }
 
 fn parse_param_rule(rule: &str) -> Result<ParamSource, RosArgsError> {
-    let bad = |reason: String| RosArgsError::InvalidParam {
+    let bad = |fault| RosArgsError::InvalidParam {
         argument: rule.to_owned(),
-        reason,
+        fault,
     };
-    let (left, value_text) = split_rule(rule).ok_or_else(|| bad("expected name:=value".into()))?;
+    let (left, value_text) = split_rule(rule).ok_or_else(|| bad(ParamRuleFault::NoSeparator))?;
     let (node, name) = split_node_prefix(left);
     if let Some(node) = node {
         let ok = !node.is_empty()
@@ -499,7 +537,7 @@ fn parse_param_rule(rule: &str) -> Result<ParamSource, RosArgsError> {
                 .bytes()
                 .all(|c| c.is_ascii_alphanumeric() || matches!(c, b'_' | b'/' | b'*'));
         if !ok {
-            return Err(bad(format!("node prefix {node:?} is not a node name")));
+            return Err(bad(ParamRuleFault::NodePrefix(node.to_owned())));
         }
     }
     let valid_name = !name.is_empty()
@@ -507,12 +545,11 @@ fn parse_param_rule(rule: &str) -> Result<ParamSource, RosArgsError> {
             .split('.')
             .all(|t| !t.is_empty() && t.bytes().all(|c| c.is_ascii_alphanumeric() || c == b'_'));
     if !valid_name {
-        return Err(bad(format!(
-            "parameter name {name:?} must be tokens of letters, digits and '_' separated by '.'"
-        )));
+        return Err(bad(ParamRuleFault::Name(name.to_owned())));
     }
     // The error names the rule already; inside it, positions are the value's ("value:1:3").
-    let value = parse_parameter_value(value_text, name, "value").map_err(|e| bad(e.to_string()))?;
+    let value = parse_parameter_value(value_text, name, "value")
+        .map_err(|e| bad(ParamRuleFault::Value(Box::new(e))))?;
     let argument = format!("-p {rule}");
     Ok(ParamSource::Override {
         node: node.map(str::to_owned),

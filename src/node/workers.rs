@@ -19,6 +19,7 @@ use super::stats::Stats;
 use super::{os, replay_feed, ring, RunArgs};
 use crate::msgs::{Header, QuarterCarState};
 use crate::record::sim_events::SimAction;
+use crate::record::RecordError;
 
 /// The loop's queue to the recorder: 16 s of a 1 kHz stream.
 const RECORD_QUEUE: usize = 16384;
@@ -414,7 +415,7 @@ impl Threads {
         ros: &mut Ros,
         stop: &AtomicBool,
         record: Option<&std::path::Path>,
-    ) -> Vec<(String, serde_json::Value)> {
+    ) -> (Vec<(String, serde_json::Value)>, Option<RecordError>) {
         stop.store(true, Ordering::Release);
         if let Some(l) = self.the_loop {
             l.thread().unpark();
@@ -438,6 +439,7 @@ impl Threads {
             }
         }
         let mut extra = Vec::new();
+        let mut record_error = None;
         if let Some(recorder) = self.recorder {
             drop(ros.record.take());
             recorder.loop_done.store(true, Ordering::Release);
@@ -459,14 +461,15 @@ impl Threads {
                         "record_dropped_after_error".to_string(),
                         summary.dropped_after_error.into(),
                     ));
-                    if let Some(e) = &summary.first_error {
+                    if let Some(e) = summary.first_error {
                         ros.log(LogLevel::Error, &format!("recording: {e}"));
-                        extra.push(("record_error".to_string(), e.clone().into()));
+                        extra.push(("record_error".to_string(), e.to_string().into()));
+                        record_error = Some(e);
                     }
                 }
                 Err(_) => ros.log(LogLevel::Error, "the recorder thread panicked"),
             }
         }
-        extra
+        (extra, record_error)
     }
 }

@@ -1,9 +1,38 @@
 //! What can be wrong inside an MCAP file, each case carrying the values found (offsets, sizes,
 //! CRCs), so the scan, the reader and recover say it the same way. The offset of the record at
-//! fault travels beside it in [`super::scan::Bad`].
+//! fault travels beside it in [`Bad`].
 
-use super::reader::CdrError;
-use super::scan::{Bad, FOOTER_BODY_BYTES, MAX_CHUNK_BYTES, MESSAGE_HEAD_BYTES};
+use std::sync::Arc;
+
+/// What is wrong, and where: the byte offset of the record that fails.
+#[derive(Debug, Clone)]
+pub(crate) struct Bad {
+    /// Offset of the record (or field) at fault [bytes from the start of the file].
+    pub offset: u64,
+    /// What is wrong with it.
+    pub reason: Corruption,
+}
+
+impl std::fmt::Display for Bad {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "at byte {}: {}", self.offset, self.reason)
+    }
+}
+
+/// Why a CDR message could not be decoded.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum CdrError {
+    /// The encapsulation is not plain CDR (little or big endian).
+    #[error("unsupported CDR encapsulation 0x{:02x}{:02x} (expected plain CDR)", .0[0], .0[1])]
+    Encapsulation([u8; 2]),
+    /// The message is shorter than its 4-byte header.
+    #[error("message shorter than its CDR header")]
+    NoHeader,
+    /// The payload does not decode as the type: the CDR decoder's error (shared, so a
+    /// [`Corruption`] holding it stays `Clone`).
+    #[error(transparent)]
+    Decode(Arc<cdr_encoding::Error>),
+}
 
 /// What a CRC covers, for [`Corruption::CrcMismatch`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -16,8 +45,9 @@ pub(crate) enum Checked {
     Chunk,
 }
 
-/// What is wrong with a record, a chunk or a message.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+/// What is wrong with a record, a chunk or a message. The decompressor's and the mcap crate's
+/// errors are held as they came (shared, so a layout that keeps where it stopped stays `Clone`).
+#[derive(Debug, Clone, thiserror::Error)]
 pub(crate) enum Corruption {
     #[error("not an MCAP file (it does not start with the MCAP magic)")]
     NotMcap,
@@ -45,8 +75,8 @@ pub(crate) enum Corruption {
     HeaderProfileCut,
     #[error("the header's library runs past the record")]
     HeaderLibraryCut,
-    #[error("the footer holds {bytes} bytes, not {FOOTER_BODY_BYTES}")]
-    FooterSize { bytes: u64 },
+    #[error("the footer holds {bytes} bytes, not {expected_bytes}")]
+    FooterSize { bytes: u64, expected_bytes: u64 },
     #[error("the footer's {field} {offset} is not the start of a record")]
     FooterOffset { field: &'static str, offset: u64 },
     #[error("{}", crc_text(*checked, *stored, *computed))]
@@ -55,8 +85,8 @@ pub(crate) enum Corruption {
         stored: u32,
         computed: u32,
     },
-    #[error("a message record of {bytes} bytes (at least {MESSAGE_HEAD_BYTES})")]
-    ShortMessage { bytes: usize },
+    #[error("a message record of {bytes} bytes (at least {min_bytes})")]
+    ShortMessage { bytes: usize, min_bytes: usize },
     #[error("a data end record without its CRC")]
     DataEndCut,
     #[error("a chunk record too short for its header")]
@@ -67,14 +97,14 @@ pub(crate) enum Corruption {
     ChunkRecordsLengthCut,
     #[error("the chunk says its records are {said_bytes} bytes but its record holds {room_bytes}")]
     ChunkRecordsLength { said_bytes: u64, room_bytes: u64 },
-    #[error("the chunk says it decompresses to {said_bytes} bytes (more than the {MAX_CHUNK_BYTES} this reader accepts: a corrupt size)")]
-    ChunkTooLarge { said_bytes: u64 },
+    #[error("the chunk says it decompresses to {said_bytes} bytes (more than the {max_bytes} this reader accepts: a corrupt size)")]
+    ChunkTooLarge { said_bytes: u64, max_bytes: u64 },
     #[error("an uncompressed chunk of {records_bytes} bytes says it holds {said_bytes}")]
     UncompressedSize { records_bytes: u64, said_bytes: u64 },
     #[error("the chunk's compression {name:?} is not one this reader knows (zstd, lz4, none)")]
     UnknownCompression { name: String },
-    #[error("the chunk does not decompress ({reason})")]
-    Decompress { reason: String },
+    #[error("the chunk does not decompress ({source})")]
+    Decompress { source: Arc<std::io::Error> },
     #[error("the chunk decompresses to {got_bytes}{} bytes, its header says {said_bytes}", if *.more { " or more" } else { "" })]
     DecompressedSize {
         got_bytes: u64,
@@ -117,8 +147,11 @@ pub(crate) enum Corruption {
         topic: String,
         schema: u16,
     },
-    #[error("a record of opcode 0x{opcode:02x} does not parse ({reason})")]
-    Unparsable { opcode: u8, reason: String },
+    #[error("a record of opcode 0x{opcode:02x} does not parse ({source})")]
+    Unparsable {
+        opcode: u8,
+        source: Arc<mcap::McapError>,
+    },
     #[error("message {sequence} on {topic}: {source}")]
     Undecodable {
         sequence: u32,
@@ -154,7 +187,7 @@ fn crc_text(checked: Checked, stored: u32, computed: u32) -> String {
 
 /// What is wrong inside an MCAP file, as [`super::RecordError::Invalid`] carries it: opaque
 /// outside `record`, its text names the offsets, sizes, CRCs and opcodes found.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 #[error(transparent)]
 pub struct Damage(pub(crate) Corruption);
 

@@ -142,7 +142,7 @@ impl LiveTopics {
 }
 
 /// How a recording went.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug)]
 pub struct LiveSummary {
     /// The finished file's summary (None if it could not be finished).
     pub recording: Option<RecordingSummary>,
@@ -155,7 +155,7 @@ pub struct LiveSummary {
     /// Items not written because an earlier write failed.
     pub dropped_after_error: u64,
     /// The first error, if any.
-    pub first_error: Option<String>,
+    pub first_error: Option<RecordError>,
 }
 
 /// An open node recording.
@@ -175,7 +175,7 @@ pub struct LiveRecording {
     /// States given to [`Self::write`], written or not.
     states_handed_over: u64,
     dropped_after_error: u64,
-    first_error: Option<String>,
+    first_error: Option<RecordError>,
 }
 
 impl LiveRecording {
@@ -235,9 +235,10 @@ impl LiveRecording {
         })
     }
 
-    /// Writes one item. Returns the error the first time a write fails (to be reported once);
-    /// from then on items are counted as dropped and `Ok` is returned.
-    pub fn write(&mut self, item: &RecordItem) -> Result<(), RecordError> {
+    /// Writes one item. Returns the error the first time a write fails (to be reported once;
+    /// [`LiveSummary::first_error`] keeps it); from then on items are counted as dropped and
+    /// `Ok` is returned.
+    pub fn write(&mut self, item: &RecordItem) -> Result<(), &RecordError> {
         let Some(recorder) = self
             .recorder
             .as_mut()
@@ -331,10 +332,9 @@ impl LiveRecording {
                 Ok(())
             }
             Err(e) => {
-                self.first_error = Some(e.to_string());
                 self.dropped_after_error += 1;
                 self.states_handed_over += matches!(item, RecordItem::State { .. }) as u64;
-                Err(e)
+                Err(self.first_error.insert(e))
             }
         }
     }
@@ -349,7 +349,7 @@ impl LiveRecording {
         let recording = match self.recorder.take().map(Recorder::finish) {
             Some(Ok(summary)) => Some(summary),
             Some(Err(e)) => {
-                self.first_error.get_or_insert(e.to_string());
+                self.first_error.get_or_insert(e);
                 None
             }
             None => None,

@@ -47,8 +47,44 @@ pub enum MetadataError {
         /// Its value.
         value: String,
         /// Why it does not parse.
-        reason: String,
+        reason: MetadataFault,
     },
+}
+
+/// Why a metadata value does not parse, for [`MetadataError::Invalid`]: the parser's error as
+/// it came, or the rule of the contract it breaks.
+#[derive(Debug, thiserror::Error)]
+pub enum MetadataFault {
+    /// Not the JSON of what the key holds.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// Not a number.
+    #[error(transparent)]
+    Number(#[from] std::num::ParseFloatError),
+    /// Not a whole number.
+    #[error(transparent)]
+    WholeNumber(#[from] std::num::ParseIntError),
+    /// `integrator` is neither integrator.
+    #[error("expected exact or rk4")]
+    Integrator,
+    /// `recorded_windows` are not ordered, disjoint step windows.
+    #[error("expected [first, last] step windows, in order, not overlapping")]
+    Windows,
+    /// `recorded` names another layout than [`RECORDED_FIT_WINDOWS`].
+    #[error("expected {RECORDED_FIT_WINDOWS}")]
+    Recorded,
+    /// `recorded` without `recorded_windows`.
+    #[error("no recorded_windows beside it")]
+    NoWindows,
+    /// `recorded_windows` without `recorded`.
+    #[error("no recorded beside it")]
+    NoRecorded,
+    /// `suspension` is not a damper.
+    #[error(transparent)]
+    Damper(#[from] DamperReportError),
+    /// `parameters` break the model's rules.
+    #[error(transparent)]
+    Params(#[from] crate::model::ModelError),
 }
 
 /// A parameter set as a reader needs it: the five values. Reads the ROS parameter names of
@@ -508,11 +544,15 @@ impl RunMetadata {
     /// Reads the record's map, files made before the contract included; keys it does not know
     /// are ignored. The error names the key whose value does not parse.
     pub fn from_map(m: &BTreeMap<String, String>) -> Result<Self, MetadataError> {
-        fn invalid(key: &'static str, value: &str, reason: impl ToString) -> MetadataError {
+        fn invalid(
+            key: &'static str,
+            value: &str,
+            reason: impl Into<MetadataFault>,
+        ) -> MetadataError {
             MetadataError::Invalid {
                 key,
                 value: value.to_string(),
-                reason: reason.to_string(),
+                reason: reason.into(),
             }
         }
         fn json<T: serde::de::DeserializeOwned>(
@@ -541,7 +581,7 @@ impl RunMetadata {
             out.integrator = Some(match v {
                 "exact" => Integrator::Exact,
                 "rk4" => Integrator::Rk4,
-                _ => return Err(invalid("integrator", v, "expected exact or rk4")),
+                _ => return Err(invalid("integrator", v, MetadataFault::Integrator)),
             });
         }
         if let Some(v) = get("dt_s") {
@@ -557,23 +597,15 @@ impl RunMetadata {
                 let ordered = windows.iter().all(|w| w[0] <= w[1])
                     && windows.windows(2).all(|p| p[0][1] < p[1][0]);
                 if windows.is_empty() || !ordered {
-                    return Err(invalid(
-                        "recorded_windows",
-                        v,
-                        "expected [first, last] step windows, in order, not overlapping",
-                    ));
+                    return Err(invalid("recorded_windows", v, MetadataFault::Windows));
                 }
                 out.recorded_windows = windows;
             }
-            (Some(r), Some(_)) => {
-                return Err(invalid(
-                    "recorded",
-                    r,
-                    format!("expected {RECORDED_FIT_WINDOWS}"),
-                ))
+            (Some(r), Some(_)) => return Err(invalid("recorded", r, MetadataFault::Recorded)),
+            (Some(r), None) => return Err(invalid("recorded", r, MetadataFault::NoWindows)),
+            (None, Some(v)) => {
+                return Err(invalid("recorded_windows", v, MetadataFault::NoRecorded))
             }
-            (Some(r), None) => return Err(invalid("recorded", r, "no recorded_windows beside it")),
-            (None, Some(v)) => return Err(invalid("recorded_windows", v, "no recorded beside it")),
         }
         if let Some(v) = get("suspension") {
             let report: DamperReport = json("suspension", v)?;

@@ -11,7 +11,7 @@
 
 pub mod closed_loop;
 mod corruption;
-pub use corruption::Damage;
+pub use corruption::{CdrError, Damage};
 pub mod dynamic;
 mod live;
 pub mod metadata;
@@ -25,7 +25,7 @@ mod writer;
 use std::path::{Path, PathBuf};
 
 pub use live::{LiveRecording, LiveSummary, LiveTopics, RecordItem};
-pub use reader::{decode_cdr, CdrError, ChannelSummary, Recording, StateSeries, Timed};
+pub use reader::{decode_cdr, ChannelSummary, Recording, StateSeries, Timed};
 pub use recover::{recover, recoverable, RecoverReport};
 pub use writer::{
     ChannelId, Overwrite, Qos, Recorder, RecordingSummary, CDR_LE_HEADER, DEFAULT_FLUSH_INTERVAL_NS,
@@ -49,20 +49,20 @@ pub enum RecordError {
         source: std::io::Error,
     },
     /// The MCAP library refused or failed.
-    #[error("{path}: {reason}")]
+    #[error("{path}: {source}")]
     Mcap {
         /// The file.
         path: PathBuf,
-        /// What it said.
-        reason: String,
+        /// The mcap crate's error.
+        source: mcap::McapError,
     },
     /// A message could not be serialised.
-    #[error("{path}: cannot serialise a message: {reason}")]
+    #[error("{path}: cannot serialise a message: {source}")]
     Serialize {
         /// The file.
         path: PathBuf,
-        /// Why.
-        reason: String,
+        /// The CDR encoder's error.
+        source: cdr_encoding::Error,
     },
     /// A write to a channel that was never added.
     #[error("no channel with id {id} in this recording")]
@@ -77,12 +77,14 @@ pub enum RecordError {
         path: PathBuf,
     },
     /// The file has no topic of the type (or the name) asked for.
-    #[error("{path}: {reason}")]
+    #[error("{path}: {}", no_topic_text(.wanted, .have))]
     NoTopic {
         /// The file.
         path: PathBuf,
-        /// What was asked for, and which topics the file has.
-        reason: String,
+        /// What was asked for.
+        wanted: TopicWanted,
+        /// The topics the file has: (topic, schema name) of each channel.
+        have: Vec<(String, String)>,
     },
     /// The file to write is already there, and replacing it was not asked for.
     #[error("{path} already exists; it is not replaced without --force")]
@@ -114,6 +116,38 @@ pub enum RecordError {
         /// What is wrong (boxed: the error is returned by every reader, and most are fine).
         reason: Box<Unusable>,
     },
+}
+
+/// What a reader asked a recording for, as [`RecordError::NoTopic`] names it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TopicWanted {
+    /// A topic of message type `schema_name`: the topic `topic`, or any when `None`.
+    OfType {
+        /// The schema name (`quarter_car_msgs/msg/QuarterCarState`).
+        schema_name: String,
+        /// The topic named, if one was.
+        topic: Option<String>,
+    },
+    /// The topic of this name, of any type.
+    Named(String),
+}
+
+fn no_topic_text(wanted: &TopicWanted, have: &[(String, String)]) -> String {
+    let have = if have.is_empty() {
+        "no topics".to_string()
+    } else {
+        have.iter()
+            .map(|(topic, schema)| format!("{topic} ({schema})"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match wanted {
+        TopicWanted::OfType { schema_name, topic } => format!(
+            "no {} topic of type {schema_name}; the file has: {have}",
+            topic.as_deref().unwrap_or("usable")
+        ),
+        TopicWanted::Named(topic) => format!("no topic {topic}; the file has: {have}"),
+    }
 }
 
 /// Why a file is not a usable recording, with what was found.
@@ -351,9 +385,9 @@ impl RecordError {
                 path: path.to_path_buf(),
                 source,
             },
-            other => RecordError::Mcap {
+            source => RecordError::Mcap {
                 path: path.to_path_buf(),
-                reason: other.to_string(),
+                source,
             },
         }
     }

@@ -3,13 +3,14 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::de::DeserializeOwned;
 
-use super::corruption::Corruption;
+use super::corruption::{Bad, CdrError, Corruption};
 use super::scan;
 use super::schema;
-use super::{ReadFault, RecordError, Unusable};
+use super::{ReadFault, RecordError, TopicWanted, Unusable};
 use crate::msgs::{QuarterCarState, RoadProfile, SuspensionParams};
 
 /// A complete (indexed) MCAP file, mapped into memory.
@@ -22,7 +23,7 @@ pub struct Recording {
 
 /// Every offset the summary gives points at a record of the kind it names, of the length it
 /// names, as the scan found them: what the mcap crate then reads through these is in bounds.
-fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), scan::Bad> {
+fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), Bad> {
     let chunks: BTreeMap<u64, u64> = layout
         .chunks
         .iter()
@@ -33,7 +34,7 @@ fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), s
     for index in indexes {
         let at = index.chunk_start_offset;
         if chunks.get(&at) != Some(&index.chunk_length) {
-            return Err(scan::Bad {
+            return Err(Bad {
                 offset: at,
                 reason: Corruption::NoChunkAtIndex {
                     bytes: index.chunk_length,
@@ -45,7 +46,7 @@ fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), s
             .values()
             .find(|o| !layout.message_indexes.contains(o))
         {
-            return Err(scan::Bad {
+            return Err(Bad {
                 offset: *offset,
                 reason: Corruption::NoMessageIndex { chunk_at: at },
             });
@@ -53,7 +54,7 @@ fn check_summary(summary: &mcap::Summary, layout: &scan::Layout) -> Result<(), s
     }
     for index in &summary.metadata_indexes {
         if layout.metadata.get(&index.offset) != Some(&index.length) {
-            return Err(scan::Bad {
+            return Err(Bad {
                 offset: index.offset,
                 reason: Corruption::NoMetadataAtIndex {
                     bytes: index.length,
@@ -178,32 +179,18 @@ pub struct Timed<T> {
     pub message: T,
 }
 
-/// Why a CDR message could not be decoded.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum CdrError {
-    /// The encapsulation is not plain CDR (little or big endian).
-    #[error("unsupported CDR encapsulation 0x{:02x}{:02x} (expected plain CDR)", .0[0], .0[1])]
-    Encapsulation([u8; 2]),
-    /// The message is shorter than its 4-byte header.
-    #[error("message shorter than its CDR header")]
-    NoHeader,
-    /// The payload does not decode as the type.
-    #[error("{0}")]
-    Decode(String),
-}
-
 /// Decodes a CDR message (with its 4-byte encapsulation header).
 pub fn decode_cdr<T: DeserializeOwned>(data: &[u8]) -> Result<T, CdrError> {
     match data {
         [0x00, 0x01, _, _, payload @ ..] => {
             cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(payload)
                 .map(|(value, _)| value)
-                .map_err(|e| CdrError::Decode(e.to_string()))
+                .map_err(|e| CdrError::Decode(Arc::new(e)))
         }
         [0x00, 0x00, _, _, payload @ ..] => {
             cdr_encoding::from_bytes::<T, byteorder::BigEndian>(payload)
                 .map(|(value, _)| value)
-                .map_err(|e| CdrError::Decode(e.to_string()))
+                .map_err(|e| CdrError::Decode(Arc::new(e)))
         }
         [a, b, ..] => Err(CdrError::Encapsulation([*a, *b])),
         _ => Err(CdrError::NoHeader),
@@ -384,24 +371,14 @@ impl Recording {
                     expected: schema_name.to_owned(),
                 },
             )),
-            None => {
-                let have: Vec<String> = channels
-                    .iter()
-                    .map(|c| format!("{} ({})", c.topic, c.schema_name))
-                    .collect();
-                Err(RecordError::NoTopic {
-                    path: self.path.clone(),
-                    reason: format!(
-                        "no {} topic of type {schema_name}; the file has: {}",
-                        topic.unwrap_or("usable"),
-                        if have.is_empty() {
-                            "no topics".to_string()
-                        } else {
-                            have.join(", ")
-                        }
-                    ),
-                })
-            }
+            None => Err(RecordError::NoTopic {
+                path: self.path.clone(),
+                wanted: TopicWanted::OfType {
+                    schema_name: schema_name.to_owned(),
+                    topic: topic.map(str::to_owned),
+                },
+                have: topics_of(&channels),
+            }),
         }
     }
 
@@ -605,14 +582,8 @@ impl Recording {
             .cloned()
             .ok_or_else(|| RecordError::NoTopic {
                 path: self.path.clone(),
-                reason: format!(
-                    "no topic {topic}; the file has: {}",
-                    channels
-                        .iter()
-                        .map(|c| format!("{} ({})", c.topic, c.schema_name))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
+                wanted: TopicWanted::Named(topic.to_owned()),
+                have: topics_of(&channels),
             })
     }
 
@@ -674,4 +645,12 @@ impl Recording {
         let sets = self.decode_channel(channel.id)?;
         Ok((channel, sets))
     }
+}
+
+/// (topic, schema name) of each channel, for [`RecordError::NoTopic`].
+fn topics_of(channels: &[ChannelSummary]) -> Vec<(String, String)> {
+    channels
+        .iter()
+        .map(|c| (c.topic.clone(), c.schema_name.clone()))
+        .collect()
 }

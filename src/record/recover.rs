@@ -8,7 +8,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::corruption::Corruption;
+use super::corruption::{Bad, Corruption};
 use super::scan;
 use super::{ChannelId, Overwrite, RecordError, Recorder, Unusable};
 
@@ -83,7 +83,7 @@ fn parse_records<'a>(
         })?
         .map_err(|e| Corruption::Unparsable {
             opcode,
-            reason: e.to_string(),
+            source: std::sync::Arc::new(e),
         })?;
         match parsed {
             mcap::records::Record::Schema { header, data } => {
@@ -214,7 +214,7 @@ fn recover_to(
                     std::iter::once(Ok((data[at as usize], scan::record_body(&data, at)))),
                     &declared,
                 )
-                .map_err(|reason| scan::Bad { offset: at, reason }.into()),
+                .map_err(|reason| Bad { offset: at, reason }.into()),
             };
             match parsed {
                 Ok(found) => {

@@ -11,7 +11,7 @@
 use std::collections::BTreeSet;
 use std::io::Read;
 
-use super::corruption::{Checked, Corruption};
+use super::corruption::{Bad, Checked, Corruption};
 
 /// The largest chunk (uncompressed) this reader accepts [bytes]. Writers cut chunks of a few
 /// MiB (ours 1 MiB, rosbag2's default 768 KiB); a larger claim is a corrupt size field.
@@ -32,21 +32,6 @@ mod op {
 const RECORD_HEAD_BYTES: u64 = 9;
 /// The footer record's body: summary start, summary offset start, summary CRC.
 pub(crate) const FOOTER_BODY_BYTES: u64 = 20;
-
-/// What is wrong, and where: the byte offset of the record that fails.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub(crate) struct Bad {
-    /// Offset of the record (or field) at fault [bytes from the start of the file].
-    pub offset: u64,
-    /// What is wrong with it.
-    pub reason: Corruption,
-}
-
-impl std::fmt::Display for Bad {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "at byte {}: {}", self.offset, self.reason)
-    }
-}
 
 /// A chunk record as found in the file.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -215,6 +200,7 @@ fn check_record(
             if body.len() as u64 != FOOTER_BODY_BYTES {
                 return Err(Corruption::FooterSize {
                     bytes: body.len() as u64,
+                    expected_bytes: FOOTER_BODY_BYTES,
                 });
             }
             let summary_start = u64_at(body, 0).unwrap_or(0);
@@ -251,7 +237,10 @@ fn check_record(
         }
         op::MESSAGE => {
             if body.len() < MESSAGE_HEAD_BYTES {
-                return Err(Corruption::ShortMessage { bytes: body.len() });
+                return Err(Corruption::ShortMessage {
+                    bytes: body.len(),
+                    min_bytes: MESSAGE_HEAD_BYTES,
+                });
             }
             layout.loose_messages.push(at);
         }
@@ -304,6 +293,7 @@ fn check_chunk(at: u64, body: &[u8], body_start: usize) -> Result<ChunkAt, Corru
     if uncompressed_bytes > MAX_CHUNK_BYTES {
         return Err(Corruption::ChunkTooLarge {
             said_bytes: uncompressed_bytes,
+            max_bytes: MAX_CHUNK_BYTES,
         });
     }
     match compression {
@@ -351,7 +341,7 @@ pub(crate) fn decompress(data: &[u8], chunk: &ChunkAt) -> Result<Vec<u8>, Bad> {
     };
     read.map_err(|e| {
         bad(Corruption::Decompress {
-            reason: e.to_string(),
+            source: std::sync::Arc::new(e),
         })
     })?;
     if out.len() as u64 != want {

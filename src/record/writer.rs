@@ -247,9 +247,9 @@ impl Recorder {
             cdr_encoding::to_writer::<T, byteorder::LittleEndian, _>(&mut cdr, message);
         let result = match serialised {
             Ok(()) => self.write_cdr(channel, log_time_ns, publish_time_ns, &cdr),
-            Err(e) => Err(RecordError::Serialize {
+            Err(source) => Err(RecordError::Serialize {
                 path: self.path.clone(),
-                reason: e.to_string(),
+                source,
             }),
         };
         self.cdr = cdr;

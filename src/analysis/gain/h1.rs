@@ -10,12 +10,27 @@ pub(super) fn hann(n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// Why a piece gives no H1 spectrum (it is left out, with this as the reason).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub(super) enum NoSpectrum {
+    /// Less than one Welch segment after the transient.
+    #[error("too short for a spectrum: {after_transient_s:.3} s after the transient ({transient_s:.3} s), less than one Welch segment of {segment_s:.3} s")]
+    TooShort {
+        after_transient_s: f64,
+        transient_s: f64,
+        segment_s: f64,
+    },
+    /// No bin in the band holds road power.
+    #[error("the road has no power between {from_hz:.3} and {to_hz:.3} Hz")]
+    NoRoadPower { from_hz: f64, to_hz: f64 },
+}
+
 pub(super) fn h1(
     piece: &Piece,
     dt_s: f64,
     options: &Options,
     hints: &Hints,
-) -> Result<Spectrum, String> {
+) -> Result<Spectrum, NoSpectrum> {
     use rustfft::FftPlanner;
     let s = piece.s;
     let fs = 1.0 / dt_s;
@@ -23,11 +38,7 @@ pub(super) fn h1(
     let settle_samples = (settle / dt_s).ceil() as usize;
     let mut nperseg = match options.segment_s {
         Some(seg) => {
-            if !(seg.is_finite() && seg > 0.0) {
-                return Err(format!(
-                    "--segment-s {seg} is invalid: it must be finite and greater than 0"
-                ));
-            }
+            // Checked by `analyze`.
             (seg / dt_s).round() as usize
         }
         None => (32.0 / dt_s).round().max(16.0) as usize,
@@ -68,11 +79,11 @@ pub(super) fn h1(
     let lo = piece.lo + skip;
     let len = piece.hi - lo + pad;
     if len < nperseg || nperseg < 16 {
-        return Err(format!(
-            "too short for a spectrum: {:.3} s after the transient ({settle:.3} s), less than one Welch segment of {:.3} s",
-            (piece.hi - lo) as f64 * dt_s,
-            nperseg as f64 * dt_s
-        ));
+        return Err(NoSpectrum::TooShort {
+            after_transient_s: (piece.hi - lo) as f64 * dt_s,
+            transient_s: settle,
+            segment_s: nperseg as f64 * dt_s,
+        });
     }
     let step = nperseg / 2;
     let count = (len - nperseg) / step + 1;
@@ -154,9 +165,10 @@ pub(super) fn h1(
         .collect();
     let between_lines = before - usable.len();
     if usable.is_empty() {
-        return Err(format!(
-            "the road has no power between {f_min:.3} and {f_max:.3} Hz"
-        ));
+        return Err(NoSpectrum::NoRoadPower {
+            from_hz: f_min,
+            to_hz: f_max,
+        });
     }
     // Log-spaced picks of at most max_points bins.
     let picks: Vec<usize> = if usable.len() <= options.max_points.max(2) {

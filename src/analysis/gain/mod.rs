@@ -359,6 +359,14 @@ pub enum GainError {
     /// No parameters at all, so no analytic values and no settle time.
     #[error("the recording holds no suspension parameters (no SuspensionParams topic and no `parameters` metadata): the analytic values cannot be computed")]
     NoParameters,
+    /// [`Options::segment_s`] is not a length (a front end names its own option).
+    #[error(
+        "the Welch segment length {segment_s} s is invalid: it must be finite and greater than 0"
+    )]
+    SegmentLength {
+        /// The length asked for [s].
+        segment_s: f64,
+    },
     /// Everything was left out.
     #[error("nothing could be analysed: {}", summarize(.excluded))]
     NothingUsable {
@@ -466,6 +474,9 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
     }
     if input.params.is_empty() {
         return Err(GainError::NoParameters);
+    }
+    if let Some(segment_s) = options.segment_s.filter(|s| !(s.is_finite() && *s > 0.0)) {
+        return Err(GainError::SegmentLength { segment_s });
     }
     let mut notes = input.notes.clone();
     let mut excluded = Vec::new();
@@ -646,9 +657,9 @@ pub fn analyze(input: &Input, options: &Options) -> Result<Analysis, GainError> 
             ),
             Method::H1 => match h1(piece, dt_s, options, &input.hints) {
                 Ok(spectrum) => spectra.push(spectrum),
-                Err(reason) => excluded.push(Exclusion {
+                Err(why) => excluded.push(Exclusion {
                     steps: piece.steps(),
-                    reason,
+                    reason: why.to_string(),
                 }),
             },
         }

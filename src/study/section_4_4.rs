@@ -195,28 +195,22 @@ pub(super) fn section_4_4(
             )
             .with_point_labels(labels.clone()),
         );
+        // An optimum inside the range of dampings, or the least at its end.
+        let optimum_label = |interior: bool, z: f64| {
+            if interior {
+                format!("ratio {ratio}: optimum {:.1} %", z * 100.0)
+            } else {
+                format!("ratio {ratio}: least at {:.0} % (end of range)", z * 100.0)
+            }
+        };
         steady_markers.push(Marker {
             at: (st, sa),
-            label: if steady_interior {
-                format!("ratio {ratio}: optimum {:.1} %", steady_z * 100.0)
-            } else {
-                format!(
-                    "ratio {ratio}: least at {:.0} % (end of range)",
-                    steady_z * 100.0
-                )
-            },
+            label: optimum_label(steady_interior, steady_z),
             color: ci,
         });
         startup_markers.push(Marker {
             at: (startup_t, startup_a),
-            label: if startup_interior {
-                format!("ratio {ratio}: optimum {:.1} %", startup_z * 100.0)
-            } else {
-                format!(
-                    "ratio {ratio}: least at {:.0} % (end of range)",
-                    startup_z * 100.0
-                )
-            },
+            label: optimum_label(startup_interior, startup_z),
             color: ci,
         });
         // The paper's sides of the optimum, on the closed form (steady) and on the runs (start-up).

@@ -93,6 +93,7 @@ impl<const N: usize> SineFitAccumulator<N> {
 
     /// The accumulator holding these sums, for a caller that accumulated them itself in the
     /// order [`SineFitAccumulator::add_with_basis`] does (`sim::sweep_lanes`, many fits at once).
+    /// `sum_sq` feeds only each fit's `residual_rms`; a caller that never reads it may pass 0.
     pub(crate) fn from_sums(
         frequency_hz: f64,
         count: usize,

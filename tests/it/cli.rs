@@ -1,7 +1,6 @@
 //! The real `quarter-car` binary, as a user runs it: stdout, stderr and exit status.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 #[test]
 fn design_prints_the_papers_base_case() {

@@ -2,8 +2,7 @@
 //! brute-force grid, the Pareto table and plot, the paper's recommendation judged, the
 //! semi-active comparison, and clear errors for bad input.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use quarter_car::analysis::comfort::RoadSpectrum;
 use quarter_car::model::Params;

@@ -16,9 +16,7 @@
 //! its skyhook damper, read from the metadata) and the node run bit for bit, and `analyze` takes
 //! the chirp from the metadata.
 
-mod common;
-
-use common::json;
+use crate::common::json;
 
 fn data(name: &str) -> String {
     format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"))

@@ -3,9 +3,7 @@
 //! before the documents became structs. The CSV of `response` and `optimize`, read back by the
 //! csv crate's reader, holds the `--json` document's numbers.
 
-mod common;
-
-use common::ok;
+use crate::common::ok;
 
 const RECORDING: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),

@@ -2,8 +2,7 @@
 //! the real binary (or written here with the library's recorder, for the bad inputs), analysed,
 //! and the numbers checked against the analytic response.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use std::path::Path;
 

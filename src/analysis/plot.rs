@@ -175,6 +175,19 @@ fn color(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
+/// Writes 8-bit RGB pixels, row by row from the top, as a PNG file.
+fn write_png(path: &Path, (width_px, height_px): (u32, u32), rgb: &[u8]) -> Result<(), String> {
+    // Encoded in memory, then written at once: every error of the write is seen.
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, width_px, height_px);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+    writer.write_image_data(rgb).map_err(|e| e.to_string())?;
+    writer.finish().map_err(|e| e.to_string())?;
+    std::fs::write(path, bytes).map_err(|e| e.to_string())
+}
+
 fn ensure_font() -> Result<(), PlotError> {
     static FONT: OnceLock<bool> = OnceLock::new();
     let ok = *FONT.get_or_init(|| {
@@ -252,9 +265,16 @@ impl Plot {
         };
         match path.extension().and_then(|e| e.to_str()) {
             Some("png") => {
-                let root = BitMapBackend::new(path, SIZE).into_drawing_area();
-                self.draw(&root, &layout, path)?;
-                root.present().map_err(|e| draw_err(e.to_string()))?;
+                // Drawn into memory and encoded with the png crate: plotters' own file writer
+                // is the `image` crate with JPEG and BMP codecs this program never uses.
+                let (width_px, height_px) = SIZE;
+                let mut rgb = vec![0u8; width_px as usize * height_px as usize * 3];
+                {
+                    let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+                    self.draw(&root, &layout, path)?;
+                    root.present().map_err(|e| draw_err(e.to_string()))?;
+                }
+                write_png(path, SIZE, &rgb).map_err(draw_err)?;
             }
             Some("svg") => {
                 let root = SVGBackend::new(path, SIZE).into_drawing_area();

@@ -149,7 +149,7 @@ const ACTION_SERVICES: [&str; 3] = ["send_goal", "cancel_goal", "get_result"];
 
 /// The DDS topics of the quarter-car node with fully qualified name `fqn` (`/quarter_car`,
 /// `/car1/quarter_car`) and the default topic names: what it publishes and subscribes, services
-/// and the action included. tests/it/security.rs checks this against what a running node announces.
+/// and the action included. tests/security.rs checks this against what a running node announces.
 pub fn node_topics(fqn: &str) -> TopicGrant {
     let mut g = TopicGrant::default();
     let private = |n: &str| format!("rt{fqn}/{n}");

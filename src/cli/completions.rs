@@ -47,7 +47,7 @@ pub fn run(args: &CompletionsArgs) -> anyhow::Result<()> {
 /// Works around clap_complete's bash generator (4.6.12, clap-rs/clap#6421) for a bin name
 /// with a hyphen: the loop that finds the subcommand sets `cmd` to `quarter__car__subcmd__design`
 /// but the case arms are spelt `quarter__subcmd__car__subcmd__design`, so no option of any
-/// subcommand ever completes. Spell the arms as the loop does (tests/it/completions.rs checks it
+/// subcommand ever completes. Spell the arms as the loop does (tests/completions.rs checks it
 /// in bash).
 fn fix_bash_hyphenated_bin(script: &[u8]) -> Vec<u8> {
     let text = String::from_utf8_lossy(script);

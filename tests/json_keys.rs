@@ -3,7 +3,9 @@
 //! before the documents became structs. The CSV of `response` and `optimize`, read back by the
 //! csv crate's reader, holds the `--json` document's numbers.
 
-use crate::common::ok;
+mod common;
+
+use common::ok;
 
 const RECORDING: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),

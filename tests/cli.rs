@@ -1,6 +1,7 @@
 //! The real `quarter-car` binary, as a user runs it: stdout, stderr and exit status.
 
-use crate::common::*;
+mod common;
+use common::*;
 
 #[test]
 fn design_prints_the_papers_base_case() {

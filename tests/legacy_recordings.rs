@@ -16,7 +16,9 @@
 //! its skyhook damper, read from the metadata) and the node run bit for bit, and `analyze` takes
 //! the chirp from the metadata.
 
-use crate::common::json;
+mod common;
+
+use common::json;
 
 fn data(name: &str) -> String {
     format!("{}/tests/data/{name}", env!("CARGO_MANIFEST_DIR"))

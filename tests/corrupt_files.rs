@@ -19,7 +19,7 @@
 //! binary ones (default 200, 1200 runs); `QC_FUZZ_SEED` the seed. All of it takes about 20 s on
 //! two busy cores.
 
-use crate::common;
+mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};

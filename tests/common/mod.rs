@@ -1,5 +1,5 @@
 //! Running the real `quarter-car` binary as a user does, shared by the integration tests.
-//! Each test module uses only some of these.
+//! Each test crate uses only some of these.
 #![allow(dead_code)]
 
 use std::process::{Command, Output};

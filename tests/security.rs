@@ -520,7 +520,7 @@ fn cpu_s(pid: u32) -> f64 {
 }
 
 /// The node's CPU at 1 kHz with one state reader, secure and not, one after the other in the
-/// same run (a benchmark, not a test: BENCHMARKS.md). `cargo test --release --test it --
+/// same run (a benchmark, not a test: BENCHMARKS.md). `cargo test --release --test security --
 /// --ignored --nocapture`.
 #[test]
 #[ignore]
@@ -859,7 +859,7 @@ fn a_peer_whose_permissions_deny_writing_the_road_is_refused_and_logged_once() {
 /// same run (a benchmark, not a test: BENCHMARKS.md). A rustdds peer (the `/driver` enclave when
 /// secure) publishes a road sample of a new value every 10 ms, stamped now, and reads the state:
 /// the round trip is from its write to the first state carrying that value. `cargo test
-/// --release --test it -- --ignored --nocapture bench_road_round_trip`.
+/// --release --test security -- --ignored --nocapture bench_road_round_trip`.
 #[test]
 #[ignore]
 fn bench_road_round_trip_and_cpu_secure_and_not() {

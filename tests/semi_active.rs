@@ -2,7 +2,9 @@
 //! records the mode, `replay` repeats such a recording bit for bit, the semi-active sine run
 //! is the library's RK4 model, and bad damper settings are named.
 
-use crate::common::{fails, json, ok};
+mod common;
+
+use common::{fails, json, ok};
 
 fn temp(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("qc-semi-active-{}-{name}", std::process::id()));

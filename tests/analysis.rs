@@ -2,7 +2,8 @@
 //! the real binary (or written here with the library's recorder, for the bad inputs), analysed,
 //! and the numbers checked against the analytic response.
 
-use crate::common::*;
+mod common;
+use common::*;
 
 use std::path::Path;
 

@@ -2,7 +2,8 @@
 //! brute-force grid, the Pareto table and plot, the paper's recommendation judged, the
 //! semi-active comparison, and clear errors for bad input.
 
-use crate::common::*;
+mod common;
+use common::*;
 
 use quarter_car::analysis::comfort::RoadSpectrum;
 use quarter_car::model::Params;

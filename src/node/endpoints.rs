@@ -76,6 +76,10 @@ pub(super) struct Resolved {
     pub(super) domain: u16,
     /// ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST or ROS_LOCALHOST_ONLY=1.
     pub(super) loopback: bool,
+    /// The loopback confinement of the process's UDP sockets when it was done for the node
+    /// already: a fleet does it once for the participant every car shares (it scans every
+    /// descriptor of the process, which a car's endpoints add to: once a car, it was N x N).
+    pub(super) confined: Option<super::os::Confinement>,
     /// Full names of `~/state`, `~/road_profile`, `~/suspension_params`, `~/get_parameters`.
     pub(super) state_name: String,
     pub(super) road_name: String,
@@ -344,6 +348,7 @@ impl Endpoints {
                 node_base: node_base.clone(),
                 domain,
                 loopback,
+                confined: None,
                 state_name,
                 road_name,
                 sp_name,

@@ -98,6 +98,51 @@ fn spawn_shared(args: &RunArgs, plan: &RunPlan) -> anyhow::Result<(Shared, Fleet
     ))
 }
 
+/// How long the fleet's DDS start-up took: the participant, then each car's endpoints (its
+/// node, topics, writers, readers and service servers), in the order they were made.
+struct StartUp {
+    participant_s: f64,
+    endpoints_s: f64,
+    /// Car 1's, the middle car's and the last car's endpoints: a time that grows with the
+    /// car's number is work per endpoint that grows with the endpoints already made.
+    first_s: f64,
+    middle_s: f64,
+    last_s: f64,
+    cars: usize,
+}
+
+impl StartUp {
+    fn new(participant_s: f64, car_s: &[f64]) -> Self {
+        let at = |i: usize| car_s.get(i).copied().unwrap_or(0.0);
+        Self {
+            participant_s,
+            endpoints_s: car_s.iter().sum(),
+            first_s: at(0),
+            middle_s: at(car_s.len() / 2),
+            last_s: at(car_s.len().saturating_sub(1)),
+            cars: car_s.len(),
+        }
+    }
+}
+
+impl std::fmt::Display for StartUp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "fleet start-up: participant {:.3} s, {} cars' endpoints {:.3} s (car 1 {:.1} ms, \
+             car {} {:.1} ms, car {} {:.1} ms)",
+            self.participant_s,
+            self.cars,
+            self.endpoints_s,
+            self.first_s * 1e3,
+            self.cars / 2 + 1,
+            self.middle_s * 1e3,
+            self.cars,
+            self.last_s * 1e3
+        )
+    }
+}
+
 /// The most cars one process runs (each car costs a node's DDS entities and three threads).
 pub(super) const MAX_CARS: usize = 1000;
 
@@ -176,12 +221,31 @@ pub(super) fn run(args: RunArgs) -> anyhow::Result<()> {
     os::install_signal_handlers().context("installing SIGINT/SIGTERM handlers")?;
     // One participant: DDS security, if on, chooses the enclave by the first car's name.
     let first = cars[0].1.identity.fully_qualified_name();
+    let t_participant = std::time::Instant::now();
     let (participant, context) = endpoints::participant(&first, &cars[0].1)?;
+    let participant_s = t_participant.elapsed().as_secs_f64();
     let mut started = Vec::with_capacity(n);
+    let mut car_s = Vec::with_capacity(n);
     for (k, (a, plan)) in cars.into_iter().enumerate() {
+        let t_car = std::time::Instant::now();
         let ep = Endpoints::on_context(&context, participant.clone(), &plan)
             .with_context(|| format!("car {} of {n}", k + 1))?;
+        car_s.push(t_car.elapsed().as_secs_f64());
         started.push((a, plan, ep));
+    }
+    log::info!("{}", StartUp::new(participant_s, &car_s));
+    // Every car's sockets are the shared participant's: confined once for all, here, before
+    // the cars' threads start (each did it at its start, over every descriptor of the
+    // process: 100 threads scanning thousands of descriptors at once starved rustdds's
+    // threads for seconds, and a peer's short lease ran out).
+    if started
+        .first()
+        .is_some_and(|(_, _, ep)| ep.resolved.loopback)
+    {
+        let confined = os::confine_udp_to_loopback();
+        for (_, _, ep) in &mut started {
+            ep.resolved.confined = Some(confined.clone());
+        }
     }
     let (shared, link) = spawn_shared(&args, &base)?;
     let mut threads = Vec::with_capacity(n);

@@ -45,7 +45,10 @@ pub(in crate::node) fn log_start(
     );
 
     let loopback_note = if ep.loopback {
-        let c = os::confine_udp_to_loopback();
+        let c = ep
+            .confined
+            .clone()
+            .unwrap_or_else(os::confine_udp_to_loopback);
         for f in &c.failed {
             ros.log(LogLevel::Warn, &format!("loopback-only: could not tie UDP socket {f} to lo (SO_BINDTODEVICE needs CAP_NET_RAW); it still listens on every interface: run inside a network namespace holding only lo"));
         }

@@ -1,12 +1,13 @@
-"""A peer whose participant lease runs out while a 100-car fleet starts is rediscovered.
+"""A peer with a short participant lease keeps its readers while a 100-car fleet starts.
 
-`quarter-car run --cars 100` creates some 5000 DDS entities before its cars run; while it does,
-rustdds's discovery can miss a short lease of a peer that was already there (main, Cyclone DDS
-with a 1-2 s lease: lost in 2 of 3 runs at 100 cars, never in 3 at 30; a run without a loss
-passes either way). Cyclone re-sends
-the same SPDP sample, which rustdds used to take as a life sign of a participant it no longer
-knew: its readers then got nothing for the rest of the run. Now the lost participant is
-rediscovered from that life sign, with the readers it had (vendor/rustdds/PATCHED.md, change 7).
+`quarter-car run --cars 100` creates some 5000 DDS entities and then starts 100 cars' threads;
+a Cyclone DDS peer with a 1 s lease was there before it. What ran the lease out (main, lost in
+2 of 3 runs at 100 cars, 6 times in one run): every car's thread, at its start, scanned every
+descriptor of the process to keep the UDP sockets on loopback, 100 threads at once over
+thousands of descriptors, which starved rustdds's threads of the CPU for seconds. The fleet
+now does it once (src/node/fleet.rs). Should the lease still run out (a machine loaded beyond
+this), rustdds rediscovers the peer from its next SPDP with the readers it had
+(vendor/rustdds/PATCHED.md, change 7): the readers must still get states at the end.
 """
 
 import sys
@@ -32,11 +33,7 @@ def lease_run():
     return res.json
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "issue 18: why the lease runs out while the fleet starts is not fixed; once lost, the peer "
-    "was rediscovered and its readers got states in 3 of 4 runs, none in the 4th"))
 def test_a_cyclone_reader_with_a_short_lease_gets_states_until_the_end(lease_run):
-    # How often rustdds lost the peer in this run (0 is possible on a quiet machine).
     print("participants lost:", lease_run["participants_lost"],
           "rediscovered:", lease_run["participants_rediscovered"])
     assert lease_run["node_rc"] == 0, lease_run["node_stderr_tail"]

@@ -194,7 +194,12 @@ def test_a_killed_writer_leaves_what_streaming_readers_and_recover_read(tmp_path
     # A long sweep writes for several seconds; kill it mid-way.
     proc = subprocess.Popen([str(BIN), "simulate", "--sweep-from-hz", "0.1", "--sweep-to-hz", "25", "--sweep-step-hz", "0.1",
                              "--settle", "10", "--out", str(path)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(2.0)
+    # Killed once some 150 000 states are on disk (about 100 bytes a state): a condition with a
+    # deadline, not a fixed wait (a 2 s wait left 78 000 states at load 15).
+    deadline = time.monotonic() + 120
+    while (not path.exists() or path.stat().st_size < 15_000_000) and time.monotonic() < deadline:
+        assert proc.poll() is None, "the sweep ended before it was killed"
+        time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     size = path.stat().st_size

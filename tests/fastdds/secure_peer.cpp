@@ -184,11 +184,16 @@ struct Client {
   std::chrono::steady_clock::time_point sent_at;
   bool pending = false;
 
-  bool matched() {
+  // How many of the node's request readers and reply writers this client is matched with.
+  std::pair<int, int> counts() {
     PublicationMatchedStatus w; SubscriptionMatchedStatus r;
     writer->get_publication_matched_status(w);
     reader->get_subscription_matched_status(r);
-    return w.current_count > 0 && r.current_count > 0;
+    return {w.current_count, r.current_count};
+  }
+  bool matched() {
+    auto c = counts();
+    return c.first > 0 && c.second > 0;
   }
   // Sends `req` (again after 2 s without a reply).
   void send(const std::vector<uint8_t>& req) {
@@ -395,6 +400,10 @@ int main(int argc, char** argv) {
               << ",\"set_successful\":" << (set_ok ? "true" : "false")
               << ",\"set_reason\":" << json_str(set_reason)
               << ",\"get_answered\":" << (get_done ? "true" : "false");
+    // [request readers, reply writers] of the node each client is matched with at the end.
+    auto sc = set_client.counts(), gc = get_client.counts();
+    std::cout << ",\"set_matched\":[" << sc.first << "," << sc.second << "]"
+              << ",\"get_matched\":[" << gc.first << "," << gc.second << "]";
     if (got_double) std::cout << ",\"got_value\":" << got_value;
   }
   std::cout << "}" << std::endl;
